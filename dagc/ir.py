@@ -1,0 +1,235 @@
+"""The geometric IR: parameters, a shared scalar DAG, nodes with dependencies, topology.
+
+This is the plain data that semantic checking produces and that every later stage
+(reference evaluator, back end, `dagc ir` for the runtime's interpreter) reads. Its JSON
+form is documented in spec/ir.md.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Optional
+
+FORMAT = "dagc-ir"
+VERSION = 1
+
+PARAM_KINDS = ("static", "global", "local")
+
+# Scalar operators by arity (see spec/ir.md for their meaning and derivatives).
+UNARY_OPS = ("neg", "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "sqrt", "abs")
+BINARY_OPS = ("add", "sub", "mul", "div", "pow", "mod", "min", "max", "atan2")
+
+DEP_KINDS = ("fixed", "linear", "add_vector", "rotate", "transform", "affine", "scale", "expr")
+
+
+@dataclass
+class Param:
+    name: str            # "rot[2]" for array elements
+    kind: str            # one of PARAM_KINDS
+    default: float
+    lo: Optional[float] = None
+    hi: Optional[float] = None
+    description: str = ""
+    line: int = 0
+    file: str = ""
+
+
+@dataclass(frozen=True)
+class Scalar:
+    """One entry of the shared scalar DAG.
+
+    op is "const" (args = (value,)), "param" (args = (index,)), "comp" (args =
+    (node, axis)), or an operator of UNARY_OPS / BINARY_OPS whose args are scalar ids.
+    """
+    op: str
+    args: tuple
+
+
+@dataclass
+class Dep:
+    """A dependency: how one node is computed. Fields by kind (see spec/ir.md):
+
+    fixed:      c
+    linear:     terms [(w, node)], c
+    add_vector: terms, c, vectors [(scalar, (l1, l2, l3))]
+    rotate:     p, axis (3 scalars), angle (scalar), center (3 scalars)
+    transform:  p, R (9 scalars), t (3 scalars)
+    affine:     p, M (9 scalars), t (3 scalars)
+    scale:      p, s (scalar), center (3 scalars)
+    expr:       v (3 scalars)
+    """
+    kind: str
+    c: tuple = (0.0, 0.0, 0.0)
+    terms: tuple = ()
+    vectors: tuple = ()
+    p: int = -1
+    axis: tuple = ()
+    angle: int = -1
+    center: tuple = ()
+    R: tuple = ()
+    M: tuple = ()
+    t: tuple = ()
+    s: int = -1
+    v: tuple = ()
+
+    def node_inputs(self) -> list[int]:
+        """Nodes this dependency reads directly (not through scalars)."""
+        if self.kind in ("linear", "add_vector"):
+            return [n for _, n in self.terms]
+        if self.kind in ("rotate", "transform", "affine", "scale"):
+            return [self.p]
+        return []
+
+    def scalar_inputs(self) -> list[int]:
+        """Scalars this dependency reads directly."""
+        if self.kind == "add_vector":
+            return [s for s, _ in self.vectors]
+        if self.kind == "rotate":
+            return [*self.axis, self.angle, *self.center]
+        if self.kind == "transform":
+            return [*self.R, *self.t]
+        if self.kind == "affine":
+            return [*self.M, *self.t]
+        if self.kind == "scale":
+            return [self.s, *self.center]
+        if self.kind == "expr":
+            return list(self.v)
+        return []
+
+    def to_json(self) -> dict:
+        k = self.kind
+        d: dict = {"kind": k}
+        if k == "fixed":
+            d["c"] = list(self.c)
+        elif k in ("linear", "add_vector"):
+            d["terms"] = [[w, n] for w, n in self.terms]
+            d["c"] = list(self.c)
+            if k == "add_vector":
+                d["vectors"] = [[s, list(l)] for s, l in self.vectors]
+        elif k == "rotate":
+            d.update(p=self.p, axis=list(self.axis), angle=self.angle, center=list(self.center))
+        elif k == "transform":
+            d.update(p=self.p, R=list(self.R), t=list(self.t))
+        elif k == "affine":
+            d.update(p=self.p, M=list(self.M), t=list(self.t))
+        elif k == "scale":
+            d.update(p=self.p, s=self.s, center=list(self.center))
+        elif k == "expr":
+            d["v"] = list(self.v)
+        else:  # pragma: no cover - a bug in the front end
+            raise ValueError(f"unknown dependency kind {k!r}")
+        return d
+
+    @staticmethod
+    def from_json(d: dict) -> "Dep":
+        k = d["kind"]
+        if k not in DEP_KINDS:
+            raise ValueError(f"unknown dependency kind {k!r}")
+        return Dep(
+            kind=k,
+            c=tuple(d.get("c", (0.0, 0.0, 0.0))),
+            terms=tuple((float(w), int(n)) for w, n in d.get("terms", ())),
+            vectors=tuple((int(s), tuple(l)) for s, l in d.get("vectors", ())),
+            p=d.get("p", -1),
+            axis=tuple(d.get("axis", ())),
+            angle=d.get("angle", -1),
+            center=tuple(d.get("center", ())),
+            R=tuple(d.get("R", ())),
+            M=tuple(d.get("M", ())),
+            t=tuple(d.get("t", ())),
+            s=d.get("s", -1),
+            v=tuple(d.get("v", ())),
+        )
+
+
+@dataclass
+class Node:
+    name: str
+    normal: bool
+    dep: Dep
+    line: int = 0
+    file: str = ""      # "" for the main model file
+    col: int = 0
+
+
+@dataclass
+class Lod:
+    name: str
+    nodes: list[int]    # positions in Model.outputs
+
+
+@dataclass
+class Landmark:
+    name: str
+    node: int           # position in Model.outputs
+
+
+@dataclass
+class Model:
+    name: str
+    source: str = ""
+    params: list[Param] = field(default_factory=list)
+    scalars: list[Scalar] = field(default_factory=list)
+    nodes: list[Node] = field(default_factory=list)
+    outputs: list[int] = field(default_factory=list)
+    triangles: list[tuple[int, int, int]] = field(default_factory=list)
+    landmarks: list[Landmark] = field(default_factory=list)
+    lods: list[Lod] = field(default_factory=list)
+    inputs: list[str] = field(default_factory=list)   # every file read (model, imports, data)
+
+    @property
+    def num_params(self) -> int:
+        return len(self.params)
+
+    def param_index(self, name: str) -> int:
+        for i, p in enumerate(self.params):
+            if p.name == name:
+                return i
+        raise KeyError(name)
+
+    def to_json(self) -> dict:
+        nodes = []
+        for n in self.nodes:
+            d = {"name": n.name, "normal": n.normal, "line": n.line, "dep": n.dep.to_json()}
+            if n.file:
+                d["file"] = n.file
+            nodes.append(d)
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "model": self.name,
+            "source": self.source,
+            "params": [
+                {"name": p.name, "kind": p.kind, "default": p.default, "lo": p.lo,
+                 "hi": p.hi, "description": p.description}
+                for p in self.params
+            ],
+            "scalars": [[s.op, *s.args] for s in self.scalars],
+            "nodes": nodes,
+            "outputs": list(self.outputs),
+            "triangles": [list(t) for t in self.triangles],
+            "landmarks": [{"name": l.name, "node": l.node} for l in self.landmarks],
+            "lods": [{"name": l.name, "nodes": list(l.nodes)} for l in self.lods],
+        }
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_json(), indent=1, sort_keys=False) + "\n"
+
+    @staticmethod
+    def from_json(d: dict) -> "Model":
+        if d.get("format") != FORMAT or d.get("version") != VERSION:
+            raise ValueError("not a dagc IR file of version %d" % VERSION)
+        return Model(
+            name=d["model"],
+            source=d.get("source", ""),
+            params=[Param(p["name"], p["kind"], float(p["default"]), p.get("lo"), p.get("hi"),
+                          p.get("description", "")) for p in d["params"]],
+            scalars=[Scalar(s[0], tuple(s[1:])) for s in d["scalars"]],
+            nodes=[Node(n["name"], bool(n["normal"]), Dep.from_json(n["dep"]), n.get("line", 0),
+                        n.get("file", "")) for n in d["nodes"]],
+            outputs=list(d["outputs"]),
+            triangles=[tuple(t) for t in d["triangles"]],
+            landmarks=[Landmark(l["name"], l["node"]) for l in d["landmarks"]],
+            lods=[Lod(l["name"], list(l["nodes"])) for l in d["lods"]],
+        )
