@@ -1,0 +1,75 @@
+// dag-eval: the JSON of `dagc eval`, computed in C++ by a compiled-in model of the
+// registry or by the interpreted DAG of an IR file.
+//   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME] [--list]
+#include <cstring>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "dag/dag.h"
+
+namespace {
+
+int Usage(const char* message) {
+  if (message != nullptr) std::cerr << "dag-eval: " << message << "\n";
+  std::cerr << "usage: dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]\n"
+               "       dag-eval --list    (the registered models)\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string model_name;
+  std::string lod_name;
+  std::vector<std::string> settings;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const bool has_value = i + 1 < argc;
+    if (arg == "--model" && has_value) {
+      model_name = argv[++i];
+    } else if (arg == "--set" && has_value) {
+      settings.emplace_back(argv[++i]);
+    } else if (arg == "--lod" && has_value) {
+      lod_name = argv[++i];
+    } else if (arg == "--list") {
+      for (const std::string& name : dag::ModelRegistry::Global().Names()) {
+        std::cout << name << "\n";
+      }
+      return 0;
+    } else if (arg == "--help" || arg == "-h") {
+      Usage(nullptr);
+      return 0;
+    } else {
+      return Usage(("unexpected argument '" + arg + "'").c_str());
+    }
+  }
+  if (model_name.empty()) return Usage("--model is required");
+
+  try {
+    const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
+    const std::vector<double> q = dag::ParamsFromSettings(*model, settings);
+    int lod = -1;
+    if (!lod_name.empty()) {
+      lod = model->FindLod(lod_name);
+      if (lod < 0) {
+        std::string known;
+        for (const dag::Lod& l : model->lods()) known += (known.empty() ? "" : ", ") + l.name;
+        std::cerr << "dag-eval: model '" << model->name() << "' has no lod '" << lod_name
+                  << "' (lods: " << (known.empty() ? "none" : known) << ")\n";
+        return 1;
+      }
+    }
+    bool finite = true;
+    std::cout << dag::EvalJson(*model, q, lod, &finite);
+    if (!finite) {
+      std::cerr << "dag-eval: the model is not finite at these parameters "
+                   "(a degenerate input such as a zero quaternion?)\n";
+      return 1;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "dag-eval: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

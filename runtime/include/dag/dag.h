@@ -1,0 +1,11 @@
+// The dag runtime: one include for everything (like Eigen/Dense or ceres/ceres.h).
+#ifndef DAG_DAG_H_
+#define DAG_DAG_H_
+
+#include "dag/eval_json.h"
+#include "dag/generated_model.h"
+#include "dag/interpreted_model.h"
+#include "dag/model.h"
+#include "dag/registry.h"
+
+#endif  // DAG_DAG_H_

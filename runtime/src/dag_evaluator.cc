@@ -1,0 +1,412 @@
+// The interpreted DAG's evaluation: each scalar form and each dependency kind with
+// its own chain rule (spec/ir.md), over the parameter columns it depends on.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "ir_dag.h"
+
+namespace dag {
+namespace internal {
+
+void Traversal::ThrowCycle(int item) const {
+  const int num_scalars = static_cast<int>(dag_->scalars.size());
+  std::string what = item < num_scalars
+                         ? "scalar " + std::to_string(item)
+                         : "node '" + dag_->nodes[item - num_scalars].name + "'";
+  throw std::runtime_error("the IR's DAG has a cycle through " + what);
+}
+
+DagEvaluator::DagEvaluator(const IrDag& dag)
+    : dag_(dag),
+      num_params_(dag.num_params),
+      num_scalars_(static_cast<int>(dag.scalars.size())),
+      traversal_(dag) {
+  // Structural pass over every node: which parameters each item can depend on
+  // (one bit set per item). It visits the whole DAG, so it also proves it acyclic.
+  const int num_items = num_scalars_ + static_cast<int>(dag.nodes.size());
+  const size_t words = (static_cast<size_t>(num_params_) + 63) / 64;
+  std::vector<std::uint64_t> bits(static_cast<size_t>(num_items) * words, 0);
+  traversal_.NewPass();
+  for (int n = 0; n < static_cast<int>(dag.nodes.size()); ++n) {
+    traversal_.Demand(num_scalars_ + n, [&](int item) {
+      std::uint64_t* mine = &bits[item * words];
+      if (item < num_scalars_ && dag.scalars[item].op == ScalarOp::kParam) {
+        const int j = dag.scalars[item].a;
+        mine[j / 64] |= std::uint64_t{1} << (j % 64);
+      }
+      ForEachOperand(dag, item, [&](int operand) {
+        const std::uint64_t* theirs = &bits[operand * words];
+        for (size_t w = 0; w < words; ++w) mine[w] |= theirs[w];
+      });
+    });
+  }
+  column_start_.assign(num_items + 1, 0);
+  for (int item = 0; item < num_items; ++item) {
+    for (int j = 0; j < num_params_; ++j) {
+      if (bits[item * words + j / 64] >> (j % 64) & 1) columns_.push_back(j);
+    }
+    column_start_[item + 1] = static_cast<int>(columns_.size());
+  }
+  scalar_value_.assign(dag.scalars.size(), 0.0);
+  scalar_gradient_.assign(dag.scalars.size() * num_params_, 0.0);
+  node_position_.assign(3 * dag.nodes.size(), 0.0);
+  node_jacobian_.assign(3 * dag.nodes.size() * num_params_, 0.0);
+}
+
+void DagEvaluator::Evaluate(const double* q, const std::vector<int>& nodes,
+                            bool with_jacobian) {
+  q_ = q;
+  with_jacobian_ = with_jacobian;
+  traversal_.NewPass();
+  for (int n : nodes) {
+    traversal_.Demand(num_scalars_ + n, [this](int item) {
+      if (item < num_scalars_) {
+        ComputeScalar(item);
+      } else {
+        ComputeNode(item - num_scalars_);
+      }
+    });
+  }
+}
+
+void DagEvaluator::ComputeScalar(int s) {
+  const ScalarDef& def = dag_.scalars[s];
+  const double a = def.a >= 0 && def.op != ScalarOp::kParam && def.op != ScalarOp::kComp
+                       ? scalar_value_[def.a]
+                       : 0.0;
+  const double b = def.b >= 0 && def.op != ScalarOp::kComp ? scalar_value_[def.b] : 0.0;
+  // value = f(a, b); gradient = da * grad(a) + db * grad(b).
+  double value = 0.0;
+  double da = 0.0;
+  double db = 0.0;
+  switch (def.op) {
+    case ScalarOp::kConst:
+      value = def.value;
+      break;
+    case ScalarOp::kParam:
+      value = q_[def.a];
+      break;
+    case ScalarOp::kComp:
+      value = node_position_[3 * def.a + def.b];
+      break;
+    case ScalarOp::kNeg:
+      value = -a;
+      da = -1.0;
+      break;
+    case ScalarOp::kSin:
+      value = std::sin(a);
+      da = std::cos(a);
+      break;
+    case ScalarOp::kCos:
+      value = std::cos(a);
+      da = -std::sin(a);
+      break;
+    case ScalarOp::kTan:
+      value = std::tan(a);
+      da = 1.0 + value * value;
+      break;
+    case ScalarOp::kAsin:
+      value = std::asin(a);
+      da = 1.0 / std::sqrt(1.0 - a * a);
+      break;
+    case ScalarOp::kAcos:
+      value = std::acos(a);
+      da = -1.0 / std::sqrt(1.0 - a * a);
+      break;
+    case ScalarOp::kAtan:
+      value = std::atan(a);
+      da = 1.0 / (1.0 + a * a);
+      break;
+    case ScalarOp::kExp:
+      value = std::exp(a);
+      da = value;
+      break;
+    case ScalarOp::kLog:
+      value = std::log(a);
+      da = 1.0 / a;
+      break;
+    case ScalarOp::kSqrt:
+      value = std::sqrt(a);
+      da = 0.5 / value;
+      break;
+    case ScalarOp::kAbs:
+      value = std::fabs(a);
+      da = a > 0 ? 1.0 : (a < 0 ? -1.0 : 0.0);
+      break;
+    case ScalarOp::kAdd:
+      value = a + b;
+      da = 1.0;
+      db = 1.0;
+      break;
+    case ScalarOp::kSub:
+      value = a - b;
+      da = 1.0;
+      db = -1.0;
+      break;
+    case ScalarOp::kMul:
+      value = a * b;
+      da = b;
+      db = a;
+      break;
+    case ScalarOp::kDiv:
+      value = a / b;
+      da = 1.0 / b;
+      db = -value / b;
+      break;
+    case ScalarOp::kPow:
+      value = std::pow(a, b);
+      // d/da b a^(b-1) (zero for a constant exponent 0); d/db a^b ln a, taken as
+      // zero where ln a is undefined (the exponent then must be constant).
+      da = b == 0.0 ? 0.0 : b * std::pow(a, b - 1.0);
+      db = a > 0.0 ? value * std::log(a) : 0.0;
+      break;
+    case ScalarOp::kMod:
+      value = std::fmod(a, b);
+      da = 1.0;
+      db = -std::trunc(a / b);
+      break;
+    case ScalarOp::kMin:
+      value = a <= b ? a : b;
+      (a <= b ? da : db) = 1.0;
+      break;
+    case ScalarOp::kMax:
+      value = a >= b ? a : b;
+      (a >= b ? da : db) = 1.0;
+      break;
+    case ScalarOp::kAtan2: {
+      value = std::atan2(a, b);
+      const double r2 = a * a + b * b;
+      if (r2 > 0.0) {
+        da = b / r2;
+        db = -a / r2;
+      }
+      break;
+    }
+  }
+  scalar_value_[s] = value;
+  if (!with_jacobian_) return;
+
+  const int* cols = columns_.data() + column_start_[s];
+  const int count = column_start_[s + 1] - column_start_[s];
+  double* g = &scalar_gradient_[static_cast<size_t>(s) * num_params_];
+  switch (def.op) {
+    case ScalarOp::kConst:
+      break;
+    case ScalarOp::kParam:
+      g[def.a] = 1.0;
+      break;
+    case ScalarOp::kComp: {
+      const double* row = jacobian_row(def.a, def.b);
+      for (int k = 0; k < count; ++k) g[cols[k]] = row[cols[k]];
+      break;
+    }
+    default: {
+      const double* ga = &scalar_gradient_[static_cast<size_t>(def.a) * num_params_];
+      if (IsBinary(def.op)) {
+        const double* gb = &scalar_gradient_[static_cast<size_t>(def.b) * num_params_];
+        for (int k = 0; k < count; ++k) {
+          const int j = cols[k];
+          // A zero factor times a zero gradient stays zero even when the factor is
+          // infinite (e.g. pow's exponent branch at a = 0).
+          g[j] = (ga[j] != 0.0 ? da * ga[j] : 0.0) + (gb[j] != 0.0 ? db * gb[j] : 0.0);
+        }
+      } else {
+        for (int k = 0; k < count; ++k) {
+          const int j = cols[k];
+          g[j] = ga[j] != 0.0 ? da * ga[j] : 0.0;
+        }
+      }
+      break;
+    }
+  }
+}
+
+namespace {
+
+inline void Cross(const double* a, const double* b, double* out) {
+  out[0] = a[1] * b[2] - a[2] * b[1];
+  out[1] = a[2] * b[0] - a[0] * b[2];
+  out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+inline double Dot(const double* a, const double* b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+}  // namespace
+
+void DagEvaluator::ComputeNode(int n) {
+  const NodeDef& node = dag_.nodes[n];
+  const int item = num_scalars_ + n;
+  const int* cols = columns_.data() + column_start_[item];
+  const int count = column_start_[item + 1] - column_start_[item];
+  const size_t P = static_cast<size_t>(num_params_);
+  double* pos = &node_position_[3 * n];
+  double* jac = &node_jacobian_[3 * n * P];  // rows x, y, z
+  const bool jacobian = with_jacobian_;
+  const auto value = [this](int s) { return scalar_value_[s]; };
+  const auto grad = [this, P](int s) { return &scalar_gradient_[s * P]; };
+
+  switch (node.kind) {
+    case DepKind::kFixed:
+      for (int a = 0; a < 3; ++a) pos[a] = node.c[a];
+      break;
+
+    case DepKind::kLinear:
+    case DepKind::kAddVector: {
+      for (int a = 0; a < 3; ++a) pos[a] = node.c[a];
+      if (jacobian) {
+        for (int a = 0; a < 3; ++a) {
+          for (int k = 0; k < count; ++k) jac[a * P + cols[k]] = 0.0;
+        }
+      }
+      for (const auto& [w, other] : node.terms) {
+        const double* p = position(other);
+        for (int a = 0; a < 3; ++a) pos[a] += w * p[a];
+        if (!jacobian) continue;
+        for (int a = 0; a < 3; ++a) {
+          const double* src = jacobian_row(other, a);
+          double* dst = jac + a * P;
+          for (int k = 0; k < count; ++k) dst[cols[k]] += w * src[cols[k]];
+        }
+      }
+      for (const auto& [s, l] : node.vectors) {
+        const double sv = value(s);
+        for (int a = 0; a < 3; ++a) pos[a] += sv * l[a];
+        if (!jacobian) continue;
+        const double* gs = grad(s);
+        for (int a = 0; a < 3; ++a) {
+          if (l[a] == 0.0) continue;
+          double* dst = jac + a * P;
+          for (int k = 0; k < count; ++k) dst[cols[k]] += l[a] * gs[cols[k]];
+        }
+      }
+      break;
+    }
+
+    case DepKind::kRotate: {
+      // r = c + v cos(t) + (k x v) sin(t) + k (k . v)(1 - cos(t)), v = p - c,
+      // k = axis / |axis|.
+      const double* p = position(node.p);
+      const double axis[3] = {value(node.axis[0]), value(node.axis[1]), value(node.axis[2])};
+      const double c[3] = {value(node.center[0]), value(node.center[1]), value(node.center[2])};
+      const double angle = value(node.angle);
+      const double norm = std::sqrt(Dot(axis, axis));
+      const double v[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
+      if (!(norm > 0.0)) {
+        // No direction to rotate about: the rotation is undefined, so the node
+        // is left where it is (and its Jacobian is the moved node's).
+        for (int a = 0; a < 3; ++a) pos[a] = p[a];
+        if (jacobian) {
+          for (int a = 0; a < 3; ++a) {
+            const double* src = jacobian_row(node.p, a);
+            for (int j = 0; j < count; ++j) jac[a * P + cols[j]] = src[cols[j]];
+          }
+        }
+        break;
+      }
+      const double k[3] = {axis[0] / norm, axis[1] / norm, axis[2] / norm};
+      const double cs = std::cos(angle);
+      const double sn = std::sin(angle);
+      double kxv[3];
+      Cross(k, v, kxv);
+      const double kv = Dot(k, v);
+      for (int a = 0; a < 3; ++a) {
+        pos[a] = c[a] + v[a] * cs + kxv[a] * sn + k[a] * kv * (1.0 - cs);
+      }
+      if (!jacobian) break;
+      const double* gaxis[3] = {grad(node.axis[0]), grad(node.axis[1]), grad(node.axis[2])};
+      const double* gc[3] = {grad(node.center[0]), grad(node.center[1]), grad(node.center[2])};
+      const double* gangle = grad(node.angle);
+      const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
+                             jacobian_row(node.p, 2)};
+      for (int idx = 0; idx < count; ++idx) {
+        const int j = cols[idx];
+        const double daxis[3] = {gaxis[0][j], gaxis[1][j], gaxis[2][j]};
+        const double dc[3] = {gc[0][j], gc[1][j], gc[2][j]};
+        const double dangle = gangle[j];
+        const double dv[3] = {jp[0][j] - dc[0], jp[1][j] - dc[1], jp[2][j] - dc[2]};
+        // dk = (I - k k^T) daxis / |axis|
+        const double kda = Dot(k, daxis);
+        const double dk[3] = {(daxis[0] - k[0] * kda) / norm, (daxis[1] - k[1] * kda) / norm,
+                              (daxis[2] - k[2] * kda) / norm};
+        double dkxv[3];
+        double kxdv[3];
+        Cross(dk, v, dkxv);
+        Cross(k, dv, kxdv);
+        const double dkv = Dot(dk, v) + Dot(k, dv);
+        for (int a = 0; a < 3; ++a) {
+          jac[a * P + j] = dc[a] + dv[a] * cs - v[a] * sn * dangle +
+                           (dkxv[a] + kxdv[a]) * sn + kxv[a] * cs * dangle +
+                           (dk[a] * kv + k[a] * dkv) * (1.0 - cs) + k[a] * kv * sn * dangle;
+        }
+      }
+      break;
+    }
+
+    case DepKind::kTransform:
+    case DepKind::kAffine: {
+      // r = M p + t
+      const double* p = position(node.p);
+      double m[9];
+      for (int e = 0; e < 9; ++e) m[e] = value(node.m[e]);
+      for (int a = 0; a < 3; ++a) {
+        pos[a] = m[3 * a] * p[0] + m[3 * a + 1] * p[1] + m[3 * a + 2] * p[2] + value(node.t[a]);
+      }
+      if (!jacobian) break;
+      const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
+                             jacobian_row(node.p, 2)};
+      const double* gm[9];
+      for (int e = 0; e < 9; ++e) gm[e] = grad(node.m[e]);
+      for (int a = 0; a < 3; ++a) {
+        const double* gt = grad(node.t[a]);
+        double* dst = jac + a * P;
+        for (int idx = 0; idx < count; ++idx) {
+          const int j = cols[idx];
+          double d = gt[j];
+          for (int b = 0; b < 3; ++b) d += gm[3 * a + b][j] * p[b] + m[3 * a + b] * jp[b][j];
+          dst[j] = d;
+        }
+      }
+      break;
+    }
+
+    case DepKind::kScale: {
+      // r = c + s (p - c)
+      const double* p = position(node.p);
+      const double s = value(node.s);
+      double c[3];
+      for (int a = 0; a < 3; ++a) {
+        c[a] = value(node.center[a]);
+        pos[a] = c[a] + s * (p[a] - c[a]);
+      }
+      if (!jacobian) break;
+      const double* gs = grad(node.s);
+      for (int a = 0; a < 3; ++a) {
+        const double* gc = grad(node.center[a]);
+        const double* jp = jacobian_row(node.p, a);
+        double* dst = jac + a * P;
+        for (int idx = 0; idx < count; ++idx) {
+          const int j = cols[idx];
+          dst[j] = gc[j] + gs[j] * (p[a] - c[a]) + s * (jp[j] - gc[j]);
+        }
+      }
+      break;
+    }
+
+    case DepKind::kExpr:
+      for (int a = 0; a < 3; ++a) {
+        pos[a] = value(node.v[a]);
+        if (!jacobian) continue;
+        const double* gv = grad(node.v[a]);
+        double* dst = jac + a * P;
+        for (int idx = 0; idx < count; ++idx) dst[cols[idx]] = gv[cols[idx]];
+      }
+      break;
+  }
+}
+
+}  // namespace internal
+}  // namespace dag
