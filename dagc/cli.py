@@ -1,0 +1,254 @@
+"""The dagc command line: check, eval, ir, compile, stats, graph."""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import os
+import sys
+import time
+from collections import Counter
+
+from . import ir
+from .diagnostics import DagError, SOURCES
+
+USAGE_EXIT = 2
+
+
+class UsageError(Exception):
+    pass
+
+
+def _load(path: str) -> ir.Model:
+    from .frontend import load_model
+    return load_model(path)
+
+
+def parse_sets(model: ir.Model, sets: list[str]) -> list[float]:
+    """q from the defaults and `--set name=value` (`rot[2]=0.1`; `t=0` sets a whole array)."""
+    q = [p.default for p in model.params]
+    names = {p.name: i for i, p in enumerate(model.params)}
+    arrays: dict[str, list[int]] = {}
+    for i, p in enumerate(model.params):
+        if p.name.endswith("]"):
+            arrays.setdefault(p.name[:p.name.index("[")], []).append(i)
+    for s in sets:
+        if "=" not in s:
+            raise UsageError(f"--set {s}: expected name=value")
+        name, value = s.split("=", 1)
+        name = name.strip()
+        try:
+            v = float(value)
+        except ValueError:
+            raise UsageError(f"--set {s}: '{value}' is not a number") from None
+        if name in names:
+            q[names[name]] = v
+        elif name in arrays:
+            for i in arrays[name]:
+                q[i] = v
+        else:
+            close = difflib.get_close_matches(name, list(names) + list(arrays), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise UsageError(f"--set {s}: the model has no parameter '{name}'{hint}")
+    return q
+
+
+def eval_json(model: ir.Model, q: list[float], lod: str | None = None) -> dict:
+    from .evaluate import evaluate, output_indices
+    pos, jac = evaluate(model, q, lod)
+    idx = output_indices(model, lod)
+    return {
+        "model": model.name,
+        "params": [p.name for p in model.params],
+        "q": q,
+        "nodes": [model.nodes[model.outputs[k]].name for k in idx],
+        "positions": pos.tolist(),
+        "jacobian": jac.tolist(),
+    }
+
+
+def write_atomic(path: str, text: str) -> None:
+    """Write a whole file or nothing (no half-written outputs on failure)."""
+    d = os.path.dirname(os.path.abspath(path))
+    os.makedirs(d, exist_ok=True)
+    tmp = os.path.join(d, f".{os.path.basename(path)}.tmp{os.getpid()}")
+    with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def dagc_sources() -> list[str]:
+    """dagc's own files: a change to any of them may change the generated code."""
+    root = os.path.dirname(os.path.abspath(__file__))
+    out = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+        for f in sorted(filenames):
+            if f.endswith((".py", ".lark", ".jinja")):
+                out.append(os.path.join(dirpath, f))
+    return out
+
+
+def _escape_make(path: str) -> str:
+    return path.replace("\\", "\\\\").replace(" ", "\\ ").replace("#", "\\#").replace("$", "$$")
+
+
+def cmd_check(args) -> int:
+    m = _load(args.model)
+    if not args.quiet:
+        normal = len(m.outputs)
+        print(f"{args.model}: ok ({normal} normal nodes, {len(m.nodes) - normal} ghost nodes, "
+              f"{m.num_params} parameters)")
+    return 0
+
+
+def cmd_eval(args) -> int:
+    m = _load(args.model)
+    if args.lod is not None and args.lod not in [l.name for l in m.lods]:
+        names = ", ".join(l.name for l in m.lods) or "none"
+        raise UsageError(f"--lod {args.lod}: the model has no such lod (its lods: {names})")
+    q = parse_sets(m, args.set or [])
+    text = json.dumps(eval_json(m, q, args.lod), indent=1) + "\n"
+    if args.output:
+        write_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_ir(args) -> int:
+    m = _load(args.model)
+    text = m.dumps()
+    if args.output and args.output != "-":
+        write_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_compile(args) -> int:
+    t0 = time.perf_counter()
+    m = _load(args.model)
+    from . import backend
+    log = (lambda s: print(s, file=sys.stderr)) if args.verbose else (lambda s: None)
+    if args.verbose:
+        log(f"front end: {len(m.nodes)} nodes, {len(m.scalars)} scalars "
+            f"({time.perf_counter() - t0:.2f} s)")
+    files = backend.compile_model(m, args.output, namespace=args.namespace,
+                                  verbose=args.verbose, log=log)
+    if args.depfile:
+        deps = [os.path.abspath(p) for p in m.inputs] + dagc_sources()
+        target = os.path.abspath(files[0]) if files else os.path.abspath(args.output)
+        text = _escape_make(target) + ": \\\n  " + " \\\n  ".join(_escape_make(d) for d in deps) + "\n"
+        write_atomic(args.depfile, text)
+    if args.verbose:
+        log(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s)")
+    return 0
+
+
+def cmd_stats(args) -> int:
+    m = _load(args.model)
+    normal = len(m.outputs)
+    kinds = Counter(n.dep.kind for n in m.nodes)
+    print(f"model {m.name} ({args.model})")
+    print(f"  parameters      {m.num_params} ({', '.join(f'{c} {k}' for k, c in _param_kinds(m))})")
+    print(f"  nodes           {len(m.nodes)} ({normal} normal, {len(m.nodes) - normal} ghost)")
+    print(f"  dependencies    " + ", ".join(f"{kinds[k]} {k}" for k in ir.DEP_KINDS if kinds[k]))
+    print(f"  triangles       {len(m.triangles)}")
+    print(f"  landmarks       {len(m.landmarks)}")
+    print(f"  lods            {', '.join(f'{l.name} ({len(l.nodes)} nodes)' for l in m.lods) or 'none'}")
+    print(f"  scalars (IR)    {len(m.scalars)}")
+    try:
+        from .backend import optimisation_stats
+    except ImportError:
+        optimisation_stats = None
+    if optimisation_stats is not None:
+        st = optimisation_stats(m)
+        print(f"  scalar ops      {st['ops_before']} before optimisation, {st['ops_after']} after")
+        print(f"  jacobian        {st['jacobian_nonzeros']} structural non-zeros of "
+              f"{3 * normal * m.num_params} entries")
+    return 0
+
+
+def _param_kinds(m: ir.Model):
+    c = Counter(p.kind for p in m.params)
+    return [(k, c[k]) for k in ir.PARAM_KINDS if c[k]]
+
+
+def cmd_graph(args) -> int:
+    from .graph import to_dot, render
+    m = _load(args.model)
+    dot = to_dot(m)
+    out = args.output
+    ext = os.path.splitext(out)[1].lower()
+    if ext in (".svg", ".png", ".pdf"):
+        render(dot, out, ext[1:])
+    else:
+        write_atomic(out, dot)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dagc", description="Compiler for .dag deformable models.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    c = sub.add_parser("check", help="check a model and report every error")
+    c.add_argument("model")
+    c.add_argument("-q", "--quiet", action="store_true")
+    c.set_defaults(fn=cmd_check)
+
+    c = sub.add_parser("eval", help="positions and Jacobian as JSON (the reference evaluator)")
+    c.add_argument("model")
+    c.add_argument("--set", action="append", metavar="NAME=VALUE")
+    c.add_argument("--lod")
+    c.add_argument("-o", "--output")
+    c.set_defaults(fn=cmd_eval)
+
+    c = sub.add_parser("ir", help="write the model's DAG as JSON for the runtime's interpreter")
+    c.add_argument("model")
+    c.add_argument("-o", "--output")
+    c.set_defaults(fn=cmd_ir)
+
+    c = sub.add_parser("compile", help="generate C++")
+    c.add_argument("model")
+    c.add_argument("-o", "--output", required=True, metavar="DIR")
+    c.add_argument("--namespace", default="dag_models")
+    c.add_argument("--depfile")
+    c.add_argument("-v", "--verbose", action="store_true")
+    c.set_defaults(fn=cmd_compile)
+
+    c = sub.add_parser("stats", help="nodes, dependencies, operation counts")
+    c.add_argument("model")
+    c.set_defaults(fn=cmd_stats)
+
+    c = sub.add_parser("graph", help="draw the DAG (DOT; SVG/PNG with Graphviz)")
+    c.add_argument("model")
+    c.add_argument("-o", "--output", required=True)
+    c.set_defaults(fn=cmd_graph)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except DagError as e:
+        sys.stdout.flush()
+        print(e.render(SOURCES), file=sys.stderr)
+        n = len(e.diagnostics)
+        if n > 1:
+            print(f"{n} errors", file=sys.stderr)
+        return 1
+    except UsageError as e:
+        print(f"dagc: error: {e}", file=sys.stderr)
+        return USAGE_EXIT
+    except OSError as e:
+        print(f"dagc: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

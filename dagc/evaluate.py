@@ -1,0 +1,231 @@
+"""The reference evaluator: positions and the full Jacobian straight from the IR.
+
+Forward mode through the DAG: every scalar carries its value and its gradient with respect
+to q, every node its position and 3 x P Jacobian, and each dependency applies its own
+formula to those (the chain rule). Deliberately simple — it is the oracle that the
+generated C++ and the runtime's interpreter are checked against, not a fast path.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import ir
+
+
+class D:
+    """A dual number: value and gradient over the parameter vector."""
+    __slots__ = ("v", "g")
+
+    def __init__(self, v: float, g: np.ndarray):
+        self.v = v
+        self.g = g
+
+    def __add__(self, o):
+        return D(self.v + o.v, self.g + o.g)
+
+    def __sub__(self, o):
+        return D(self.v - o.v, self.g - o.g)
+
+    def __mul__(self, o):
+        return D(self.v * o.v, self.g * o.v + o.g * self.v)
+
+    def __truediv__(self, o):
+        return D(self.v / o.v, (self.g * o.v - o.g * self.v) / (o.v * o.v))
+
+    def __neg__(self):
+        return D(-self.v, -self.g)
+
+    def scale(self, k: float):
+        return D(self.v * k, self.g * k)
+
+
+def _fn(op: str, a: D) -> D:
+    x = a.v
+    if op == "neg":
+        return -a
+    if op == "sin":
+        return D(math.sin(x), a.g * math.cos(x))
+    if op == "cos":
+        return D(math.cos(x), a.g * -math.sin(x))
+    if op == "tan":
+        t = math.tan(x)
+        return D(t, a.g * (1.0 + t * t))
+    if op == "asin":
+        return D(math.asin(x), a.g / math.sqrt(1.0 - x * x))
+    if op == "acos":
+        return D(math.acos(x), a.g * (-1.0 / math.sqrt(1.0 - x * x)))
+    if op == "atan":
+        return D(math.atan(x), a.g / (1.0 + x * x))
+    if op == "exp":
+        e = math.exp(x)
+        return D(e, a.g * e)
+    if op == "log":
+        return D(math.log(x), a.g / x)
+    if op == "sqrt":
+        r = math.sqrt(x)
+        return D(r, a.g / (2.0 * r) if r != 0.0 else a.g * math.inf)
+    if op == "abs":
+        return D(abs(x), a.g * (1.0 if x > 0 else (-1.0 if x < 0 else 0.0)))
+    raise ValueError(f"unknown scalar operator {op!r}")
+
+
+def _binary(op: str, a: D, b: D) -> D:
+    if op == "add":
+        return a + b
+    if op == "sub":
+        return a - b
+    if op == "mul":
+        return a * b
+    if op == "div":
+        return a / b
+    if op == "pow":
+        v = math.pow(a.v, b.v)
+        g = a.g * (b.v * math.pow(a.v, b.v - 1.0)) if b.v != 0.0 else a.g * 0.0
+        if np.any(b.g != 0.0):
+            g = g + b.g * (v * math.log(a.v))
+        return D(v, g)
+    if op == "mod":
+        return D(math.fmod(a.v, b.v), a.g - b.g * float(math.trunc(a.v / b.v)))
+    if op == "min":
+        return a if a.v <= b.v else b
+    if op == "max":
+        return a if a.v >= b.v else b
+    if op == "atan2":
+        d = a.v * a.v + b.v * b.v
+        return D(math.atan2(a.v, b.v), (a.g * b.v - b.g * a.v) / d)
+    raise ValueError(f"unknown scalar operator {op!r}")
+
+
+class Evaluator:
+    def __init__(self, model: ir.Model, q: Sequence[float]):
+        self.m = model
+        self.P = model.num_params
+        self.q = [float(x) for x in q]
+        if len(self.q) != self.P:
+            raise ValueError(f"expected {self.P} parameters, got {len(self.q)}")
+        self.zero = np.zeros(self.P)
+        self.sc: list[Optional[D]] = [None] * len(model.scalars)
+        self.pos: list[Optional[list[D]]] = [None] * len(model.nodes)
+
+    def scalar(self, sid: int) -> D:
+        done = self.sc
+        if done[sid] is not None:
+            return done[sid]
+        stack = [sid]
+        while stack:
+            s = stack[-1]
+            if done[s] is not None:
+                stack.pop()
+                continue
+            op, args = self.m.scalars[s].op, self.m.scalars[s].args
+            if op == "const":
+                done[s] = D(float(args[0]), self.zero)
+            elif op == "param":
+                g = np.zeros(self.P)
+                g[args[0]] = 1.0
+                done[s] = D(self.q[args[0]], g)
+            elif op == "comp":
+                node = self.pos[args[0]]
+                if node is None:
+                    raise ValueError(f"scalar {s} reads node {args[0]} before it is computed")
+                done[s] = node[args[1]]
+            else:
+                pending = [a for a in args if done[a] is None]
+                if pending:
+                    stack.extend(pending)
+                    continue
+                if len(args) == 1:
+                    done[s] = _fn(op, done[args[0]])
+                else:
+                    done[s] = _binary(op, done[args[0]], done[args[1]])
+            stack.pop()
+        return done[sid]
+
+    def vec(self, sids) -> list[D]:
+        return [self.scalar(s) for s in sids]
+
+    def const_vec(self, c) -> list[D]:
+        return [D(float(x), self.zero) for x in c]
+
+    def node(self, n: ir.Node) -> list[D]:
+        d = n.dep
+        k = d.kind
+        if k == "fixed":
+            return self.const_vec(d.c)
+        if k in ("linear", "add_vector"):
+            out = self.const_vec(d.c)
+            for w, src in d.terms:
+                p = self.pos[src]
+                out = [o + pi.scale(w) for o, pi in zip(out, p)]
+            for s, l in d.vectors:
+                sv = self.scalar(s)
+                out = [o + sv.scale(li) for o, li in zip(out, l)]
+            return out
+        p = self.pos[d.p] if k in ("rotate", "transform", "affine", "scale") else None
+        if k == "rotate":
+            axis = self.vec(d.axis)
+            c = self.vec(d.center)
+            th = self.scalar(d.angle)
+            nrm = _fn("sqrt", dot(axis, axis))
+            kk = [a / nrm for a in axis]
+            v = [pi - ci for pi, ci in zip(p, c)]
+            cs, sn = _fn("cos", th), _fn("sin", th)
+            kxv = cross(kk, v)
+            kv = dot(kk, v)
+            one_minus = D(1.0, self.zero) - cs
+            return [ci + vi * cs + xi * sn + ki * kv * one_minus
+                    for ci, vi, xi, ki in zip(c, v, kxv, kk)]
+        if k in ("transform", "affine"):
+            M = self.vec(d.R if k == "transform" else d.M)
+            t = self.vec(d.t)
+            return [M[3 * i] * p[0] + M[3 * i + 1] * p[1] + M[3 * i + 2] * p[2] + t[i]
+                    for i in range(3)]
+        if k == "scale":
+            s = self.scalar(d.s)
+            c = self.vec(d.center)
+            return [ci + s * (pi - ci) for pi, ci in zip(p, c)]
+        if k == "expr":
+            return self.vec(d.v)
+        raise ValueError(f"unknown dependency kind {k!r}")
+
+    def run(self):
+        for i, n in enumerate(self.m.nodes):
+            self.pos[i] = self.node(n)
+        return self
+
+
+def dot(a, b) -> D:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross(a, b) -> list[D]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def output_indices(model: ir.Model, lod: Optional[str] = None) -> list[int]:
+    """Positions in model.outputs of the nodes evaluated (all, or one lod's)."""
+    if lod is None:
+        return list(range(len(model.outputs)))
+    for l in model.lods:
+        if l.name == lod:
+            return list(l.nodes)
+    raise KeyError(lod)
+
+
+def evaluate(model: ir.Model, q: Sequence[float], lod: Optional[str] = None):
+    """Positions (N, 3) and Jacobian (3N, P) of the normal nodes (or of one lod's nodes)."""
+    ev = Evaluator(model, q).run()
+    idx = output_indices(model, lod)
+    P = model.num_params
+    pos = np.zeros((len(idx), 3))
+    jac = np.zeros((3 * len(idx), P))
+    for row, k in enumerate(idx):
+        p = ev.pos[model.outputs[k]]
+        for a in range(3):
+            pos[row, a] = p[a].v
+            jac[3 * row + a, :] = p[a].g
+    return pos, jac
