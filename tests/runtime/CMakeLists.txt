@@ -1,5 +1,6 @@
 # googletest suites of the C++ runtime (registered with ctest).
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)
 include(GoogleTest)
 
 set(DAG_RUNTIME_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -14,3 +15,44 @@ target_compile_options(dag_runtime_tests PRIVATE -Wall -Wextra)
 target_compile_definitions(dag_runtime_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
 gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
+
+# The acceptance cases through the interpreter. The IR is written by `dagc ir` at
+# test time (fixture tests), so a dagc that is still being written never breaks
+# the build; the acceptance files are read in place from ../shared/acceptance.
+get_filename_component(DAG_ACCEPTANCE_DIR ${PROJECT_SOURCE_DIR}/../shared/acceptance ABSOLUTE)
+if(DAGC)
+  set(DAG_DAGC ${DAGC})
+else()
+  set(DAG_DAGC ${PROJECT_SOURCE_DIR}/.venv/bin/dagc)
+endif()
+if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
+  set(DAG_ACCEPTANCE_IR_DIR ${CMAKE_CURRENT_BINARY_DIR}/acceptance_ir)
+  file(GLOB acceptance_models CONFIGURE_DEPENDS ${DAG_ACCEPTANCE_DIR}/models/*.dag)
+  foreach(model_file IN LISTS acceptance_models)
+    get_filename_component(model ${model_file} NAME_WE)
+    add_test(NAME runtime.acceptance.ir.${model}
+      COMMAND ${DAG_DAGC} ir ${model_file} -o ${DAG_ACCEPTANCE_IR_DIR}/${model}.json)
+    set_tests_properties(runtime.acceptance.ir.${model} PROPERTIES
+      FIXTURES_SETUP runtime_acceptance_ir FIXTURES_REQUIRED runtime_acceptance_ir_dir)
+  endforeach()
+  add_test(NAME runtime.acceptance.ir_dir
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${DAG_ACCEPTANCE_IR_DIR})
+  set_tests_properties(runtime.acceptance.ir_dir PROPERTIES
+    FIXTURES_SETUP runtime_acceptance_ir_dir)
+
+  add_executable(dag_acceptance_tests acceptance_test.cc)
+  target_link_libraries(dag_acceptance_tests PRIVATE
+    dag_runtime nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_options(dag_acceptance_tests PRIVATE -Wall -Wextra)
+  target_compile_definitions(dag_acceptance_tests PRIVATE
+    DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
+    DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
+    DAG_ACCEPTANCE_IR_DIR="${DAG_ACCEPTANCE_IR_DIR}"
+    DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>")
+  add_dependencies(dag_acceptance_tests dag-eval)
+  gtest_discover_tests(dag_acceptance_tests TEST_PREFIX "runtime.acceptance."
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES FIXTURES_REQUIRED runtime_acceptance_ir)
+else()
+  message(STATUS "runtime tests: ${DAG_ACCEPTANCE_DIR} not found, acceptance tests skipped")
+endif()
