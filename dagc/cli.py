@@ -54,9 +54,10 @@ def parse_sets(model: ir.Model, sets: list[str]) -> list[float]:
     return q
 
 
-def eval_json(model: ir.Model, q: list[float], lod: str | None = None) -> dict:
+def eval_json(model: ir.Model, q: list[float], lod: str | None = None,
+              source_path: str = "") -> dict:
     from .evaluate import evaluate, output_indices
-    pos, jac = evaluate(model, q, lod)
+    pos, jac = evaluate(model, q, lod, source_path)
     idx = output_indices(model, lod)
     return {
         "model": model.name,
@@ -109,7 +110,7 @@ def cmd_eval(args) -> int:
         names = ", ".join(l.name for l in m.lods) or "none"
         raise UsageError(f"--lod {args.lod}: the model has no such lod (its lods: {names})")
     q = parse_sets(m, args.set or [])
-    text = json.dumps(eval_json(m, q, args.lod), indent=1) + "\n"
+    text = json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)), indent=1) + "\n"
     if args.output:
         write_atomic(args.output, text)
     else:

@@ -9,11 +9,13 @@ generated C++ and the runtime's interpreter are checked against, not a fast path
 from __future__ import annotations
 
 import math
+import os
 from typing import Optional, Sequence
 
 import numpy as np
 
 from . import ir
+from .diagnostics import DagError, Diagnostic, Location
 
 
 class D:
@@ -101,8 +103,9 @@ def _binary(op: str, a: D, b: D) -> D:
 
 
 class Evaluator:
-    def __init__(self, model: ir.Model, q: Sequence[float]):
+    def __init__(self, model: ir.Model, q: Sequence[float], source_path: str = ""):
         self.m = model
+        self.source_path = source_path
         self.P = model.num_params
         self.q = [float(x) for x in q]
         if len(self.q) != self.P:
@@ -194,8 +197,25 @@ class Evaluator:
 
     def run(self):
         for i, n in enumerate(self.m.nodes):
-            self.pos[i] = self.node(n)
+            try:
+                self.pos[i] = self.node(n)
+            except (ZeroDivisionError, ValueError, OverflowError) as exc:
+                raise self.failure(n, exc) from None
         return self
+
+    def failure(self, n: ir.Node, exc: Exception) -> DagError:
+        reason = {"float division by zero": "a division by zero",
+                  "math domain error": "a function outside its domain (sqrt, log, asin, "
+                                       "acos or pow of a negative number)"}.get(str(exc), str(exc))
+        path = n.file or self.m.source
+        if self.source_path and not n.file:
+            path = self.source_path
+        elif self.source_path:
+            path = os.path.join(os.path.dirname(self.source_path), n.file)
+        q = ", ".join(f"{p.name}={v:g}" for p, v in zip(self.m.params, self.q))
+        return DagError(Diagnostic(Location(path, n.line, max(1, n.col)),
+                                   f"'{n.name}' cannot be evaluated at these parameters ({q}): "
+                                   f"{reason}"))
 
 
 def dot(a, b) -> D:
@@ -216,9 +236,12 @@ def output_indices(model: ir.Model, lod: Optional[str] = None) -> list[int]:
     raise KeyError(lod)
 
 
-def evaluate(model: ir.Model, q: Sequence[float], lod: Optional[str] = None):
-    """Positions (N, 3) and Jacobian (3N, P) of the normal nodes (or of one lod's nodes)."""
-    ev = Evaluator(model, q).run()
+def evaluate(model: ir.Model, q: Sequence[float], lod: Optional[str] = None,
+             source_path: str = ""):
+    """Positions (N, 3) and Jacobian (3N, P) of the normal nodes (or of one lod's nodes).
+
+    Raises DagError, located at the node, where a node cannot be evaluated at q."""
+    ev = Evaluator(model, q, source_path).run()
     idx = output_indices(model, lod)
     P = model.num_params
     pos = np.zeros((len(idx), 3))

@@ -23,7 +23,7 @@ def make_parser(strict: bool = False) -> Lark:
     with open(GRAMMAR_PATH, encoding="utf-8") as f:
         grammar = f.read()
     return Lark(grammar, parser="lalr", lexer="contextual", propagate_positions=True,
-                maybe_placeholders=True, strict=strict)
+                maybe_placeholders=True, strict=strict, cache=not strict)
 
 
 _PARSER = None
@@ -349,6 +349,9 @@ def _syntax_error(path: str, text: str, exc: UnexpectedInput, chain: tuple) -> D
             return Diagnostic(loc, "this string is never closed (a '\"' is missing on this line)")
         return Diagnostic(loc, f"unexpected character {ch!r}")
     tok = getattr(exc, "token", None)
+    if tok is not None and tok.type != "$END" and text.startswith("/*", tok.start_pos or 0):
+        loc = Location(path, tok.line, tok.column, tok.line, tok.column + 2, chain)
+        return Diagnostic(loc, "this block comment is never closed (no '*/' follows)")
     expected = sorted(getattr(exc, "expected", None) or getattr(exc, "accepts", None) or [])
     if isinstance(exc, UnexpectedEOF) or (tok is not None and tok.type == "$END"):
         lines = text.splitlines() or [""]
@@ -382,6 +385,9 @@ def parse_text(text: str, path: str, chain: tuple = ()) -> ast.File:
         raise DagError(_syntax_error(path, text, exc, chain)) from None
     try:
         return _Builder(path, chain).transform(tree)
+    except RecursionError:
+        raise DagError(Diagnostic(Location(path, 1, 1, chain=chain),
+                                  "this file nests expressions too deeply")) from None
     except VisitError as exc:
         if isinstance(exc.orig_exc, DagError):
             raise exc.orig_exc from None

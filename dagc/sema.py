@@ -561,6 +561,10 @@ class Elaborator:
             return b
         a = self.eval(e.left, ctx)
         b = self.eval(e.right, ctx)
+        for side, v in ((e.left, a), (e.right, b)):
+            if isinstance(v, TupleV):
+                raise self.err(side.loc, f"a tuple of {len(v.items)} values is not a vec3 "
+                                         "(only parameter defaults may have other lengths)")
         if op in self.CMP:
             for side, v in ((e.left, a), (e.right, b)):
                 if isinstance(v, Sc):

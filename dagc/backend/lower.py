@@ -1,0 +1,387 @@
+"""Lowering the geometric IR to scalar SSA with forward-mode derivatives.
+
+Every node becomes three `Dual`s (x, y, z with their non-zero partial derivatives), each
+dependency by its formula of spec/ir.md and the chain rule through its inputs. Two
+lowerings share `lower_dep`:
+
+- `FlatLowering` writes straight-line code into the model's one flat `Graph`: clusters
+  emitted without a loop, and every value that a loop body uses but that does not vary
+  from iteration to iteration (the pose's rotation matrix and its derivatives, a shared
+  pivot) — so those are computed once, not per node.
+- `BodyLowering` writes the body of one loop: it walks the group's clusters in lockstep,
+  position by position. Where every member has the same scalar or node the body refers
+  to the flat value (`inv`); where only constants differ they become table columns
+  (`tab`, folded further per row at generation time); where members read different
+  roots, the body loads them from scratch storage through a per-iteration offset
+  (`load` of an "ext" slot).
+
+A root computed in a loop is read elsewhere from scratch storage; `Layout` says which
+entries (position, then the Jacobian row by row in parameter order) a root stores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import ir
+from .plan import Plan, dep_consts
+from .ssa import Dual, Graph, dadd, dmul, dneg, dparam, dsub, dsum, dual_op, STAGE_OF_KIND
+
+AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Which entries a node stores: [(axis, -1)] * 3 for the position, then
+    (axis, param) for each structurally non-zero Jacobian entry; and their stages."""
+    entries: tuple
+    stages: tuple
+
+    def index(self) -> dict:
+        return {e: k for k, e in enumerate(self.entries)}
+
+
+def node_layout(g: Graph, val: list) -> Layout:
+    entries = [(a, -1) for a in range(3)]
+    values = [val[a].v for a in range(3)]
+    for a in range(3):
+        for p, v in val[a].d.items():
+            entries.append((a, p))
+            values.append(v)
+    return Layout(tuple(entries), tuple(g.stage[v] for v in values))
+
+
+def node_values(val: list) -> list:
+    """The values of a node in its layout order."""
+    out = [val[a].v for a in range(3)]
+    for a in range(3):
+        out.extend(val[a].d.values())
+    return out
+
+
+def _k(g: Graph, value) -> Dual:
+    return Dual(value if isinstance(value, int) else g.const(value))
+
+
+def _cross(g, a, b):
+    return [dsub(g, dmul(g, a[1], b[2]), dmul(g, a[2], b[1])),
+            dsub(g, dmul(g, a[2], b[0]), dmul(g, a[0], b[2])),
+            dsub(g, dmul(g, a[0], b[1]), dmul(g, a[1], b[0]))]
+
+
+def _dot(g, a, b):
+    return dsum(g, [dmul(g, a[i], b[i]) for i in range(3)])
+
+
+def lower_dep(g: Graph, kind: str, nodes: list, sc: list, k: list) -> list:
+    """The node value (three Duals) of a dependency. `nodes`: values of its node inputs
+    (Dep.node_inputs order), `sc`: Duals of its scalars (Dep.scalar_inputs order), `k`:
+    Duals of its constants (plan.dep_consts order; constants or table columns)."""
+    if kind == "fixed":
+        return [k[0], k[1], k[2]]
+    if kind in ("linear", "add_vector"):
+        nt = len(nodes)
+        out = []
+        for a in range(3):
+            terms = [dmul(g, k[j], nodes[j][a]) for j in range(nt)]
+            terms.append(k[nt + a])
+            if kind == "add_vector":
+                for j in range(len(sc)):
+                    terms.append(dmul(g, sc[j], k[nt + 3 + 3 * j + a]))
+            out.append(dsum(g, terms))
+        return out
+    if kind in ("transform", "affine"):
+        p = nodes[0]
+        m, t = sc[:9], sc[9:12]
+        return [dsum(g, [dmul(g, m[3 * a + j], p[j]) for j in range(3)] + [t[a]])
+                for a in range(3)]
+    if kind == "scale":
+        p = nodes[0]
+        s, c = sc[0], sc[1:4]
+        return [dadd(g, c[a], dmul(g, s, dsub(g, p[a], c[a]))) for a in range(3)]
+    if kind == "expr":
+        return [sc[0], sc[1], sc[2]]
+    if kind == "rotate":
+        return _rotate(g, nodes[0], sc[0:3], sc[3], sc[4:7])
+    raise ValueError(f"unknown dependency kind {kind!r}")
+
+
+def _rotate(g: Graph, p: list, axis: list, angle: Dual, c: list) -> list:
+    v = [dsub(g, p[a], c[a]) for a in range(3)]
+    norm = dual_op(g, "sqrt", [_dot(g, axis, axis)])
+    kk = [dual_op(g, "div", [axis[a], norm]) for a in range(3)]
+    cos = dual_op(g, "cos", [angle])
+    sin = dual_op(g, "sin", [angle])
+    if all(not x.d and g.stage[x.v] == 0 for x in axis):
+        # A constant axis: R = k k^T + (I - k k^T) cos + [k]x sin has constant
+        # coefficients, most of them 0 or 1 for a coordinate axis, so they fold away.
+        one, zero = g.const(1.0), g.const(0.0)
+        kv = [x.v for x in kk]
+        skew = [[zero, g.neg(kv[2]), kv[1]], [kv[2], zero, g.neg(kv[0])],
+                [g.neg(kv[1]), kv[0], zero]]
+        out = []
+        for i in range(3):
+            terms = []
+            for j in range(3):
+                a = g.mul(kv[i], kv[j])
+                b = g.sub(one if i == j else zero, a)
+                rij = dsum(g, [Dual(a), dmul(g, Dual(b), cos), dmul(g, Dual(skew[i][j]), sin)])
+                terms.append(dmul(g, rij, v[j]))
+            out.append(dadd(g, c[i], dsum(g, terms)))
+        return out
+    # Rodrigues: c + v cos + (k x v) sin + k (k . v)(1 - cos)
+    kxv = _cross(g, kk, v)
+    kdv = dmul(g, _dot(g, kk, v), dsub(g, Dual(g.const(1.0)), cos))
+    return [dsum(g, [c[a], dmul(g, v[a], cos), dmul(g, kxv[a], sin), dmul(g, kk[a], kdv)])
+            for a in range(3)]
+
+
+def _hint_node(g: Graph, val: list, base: str, params: list) -> None:
+    for a in range(3):
+        g.set_hint(val[a].v, f"{base}_{AXES[a]}")
+        for p, d in val[a].d.items():
+            g.set_hint(d, f"{base}_{AXES[a]}_d_{params[p]}")
+
+
+class FlatLowering:
+    """Lowers straight-line clusters and loop invariants into one flat graph."""
+
+    def __init__(self, plan: Plan, g: Graph, names):
+        self.plan = plan
+        self.model = plan.model
+        self.g = g
+        self.names = names                 # naming helpers (backend.names)
+        self.scalar_memo: dict = {}        # scalar id -> Dual
+        self.node_memo: dict = {}          # node id -> value (3 Duals)
+        self.layouts: dict = {}            # root -> Layout (roots computed so far)
+        self.loop_roots: set = set()       # roots computed inside loops
+        self.loaded: set = set()           # loop roots the flat code reads
+        self.param_names = [names.param_ident(p.name) for p in self.model.params]
+
+    def scalar(self, sid: int) -> Dual:
+        memo = self.scalar_memo
+        if sid in memo:
+            return memo[sid]
+        scalars = self.model.scalars
+        stack = [sid]
+        g = self.g
+        while stack:
+            s = stack[-1]
+            if s in memo:
+                stack.pop()
+                continue
+            sc = scalars[s]
+            if sc.op == "const":
+                memo[s] = Dual(g.const(sc.args[0]))
+            elif sc.op == "param":
+                memo[s] = dparam(g, sc.args[0])
+            elif sc.op == "comp":
+                memo[s] = self.node(sc.args[0])[sc.args[1]]
+            else:
+                missing = [a for a in sc.args if a not in memo]
+                if missing:
+                    stack.extend(missing)
+                    continue
+                memo[s] = dual_op(g, sc.op, [memo[a] for a in sc.args])
+            stack.pop()
+        return memo[sid]
+
+    def node(self, n: int) -> list:
+        """The value of a node that is already computed: lowered here, or a loop's root
+        loaded from scratch storage."""
+        val = self.node_memo.get(n)
+        if val is not None:
+            return val
+        if n in self.loop_roots:
+            self.loaded.add(n)
+            lay = self.layouts[n]
+            g = self.g
+            loads = [g.load(("scratch", n, k), st) for k, st in enumerate(lay.stages)]
+            val = [Dual(loads[a]) for a in range(3)]
+            for k, (a, p) in enumerate(lay.entries[3:], start=3):
+                val[a].d[p] = loads[k]
+            self.node_memo[n] = val
+            return val
+        raise KeyError(f"node {n} used before it is computed")  # pragma: no cover
+
+    def lower_cluster(self, root: int) -> list:
+        g = self.g
+        nodes = self.model.nodes
+        for n in self.plan.clusters[root].tree:
+            dep = nodes[n].dep
+            g.current_origin = n
+            ins = [self.node(m) for m in dep.node_inputs()]
+            sc = [self.scalar(s) for s in dep.scalar_inputs()]
+            k = [Dual(g.const(x)) for x in dep_consts(dep)]
+            val = lower_dep(g, dep.kind, ins, sc, k)
+            _hint_node(g, val, self.names.node_ident(nodes[n].name), self.param_names)
+            self.node_memo[n] = val
+        val = self.node_memo[root]
+        self.layouts[root] = node_layout(g, val)
+        return val
+
+
+class Split(Exception):
+    """Members of a loop read roots with different layouts at one slot."""
+
+    def __init__(self, keys):
+        super().__init__("layout split")
+        self.keys = keys
+
+
+@dataclass
+class Body:
+    """One lowered loop: members, their tables, and the body graph."""
+    members: list                  # roots, in iteration order
+    g: Graph
+    result: list                   # value of the root (3 Duals in the body graph)
+    layout: Layout
+    ext: list = field(default_factory=list)         # slot -> [root per member]
+    invariants: set = field(default_factory=set)    # flat values the body reads
+    rep_tree: list = field(default_factory=list)    # the first member's tree
+
+
+class BodyLowering:
+    """Lowers a group of clusters with equal signatures into one loop body."""
+
+    def __init__(self, flat: FlatLowering, members: list):
+        self.flat = flat
+        self.plan = flat.plan
+        self.model = flat.model
+        self.members = members
+        fg = flat.g
+        self.g = Graph(fg.param_stage, rows=len(members))
+        self.scalar_memo: dict = {}
+        self.node_memo: dict = {}
+        self.inv_memo: dict = {}
+        self.ext_memo: dict = {}
+        self.body = Body(members, self.g, [], None)
+
+    # -- operands ---------------------------------------------------------------
+    def _inv(self, d: Dual) -> Dual:
+        fg = self.flat.g
+        def one(v):
+            w = self.inv_memo.get(v)
+            if w is None:
+                if fg.ops[v] == "const":
+                    w = self.g.const(fg.args[v][0])
+                else:
+                    w = self.g.inv(v, fg.stage[v])
+                    self.body.invariants.add(v)
+                self.inv_memo[v] = w
+            return w
+        return Dual(one(d.v), {p: one(x) for p, x in d.d.items()})
+
+    def _node(self, vec: tuple, treepos: dict, vals: list) -> list:
+        first = vec[0]
+        if vec.count(first) == len(vec):
+            return [self._inv(d) for d in self.flat.node(first)]
+        pos = treepos.get(first)
+        if pos is not None:
+            return vals[pos]
+        val = self.ext_memo.get(vec)
+        if val is not None:
+            return val
+        lays = self.flat.layouts
+        lay = lays[first]
+        if any(lays[r] != lay for r in vec):
+            raise Split([lays[r] for r in vec])
+        slot = len(self.body.ext)
+        self.body.ext.append(list(vec))
+        g = self.g
+        loads = [g.load(("ext", slot, k), st) for k, st in enumerate(lay.stages)]
+        val = [Dual(loads[a]) for a in range(3)]
+        for k, (a, p) in enumerate(lay.entries[3:], start=3):
+            val[a].d[p] = loads[k]
+        self.ext_memo[vec] = val
+        return val
+
+    def _scalar(self, vec: tuple, treepos: dict, vals: list) -> Dual:
+        memo = self.scalar_memo
+        r = memo.get(vec)
+        if r is not None:
+            return r
+        first = vec[0]
+        if vec.count(first) == len(vec):
+            r = self._inv(self.flat.scalar(first)) if self._flat_ok(first) else None
+        if r is None:
+            scalars = self.model.scalars
+            sc = scalars[first]
+            g = self.g
+            if sc.op == "const":
+                r = Dual(g.table([scalars[s].args[0] for s in vec]))
+            elif sc.op == "param":
+                r = self._inv(self.flat.scalar(first))
+            elif sc.op == "comp":
+                nodes = tuple(scalars[s].args[0] for s in vec)
+                r = self._node(nodes, treepos, vals)[sc.args[1]]
+            else:
+                args = [self._scalar(tuple(scalars[s].args[k] for s in vec), treepos, vals)
+                        for k in range(len(sc.args))]
+                r = dual_op(g, sc.op, args)
+        memo[vec] = r
+        return r
+
+    def _flat_ok(self, sid: int) -> bool:
+        """A scalar shared by every member can be computed before the loop unless it
+        reads a node of this loop's own trees (then it is not shared)."""
+        owner = self.plan.owner
+        mine = set(self.members)
+        return all(owner[n] not in mine for n in self.plan.scalar_refs[sid])
+
+    # -- the body ---------------------------------------------------------------
+    def lower(self) -> Body:
+        plan, model, g = self.plan, self.model, self.g
+        trees = [plan.clusters[r].tree for r in self.members]
+        rep = trees[0]
+        treepos = {n: i for i, n in enumerate(rep)}
+        names = self.flat.names
+        vals: list = []
+        for pos in range(len(rep)):
+            deps = [model.nodes[t[pos]].dep for t in trees]
+            d0 = deps[0]
+            g.current_origin = rep[pos]
+            ins = [self._node(vec, treepos, vals)
+                   for vec in zip(*[d.node_inputs() for d in deps])] if d0.node_inputs() else []
+            sc = [self._scalar(vec, treepos, vals)
+                  for vec in zip(*[d.scalar_inputs() for d in deps])] if d0.scalar_inputs() else []
+            consts = dep_consts(d0)
+            if consts:
+                table = np.array([dep_consts(d) for d in deps], dtype=np.float64)
+                k = [Dual(g.table(table[:, j])) for j in range(len(consts))]
+            else:
+                k = []
+            val = lower_dep(g, d0.kind, ins, sc, k)
+            _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
+                       self.flat.param_names)
+            vals.append(val)
+        self.body.result = vals[-1]
+        self.body.layout = node_layout(g, vals[-1])
+        self.body.rep_tree = rep
+        return self.body
+
+
+def lower_loop(flat: FlatLowering, members: list) -> list:
+    """Lowers a loop group; returns one Body per part (a group splits where members read
+    roots of different layouts). Parts shorter than `LOOP_MIN` come back as lists of
+    roots to emit straight-line: the result is a list of Body or int."""
+    from .plan import LOOP_MIN
+    try:
+        body = BodyLowering(flat, members).lower()
+    except Split as s:
+        parts: dict = {}
+        for r, key in zip(members, s.keys):
+            parts.setdefault(key, []).append(r)
+        out = []
+        for part in parts.values():
+            if len(part) >= LOOP_MIN:
+                out.extend(lower_loop(flat, part))
+            else:
+                out.extend(part)
+        return out
+    for r in members:
+        flat.layouts[r] = body.layout
+        flat.loop_roots.add(r)
+    return [body]
