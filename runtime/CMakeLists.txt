@@ -12,6 +12,11 @@ add_library(dag_runtime
   src/dag_evaluator.cc
   src/interpreted_model.cc
   src/eval_json.cc
+  src/camera.cc
+  src/mesh.cc
+  src/render.cc
+  src/visibility.cc
+  src/ceres_model.cc
 )
 target_include_directories(dag_runtime
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
