@@ -47,7 +47,7 @@ import sys
 
 # Per resolution: lattice spacing (mm) and how much denser the lattice is at the centre
 # of the face than on average (1 = uniform).
-RESOLUTIONS = {"fine": (5.0, 0.75), "coarse": (8.6, 1.0)}
+RESOLUTIONS = {"fine": (4.65, 0.75), "coarse": (8.0, 1.0)}
 WARP = [0.75]
 
 # ---------------------------------------------------------------------------------
@@ -147,8 +147,9 @@ def height(ax, y):
     z -= 4.0 * bump(ax, y, 62.0, 26.0, 9.0, 16.0)
 
     # Brow ridges (supraorbital arch), joined over the glabella.
-    brow_y = 19.0 + 3.5 * math.exp(-((ax - 28.0) / 16.0) ** 2)
-    z += 5.0 * math.exp(-((y - brow_y) / 6.5) ** 2) * smoothstep(62.0, 44.0, ax)
+    brow_y = 18.0 + 5.0 * math.exp(-((ax - 32.0) / 15.0) ** 2)
+    z += 5.0 * math.exp(-((y - brow_y) / 6.5) ** 2) * smoothstep(62.0, 44.0, ax) \
+        * (0.55 + 0.45 * smoothstep(4.0, 18.0, ax))
     # Nasion: the bridge of the nose sits in a saddle between the eyes.
     z -= 2.0 * bump(ax, y, 0.0, Y_NASION, 8.0, 5.0)
 
@@ -172,9 +173,9 @@ def height(ax, y):
         z += hn * math.exp(-(ax / sn) ** 2.4)
     # Tip lobule, alae (nose wings) with their crease, nostrils under the tip.
     z += 3.0 * bump(ax, y, 0.0, Y_NOSE_TIP - 1.0, 6.0, 5.0)
-    z += 8.0 * bump(ax, y, 15.5, -39.5, 5.0, 5.0)
+    z += 8.5 * bump(ax, y, 15.5, -39.5, 5.5, 5.0)
     z -= 2.5 * bump(ax, y, 21.5, -39.0, 2.5, 6.0)
-    z -= 6.0 * bump(ax, y, 6.5, -42.5, 3.0, 2.2)
+    z -= 7.0 * bump(ax, y, 7.0, -42.0, 3.6, 2.6)
 
     # Upper lip: philtrum groove, the vermilion with its cupid's bow.
     z -= 1.2 * bump(ax, y, 0.0, -53.0, 3.0, 5.0)
@@ -183,7 +184,7 @@ def height(ax, y):
     # Lower lip, fuller.
     z += 5.5 * bump(ax, y, 0.0, -69.5, 14.0, 4.0)
     # The lips roll into the mouth line; the corners sit in a small hollow.
-    z -= 3.0 * math.exp(-((y - Y_MOUTH) / 1.8) ** 2) * smoothstep(MOUTH_HALF + 4.0,
+    z -= 3.0 * math.exp(-((y - Y_MOUTH) / 2.5) ** 2) * smoothstep(MOUTH_HALF + 4.0,
                                                                    MOUTH_HALF - 6.0, ax)
     z -= 2.0 * bump(ax, y, MOUTH_HALF + 2.0, Y_MOUTH, 4.0, 4.0)
     # Nasolabial fold: a shallow groove from the ala towards the mouth corner.
@@ -266,10 +267,25 @@ def warp_x(u):
     return u * (c + (1.0 - c) * (u / HALF_WIDTH) ** 2)
 
 
-def warp_y(v):
-    """Lattice warp along y, centred on the nose tip row (which stays at y = tip)."""
+WARP_Y_CENTRE = -44.0      # densest rows between the nose tip and the mouth
+
+
+def _warp_y(u):
     c = WARP[0]
-    return Y_NOSE_TIP + v * (c + (1.0 - c) * (v / 90.0) ** 2)
+    return WARP_Y_CENTRE + u * (c + (1.0 - c) * (u / 90.0) ** 2)
+
+
+def warp_y(v):
+    """Lattice warp along y (monotone), densest at WARP_Y_CENTRE, with row v = 0 on the
+    nose tip."""
+    lo, hi = 0.0, 2.0 * (Y_NOSE_TIP - WARP_Y_CENTRE)    # _warp_y(lo) < tip <= _warp_y(hi)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _warp_y(mid) < Y_NOSE_TIP:
+            lo = mid
+        else:
+            hi = mid
+    return _warp_y(v + hi)
 
 
 def r6(v):
@@ -501,21 +517,22 @@ def build(h):
     eye_poly = [mesh.xy[i] for i in left_eye]
     mouth_poly = [mesh.xy[i] for i in mouth]
 
-    # Triangular lattice, rows through the nose tip; even rows contain x = 0. The lattice
-    # is warped (odd in x, monotone) so that it is denser over the eyes, nose and mouth
-    # than at the outline.
-    hy = h * math.sqrt(3.0) / 2.0
-    kmin = math.floor(-90.0 / hy) - 1
-    kmax = math.ceil(110.0 / hy) + 1
+    # Square lattice split into triangles as a "4-8" mesh (diagonals alternating from
+    # cell to cell, mirrored across the midline), rows through the nose tip, a column on
+    # the midline (so the nose ridge, philtrum and chin are crisp). The lattice is warped
+    # (odd in x, monotone) so it is denser over the eyes, nose and mouth than outside.
+    kmin = math.floor(-90.0 / h) - 1
+    kmax = math.ceil(110.0 / h) + 1
     jmax = math.ceil(HALF_WIDTH / h) + 2
     margin = 0.55 * h
     lattice = {}
     for k in range(kmin, kmax + 1):
-        y = warp_y(k * hy)
+        y = warp_y(k * h)
         for j in range(-jmax, jmax + 1):
-            x = warp_x((j + 0.5 * (k % 2)) * h)
+            x = warp_x(j * h)
             ax = abs(x)
-            if not inside(out_poly, ax, y) or distance(out_poly, ax, y) < 0.87 * (3.0 - 2.0 * WARP[0]) * margin:
+            if not inside(out_poly, ax, y) or \
+                    distance(out_poly, ax, y) < 0.87 * (3.0 - 2.0 * WARP[0]) * margin:
                 continue
             if inside(eye_poly, ax, y) or distance(eye_poly, ax, y) < margin:
                 continue
@@ -525,11 +542,12 @@ def build(h):
 
     def lattice_tris(keep):
         out = []
-        for (k, j) in sorted(keep):
-            if k % 2 == 0:
-                cand = [((k, j), (k, j + 1), (k + 1, j)), ((k + 1, j - 1), (k, j), (k + 1, j))]
-            else:
-                cand = [((k, j), (k, j + 1), (k + 1, j + 1)), ((k + 1, j), (k, j), (k + 1, j + 1))]
+        cells = sorted({(k - dk, j - dj) for (k, j) in keep for dk in (0, 1) for dj in (0, 1)})
+        for (k, j) in cells:
+            a, b, c, d = (k, j), (k, j + 1), (k + 1, j + 1), (k + 1, j)
+            # "/" diagonal a-c when k + j is even on the x >= 0 side; mirrored for x < 0.
+            slash = (k + j) % 2 == 0 if j >= 0 else (k - j - 1) % 2 != 0
+            cand = [(a, b, c), (a, c, d)] if slash else [(a, b, d), (b, c, d)]
             for t in cand:
                 if all(p in keep for p in t):
                     out.append(t)
@@ -552,7 +570,7 @@ def build(h):
                 continue
             starts = {u for (u, v) in f}
             ends = {v for (u, v) in f}
-            if len(f) < 6 and len(starts - ends) != 1:
+            if len(starts - ends) > 1:
                 bad.add(p)
         if not bad:
             break
@@ -624,7 +642,7 @@ def weight_maps(x, y, z, d_out):
     # brow: the eyebrows (weight 1) and the forehead above, fading out towards the
     # hairline, the temples and the upper eyelids.
     brow_y = 21.0 + 3.0 * math.exp(-((ax - 28.0) / 16.0) ** 2)
-    below = smoothstep(brow_y - 13.0, brow_y - 3.0, y)
+    below = smoothstep(brow_y - 17.0, brow_y - 2.0, y)
     above = 1.0 - smoothstep(brow_y + 6.0, Y_TOP - 2.0, y)
     side = smoothstep(68.0, 44.0, ax)
     brow = below * above * side * rim
@@ -657,7 +675,7 @@ def weight_maps(x, y, z, d_out):
     # nose: 1 on the tip, alae, columella; fading up the dorsum to the nasion, sideways
     # into the cheeks and down into the upper lip.
     nose = smoothstep(Y_NASION + 4.0, Y_NOSE_TIP + 6.0, y) \
-        * smoothstep(Y_SUBNASALE - 5.0, Y_SUBNASALE, y) * smoothstep(25.0, 15.0, ax)
+        * smoothstep(Y_SUBNASALE - 10.0, Y_SUBNASALE, y) * smoothstep(25.0, 15.0, ax)
     jaw_width = smoothstep(-40.0, -80.0, y) * smoothstep(15.0, 45.0, ax)
     return {
         "brow": brow, "mouth_left": mouth_left, "mouth_right": mouth_right, "jaw": jaw,
@@ -720,7 +738,7 @@ def generate(resolution):
         w = weight_maps(x, y, z, d)
         rows.append([w[c] for c in COLUMNS])
 
-    # Coarse level of detail: every other lattice row and column, the landmarks.
+    # Coarse level of detail: every other lattice row and column, and the landmarks.
     lod = set(lm.values())
     for (k, j), old in lattice_index.items():
         if k % 2 == 0 and j % 2 == 0:

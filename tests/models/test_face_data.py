@@ -346,3 +346,62 @@ def test_face_dag_checks_with_either_mesh(which, coarse_dir, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     n = len(Face(src).v)
     assert "%d normal nodes" % n in r.stdout, r.stdout
+
+
+def dagc_eval(dag, *settings):
+    import json
+    args = [DAGC, "eval", dag]
+    for s in settings:
+        args += ["--set", s]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return json.loads(r.stdout)["positions"]
+
+
+@pytest.mark.skipif(not os.path.exists(DAGC), reason="dagc is not installed")
+def test_face_dag_expressions_move_the_right_way():
+    dag = os.path.join(FACE, "face.dag")
+    f = Face(FACE)
+    lm = f.landmarks
+    rest = dagc_eval(dag)
+    assert all(math.dist(p, v) < 1e-9 for p, v in zip(rest, f.v)), "defaults are the neutral mask"
+
+    jaw = dagc_eval(dag, "jaw=1")
+    assert jaw[lm["chin"]][1] < rest[lm["chin"]][1] - 10.0, "jaw=1 moves the chin down"
+    assert jaw[lm["lower_lip"]][1] < rest[lm["lower_lip"]][1] - 10.0
+    for name in ("upper_lip", "nose_tip", "left_eye_outer", "right_brow"):
+        assert jaw[lm[name]] == rest[lm[name]], name
+
+    brow = dagc_eval(dag, "brow=1")
+    for name in ("left_brow", "right_brow"):
+        assert brow[lm[name]][1] > rest[lm[name]][1] + 5.0, name
+    assert brow[lm["chin"]] == rest[lm["chin"]]
+
+    # The smiles are mirror images: smile_left moves node i by (dx, dy, dz) exactly when
+    # smile_right moves its mirror partner by (-dx, dy, dz).
+    left = dagc_eval(dag, "smile_left=0.7")
+    right = dagc_eval(dag, "smile_right=0.7")
+    m = f.mirror()
+    for i in range(len(rest)):
+        dl = [left[i][k] - rest[i][k] for k in range(3)]
+        dr = [right[m[i]][k] - rest[m[i]][k] for k in range(3)]
+        assert abs(dl[0] + dr[0]) < 1e-9 and abs(dl[1] - dr[1]) < 1e-9 and abs(dl[2] - dr[2]) < 1e-9
+    corner = lm["mouth_left"]
+    assert left[corner][0] > rest[corner][0] + 2.0 and left[corner][1] > rest[corner][1] + 2.0
+
+
+@pytest.mark.skipif(not os.path.exists(DAGC), reason="dagc is not installed")
+@pytest.mark.parametrize("settings", [
+    ("jaw=1", "brow=1", "smile_left=1", "smile_right=1"),
+    ("brow=-1", "smile_left=-1", "smile_right=-1"),
+    ("face_width=0.85", "face_height=0.85", "jaw_width=0.85", "eye_spacing=-5", "nose_length=-6"),
+    ("face_width=1.2", "face_height=1.15", "jaw_width=1.2", "eye_spacing=5", "nose_length=6"),
+])
+def test_face_dag_does_not_fold_at_its_bounds(settings):
+    """At the parameters' bounds every triangle still faces the viewer (the mask is a
+    height field over x, y before the pose, so a fold would show as a flipped triangle)."""
+    p = dagc_eval(os.path.join(FACE, "face.dag"), *settings)
+    flipped = [t for t in Face(FACE).f
+               if (p[t[1]][0] - p[t[0]][0]) * (p[t[2]][1] - p[t[0]][1])
+               - (p[t[1]][1] - p[t[0]][1]) * (p[t[2]][0] - p[t[0]][0]) <= 0.0]
+    assert not flipped, "%d triangles flipped, e.g. %s" % (len(flipped), flipped[:3])
