@@ -26,9 +26,11 @@ close to that, "coarse" has a few hundred nodes):
 2. Boundary rings are laid out explicitly: the face outline, the two eye openings
    (almond shaped, between the upper and the lower lid) and the mouth opening (a thin
    lens between the lips, whose two corners are the mouth corners).
-3. A triangular lattice fills the inside, keeping a margin away from the rings; each
-   gap between a ring and the lattice is closed by stitching the two loops.
-4. Everything is mirror-symmetric across x = 0: the lattice rows are symmetric, the
+3. A square lattice, split into triangles as a "4-8" mesh with a column on the midline
+   and warped to be denser over the eyes, nose and mouth, fills the inside, keeping a
+   margin away from the rings; each gap between a ring and the lattice is closed by
+   stitching the two loops (greedy shortest diagonal, counter-clockwise only).
+4. Everything is mirror-symmetric across x = 0: the lattice is symmetric, the
    height field is a function of |x|, the rings are built on one side and mirrored,
    and the stitching is done on one side and mirrored. Every vertex with x != 0 has an
    exact mirror partner and the triangles are mirror images too.
@@ -48,7 +50,6 @@ import sys
 # Per resolution: lattice spacing (mm) and how much denser the lattice is at the centre
 # of the face than on average (1 = uniform).
 RESOLUTIONS = {"fine": (4.65, 0.75), "coarse": (8.0, 1.0)}
-WARP = [0.75]
 
 # ---------------------------------------------------------------------------------
 # Anatomical layout (mm). y = 0: eye line; x = 0: midline; x > 0: subject's left.
@@ -71,7 +72,6 @@ Y_SUBNASALE = -46.0
 Y_MOUTH = -64.0            # mouth line (stomion)
 MOUTH_HALF = 25.0          # mouth corners at x = +-25
 MOUTH_GAP = 1.0            # half the opening between the lips at the midline
-
 
 
 def smoothstep(e0, e1, v):
@@ -133,6 +133,11 @@ NOSE = [(16, 0.0, 5.0), (9, 4.0, 5.5), (0, 7.5, 5.8), (-10, 12.0, 6.2),
         (-41, 12.0, 10.5), (-44, 5.0, 10.5), (-47, 1.0, 10.0), (-52, 0.0, 10.0)]
 
 
+def brow_line_y(ax):
+    """Height of the brow ridge and the eyebrow on it: an arch peaking above the eye."""
+    return 18.0 + 5.0 * math.exp(-((ax - 32.0) / 15.0) ** 2)
+
+
 def height(ax, y):
     """z of the mask at (x, y), a function of ax = |x| (exact mirror symmetry)."""
     # Base: an egg-shaped section across x, deeper towards the outline.
@@ -147,7 +152,7 @@ def height(ax, y):
     z -= 4.0 * bump(ax, y, 62.0, 26.0, 9.0, 16.0)
 
     # Brow ridges (supraorbital arch), joined over the glabella.
-    brow_y = 18.0 + 5.0 * math.exp(-((ax - 32.0) / 15.0) ** 2)
+    brow_y = brow_line_y(ax)
     z += 5.0 * math.exp(-((y - brow_y) / 6.5) ** 2) * smoothstep(62.0, 44.0, ax) \
         * (0.55 + 0.45 * smoothstep(4.0, 18.0, ax))
     # Nasion: the bridge of the nose sits in a saddle between the eyes.
@@ -261,31 +266,29 @@ def resample(curve, n):
     return out
 
 
-def warp_x(u):
+def warp_x(u, c):
     """Lattice warp across: spacing c at the midline, 3 - 2c at |x| = 70 mm (odd)."""
-    c = WARP[0]
     return u * (c + (1.0 - c) * (u / HALF_WIDTH) ** 2)
 
 
 WARP_Y_CENTRE = -44.0      # densest rows between the nose tip and the mouth
 
 
-def _warp_y(u):
-    c = WARP[0]
+def _warp_y(u, c):
     return WARP_Y_CENTRE + u * (c + (1.0 - c) * (u / 90.0) ** 2)
 
 
-def warp_y(v):
+def warp_y(v, c):
     """Lattice warp along y (monotone), densest at WARP_Y_CENTRE, with row v = 0 on the
     nose tip."""
     lo, hi = 0.0, 2.0 * (Y_NOSE_TIP - WARP_Y_CENTRE)    # _warp_y(lo) < tip <= _warp_y(hi)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if _warp_y(mid) < Y_NOSE_TIP:
+        if _warp_y(mid, c) < Y_NOSE_TIP:
             lo = mid
         else:
             hi = mid
-    return _warp_y(v + hi)
+    return _warp_y(v + hi, c)
 
 
 def r6(v):
@@ -368,7 +371,6 @@ class Mesh:
     def __init__(self):
         self.xy = []          # (x, y) of each vertex
         self.key = {}         # (x, y) -> index
-        self.tris = []
 
     def add(self, x, y):
         x, y = r6(x), r6(y)
@@ -494,7 +496,8 @@ def boundary_loops(tris):
     return loops
 
 
-def build(h):
+def build(h, c):
+    """The mask for lattice spacing h and warp c (see RESOLUTIONS)."""
     mesh = Mesh()
 
     # Rings.
@@ -527,12 +530,12 @@ def build(h):
     margin = 0.55 * h
     lattice = {}
     for k in range(kmin, kmax + 1):
-        y = warp_y(k * h)
+        y = warp_y(k * h, c)
         for j in range(-jmax, jmax + 1):
-            x = warp_x(j * h)
+            x = warp_x(j * h, c)
             ax = abs(x)
             if not inside(out_poly, ax, y) or \
-                    distance(out_poly, ax, y) < 0.87 * (3.0 - 2.0 * WARP[0]) * margin:
+                    distance(out_poly, ax, y) < 0.87 * (3.0 - 2.0 * c) * margin:
                 continue
             if inside(eye_poly, ax, y) or distance(eye_poly, ax, y) < margin:
                 continue
@@ -544,10 +547,10 @@ def build(h):
         out = []
         cells = sorted({(k - dk, j - dj) for (k, j) in keep for dk in (0, 1) for dj in (0, 1)})
         for (k, j) in cells:
-            a, b, c, d = (k, j), (k, j + 1), (k + 1, j + 1), (k + 1, j)
-            # "/" diagonal a-c when k + j is even on the x >= 0 side; mirrored for x < 0.
+            p0, p1, p2, p3 = (k, j), (k, j + 1), (k + 1, j + 1), (k + 1, j)   # ccw
+            # "/" diagonal p0-p2 when k + j is even on the x >= 0 side; mirrored for x < 0.
             slash = (k + j) % 2 == 0 if j >= 0 else (k - j - 1) % 2 != 0
-            cand = [(a, b, c), (a, c, d)] if slash else [(a, b, d), (b, c, d)]
+            cand = [(p0, p1, p2), (p0, p2, p3)] if slash else [(p0, p1, p3), (p1, p2, p3)]
             for t in cand:
                 if all(p in keep for p in t):
                     out.append(t)
@@ -593,7 +596,9 @@ def build(h):
     outer_lat = loops[-1]
     assert loop_area(outer_lat) > 0
     holes = [list(reversed(lp)) for lp in loops[:-1]]        # now counter-clockwise
-    assert len(holes) == 3, "expected three holes (eyes, mouth), got %s" % [(round(loop_area(lp)), round(center_x(lp),1), round(sum(P[i][1] for i in lp)/len(lp),1)) for lp in loops]
+    if len(holes) != 3:
+        raise RuntimeError("expected three holes in the lattice (eyes, mouth), got %d: "
+                           "the margins are too wide for this resolution" % len(holes))
 
     holes.sort(key=center_x)
     right_hole, mouth_hole, left_hole = holes
@@ -641,8 +646,8 @@ def weight_maps(x, y, z, d_out):
 
     # brow: the eyebrows (weight 1) and the forehead above, fading out towards the
     # hairline, the temples and the upper eyelids.
-    brow_y = 21.0 + 3.0 * math.exp(-((ax - 28.0) / 16.0) ** 2)
-    below = smoothstep(brow_y - 17.0, brow_y - 2.0, y)
+    brow_y = brow_line_y(ax)
+    below = smoothstep(brow_y - 16.0, brow_y - 1.0, y)
     above = 1.0 - smoothstep(brow_y + 6.0, Y_TOP - 2.0, y)
     side = smoothstep(68.0, 44.0, ax)
     brow = below * above * side * rim
@@ -674,8 +679,9 @@ def weight_maps(x, y, z, d_out):
     eyes = smoothstep(1.0, 0.62, de) * rim
     # nose: 1 on the tip, alae, columella; fading up the dorsum to the nasion, sideways
     # into the cheeks and down into the upper lip.
+    half = 8.0 + 10.0 * smoothstep(Y_NOSE_TIP + 13.0, Y_NOSE_TIP - 5.0, y)   # dorsum -> alae
     nose = smoothstep(Y_NASION + 4.0, Y_NOSE_TIP + 6.0, y) \
-        * smoothstep(Y_SUBNASALE - 10.0, Y_SUBNASALE, y) * smoothstep(25.0, 15.0, ax)
+        * smoothstep(Y_SUBNASALE - 10.0, Y_SUBNASALE, y) * smoothstep(half + 8.0, half, ax)
     jaw_width = smoothstep(-40.0, -80.0, y) * smoothstep(15.0, 45.0, ax)
     return {
         "brow": brow, "mouth_left": mouth_left, "mouth_right": mouth_right, "jaw": jaw,
@@ -694,8 +700,7 @@ def fmt_w(w):
 
 
 def generate(resolution):
-    h, WARP[0] = RESOLUTIONS[resolution]
-    mesh, tris, named, lattice_index, rings = build(h)
+    mesh, tris, named, lattice_index, rings = build(*RESOLUTIONS[resolution])
     outline = rings[0]
 
     # Positions (rounded, so everything below sees what the files say).
@@ -719,7 +724,7 @@ def generate(resolution):
     lm = {name: new_index[i] for name, i in named.items()}
     lm["nose_tip"] = max((i for i, v in enumerate(verts) if v[0] == 0.0),
                          key=lambda i: (verts[i][2], i))
-    brow_target = (28.0, 21.0 + 3.0)
+    brow_target = (30.0, brow_line_y(30.0))
     lm["left_brow"] = min(range(len(verts)),
                           key=lambda i: (math.dist(verts[i][:2], brow_target), i))
     for name in ("eye_outer", "eye_inner", "brow"):
