@@ -241,6 +241,8 @@ class Graph:
             if ops[x] == "sub":
                 return self.op("sub", args[x][1], args[x][0])
             return None
+        if len(a) == 1:
+            return None
         if name in ("selle", "selge"):
             return a[2] if a[2] == a[3] else None
         x, y = a[0], a[1]

@@ -1,0 +1,341 @@
+"""Emission: the kernels and tables of a program, handed to the jinja templates.
+
+`generate` cuts every kernel the generated API needs out of the program (kernels.py),
+lays out the Prepared buffer, formats the tables and renders `MODEL.h.jinja` and
+`MODEL.cc.jinja`. The templates only format: every number and name they print has been
+made into C++ text here (names.py), so a model can never inject code.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import jinja2
+
+from .. import ir
+from .kernels import Kernel, KernelBuilder, KernelSpec, SourceText, Staging, Table
+from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
+                    sanitize, valid_namespace)
+from .program import LoopUnit, Program, build_program
+
+TEMPLATE_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                            "templates")
+LINE = 80
+
+
+class EmitError(ValueError):
+    """A model or option that cannot become valid C++ (bad namespace, say)."""
+
+
+def wrap(line: str, indent: int) -> str:
+    """One statement at `indent`, broken after `=` like clang-format when too long.
+
+    >>> print(wrap("const double a = b * c;", 2))
+      const double a = b * c;
+    >>> print(wrap("const double " + "a" * 40 + " = " + "b" * 30 + " * c;", 2))
+      const double aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa =
+          bbbbbbbbbbbbbbbbbbbbbbbbbbbbbb * c;
+    """
+    pad = " " * indent
+    if len(pad) + len(line) <= LINE or " = " not in line:
+        return pad + line
+    head, tail = line.split(" = ", 1)
+    cont = pad + "    "
+    if len(cont) + len(tail) <= LINE:
+        return f"{pad}{head} =\n{cont}{tail}"
+    # Break the right-hand side at its operators (rare: very long names).
+    parts = tail.split(" ")
+    out_lines = [f"{pad}{head} ="]
+    cur = cont
+    for p in parts:
+        if cur.strip() and len(cur) + 1 + len(p) > LINE:
+            out_lines.append(cur.rstrip())
+            cur = cont + p
+        else:
+            cur = cur + (" " if cur.strip() else "") + p
+    out_lines.append(cur)
+    return "\n".join(out_lines)
+
+
+def number_lines(values: list, fmt, indent: int = 4) -> list:
+    """Comma-separated numbers packed into lines of at most 80 columns."""
+    lines = []
+    cur = ""
+    for v in values:
+        s = fmt(v) + ","
+        if cur and len(" " * indent + cur) + 1 + len(s) > LINE:
+            lines.append(" " * indent + cur)
+            cur = s
+        else:
+            cur = s if not cur else cur + " " + s
+    if cur:
+        lines.append(" " * indent + cur)
+    return lines
+
+
+def _fmt(ctype: str):
+    return cpp_double if ctype == "double" else (lambda v: str(int(v)))
+
+
+def table_text(t: Table) -> str:
+    """The definition of a constant table, one iteration per line."""
+    fmt = _fmt(t.ctype)
+    rows = t.rows
+    if rows and isinstance(rows[0], list):
+        body = ["    {" + ", ".join(fmt(x) for x in r) + "}," for r in rows]
+        decl = f"constexpr {t.ctype} {t.name}[{len(rows)}][{len(rows[0])}] = {{"
+    else:
+        body = number_lines(rows, fmt)
+        decl = f"constexpr {t.ctype} {t.name}[{len(rows)}] = {{"
+    head = [f"// {t.comment}"] if t.comment else []
+    return "\n".join(head + [decl] + body + ["};"])
+
+
+@dataclass
+class Array:
+    """A static member array of the generated struct."""
+    decl: str               # type and name with [] (header)
+    defn: str               # definition head (cc), with the bound
+    lines: list             # initializer lines (already indented)
+    comment: str = ""
+
+
+@dataclass
+class Generated:
+    files: dict                          # file name -> text
+    stats: dict = field(default_factory=dict)
+    reports: list = field(default_factory=list)
+
+
+def _env() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATE_DIR),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["wrap"] = wrap
+    env.globals["signature"] = signature
+    return env
+
+
+def _member_array(struct: str, ctype: str, name: str, values: list, count: int,
+                  empty: str, dims: str = "") -> Array:
+    """`static const T name[]`; a bound of at least 1 so an empty array is valid C++.
+    `values` are C++ texts (lists of texts for a 2-D array)."""
+    n = max(count, 1)
+    if not values:
+        values = [empty]
+    if dims:
+        lines = ["    {" + ", ".join(v) + "}," for v in values]
+    else:
+        lines = number_lines(values, lambda x: x)
+    return Array(f"{ctype} {name}[]{dims}", f"{ctype} {struct}::{name}[{n}]{dims}", lines)
+
+
+def signature(prefix: str, args: str, suffix: str = " {") -> str:
+    """A function head broken like clang-format's Google style when too long.
+
+    >>> print(signature("void F(", "int a, int b"))
+    void F(int a, int b) {
+    """
+    one = f"{prefix}{args}){suffix}"
+    if len(one) <= LINE:
+        return one
+    parts = [a.strip() for a in args.split(",")]
+    pad = " " * len(prefix)
+    if all(len(pad) + len(p) + 2 + len(suffix) <= LINE for p in parts):
+        lines, cur = [], prefix
+        for i, p in enumerate(parts):
+            tail = "," if i < len(parts) - 1 else ")" + suffix
+            piece = p + tail
+            if cur not in (prefix,) and len(cur) + 1 + len(piece) > LINE:
+                lines.append(cur.rstrip())
+                cur = pad + piece
+            else:
+                cur = cur + ("" if cur == prefix else " ") + piece
+        lines.append(cur)
+        return "\n".join(lines)
+    pad = "    "
+    lines, cur = [prefix.rstrip()], pad
+    for i, p in enumerate(parts):
+        tail = "," if i < len(parts) - 1 else ")" + suffix
+        piece = p + tail
+        if cur.strip() and len(cur) + 1 + len(piece) > LINE:
+            lines.append(cur.rstrip())
+            cur = pad + piece
+        else:
+            cur = cur + (" " if cur.strip() else "") + piece
+    lines.append(cur)
+    return "\n".join(lines)
+
+
+class Emitter:
+    def __init__(self, model: ir.Model, namespace: str = "dag_models"):
+        if not valid_namespace(namespace):
+            raise EmitError(f"namespace {namespace!r} is not a C++ namespace name")
+        if not is_identifier(model.name) or model.name != sanitize(model.name, 1000):
+            raise EmitError(f"model name {model.name!r} is not a plain identifier")
+        self.model = model
+        self.namespace = namespace
+        self.struct = camel_case(model.name)
+        self.prog: Program = build_program(model)
+        self.tables: dict = {}
+        self.staging = Staging()
+        self.source = SourceText(model)
+        self.kernels: dict = {}
+        self.reports = list(self.prog.reports)
+
+    def kernel(self, spec: KernelSpec) -> Kernel:
+        k = KernelBuilder(self.prog, spec, self.staging, self.tables, self.struct,
+                          self.source).build()
+        self.kernels[spec.name] = k
+        return k
+
+    def build(self) -> None:
+        m = self.model
+        self.kernel(KernelSpec("EvaluatePositions", "all", False,
+                               comment="Positions only (Evaluate with a null jacobian)."))
+        self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
+                               comment="Positions and the Jacobian, dense or CSR."))
+        self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True,
+                               comment="EvaluatePrepared: global and local parts only."))
+        self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
+                               comment="EvaluatePrepared with a null jacobian."))
+        self.staging.frozen = True
+        self.kernel(KernelSpec("PrepareStatic", "prepare", False,
+                               comment="Prepare: everything that depends only on static "
+                                       "parameters."))
+        for i, lod in enumerate(m.lods):
+            self.kernel(KernelSpec(f"EvaluateLod{i}Positions", "all", False, lod=i,
+                                   comment=f"lod {lod.name}: positions only."))
+            self.kernel(KernelSpec(f"EvaluateLod{i}Jacobian", "all", True, lod=i,
+                                   comment=f"lod {lod.name}: positions and Jacobian."))
+        self._layout_prepared()
+        full = self.kernels["EvaluateJacobian"]
+        pos = self.kernels["EvaluatePositions"]
+        staged = self.kernels["EvaluatePreparedJacobian"]
+        prep = self.kernels["PrepareStatic"]
+        self.reports.append(("cull", "; ".join(
+            f"{name}: {k.ops} operations" for name, k in self.kernels.items())))
+        self.reports.append(("stage", (
+            f"{len(self.staging.flat_slot)} shared and "
+            f"{sum(len(s) for s in self.staging.loop_slots.values())} per-node static values "
+            f"prepared; Prepare {prep.ops} operations, EvaluatePrepared {staged.ops} "
+            f"(Evaluate {full.ops})")))
+        self.reports.append(("schedule", (
+            f"{len(self.prog.units)} units in dependency and source order "
+            f"({len(self.prog.loops)} loops); values defined at first use")))
+        self.stats = {"ops_after": full.ops, "ops_positions": pos.ops,
+                      "ops_prepare": prep.ops, "ops_prepared_evaluate": staged.ops}
+
+    def _layout_prepared(self) -> None:
+        prog = self.prog
+        static_scratch = any(min(prog.layouts[r].stages) <= 1 for r in prog.materialized)
+        cursor = prog.scratch_size if static_scratch else 0
+        self.prep_consts = [("kPrepFlat", cursor)]
+        cursor += len(self.staging.flat_slot)
+        for u in prog.loops:
+            slots = self.staging.loop_slots.get(u.id, {})
+            if slots:
+                self.prep_consts.append((f"kPrepLoop{u.id}", cursor))
+                self.prep_consts.append((f"kPrepLoop{u.id}Stride", len(slots)))
+                cursor += len(slots) * len(u.body.members)
+        self.prepared_size = cursor
+
+    # -- the context of the templates -----------------------------------------------
+    def context(self) -> dict:
+        m, prog, S = self.model, self.prog, self.struct
+        P, N = m.num_params, len(m.outputs)
+        cs, ci, cd = "const char* const", "const int", "const double"
+        inf = float("inf")
+        arrays = [
+            _member_array(S, cs, "kParamNames", [cpp_string(p.name) for p in m.params], P,
+                          "nullptr"),
+            _member_array(S, cs, "kParamKinds", [cpp_string(p.kind) for p in m.params], P,
+                          "nullptr"),
+            _member_array(S, cd, "kDefaultParams", [cpp_double(p.default) for p in m.params],
+                          P, "0.0"),
+            _member_array(S, cd, "kParamLower",
+                          [cpp_double(-inf if p.lo is None else p.lo) for p in m.params], P,
+                          "0.0"),
+            _member_array(S, cd, "kParamUpper",
+                          [cpp_double(inf if p.hi is None else p.hi) for p in m.params], P,
+                          "0.0"),
+            _member_array(S, cs, "kNodeNames", [cpp_string(m.nodes[n].name) for n in m.outputs],
+                          N, "nullptr"),
+            _member_array(S, ci, "kTriangles", [[str(a) for a in t] for t in m.triangles],
+                          len(m.triangles), ["0", "0", "0"], dims="[3]"),
+            _member_array(S, cs, "kLandmarkNames", [cpp_string(l.name) for l in m.landmarks],
+                          len(m.landmarks), "nullptr"),
+            _member_array(S, ci, "kLandmarkNodes", [str(l.node) for l in m.landmarks],
+                          len(m.landmarks), "0"),
+            _member_array(S, cs, "kLodNames", [cpp_string(l.name) for l in m.lods],
+                          len(m.lods), "nullptr"),
+            _member_array(S, ci, "kLodSizes", [str(len(l.nodes)) for l in m.lods],
+                          len(m.lods), "0"),
+            _member_array(S, "const int* const", "kLodNodes",
+                          [f"kLod{i}Nodes" for i in range(len(m.lods))], len(m.lods),
+                          "nullptr"),
+        ]
+        row_start = [0]
+        cols = []
+        for rc in prog.row_cols:
+            cols.extend(rc)
+            row_start.append(len(cols))
+        arrays.append(_member_array(S, ci, "kJacobianRowStart", [str(x) for x in row_start],
+                                    len(row_start), "0"))
+        arrays.append(_member_array(S, ci, "kJacobianCols", [str(c) for c in cols], len(cols),
+                                    "0"))
+        lod_tables = [Table(f"kLod{i}Nodes", "int", list(l.nodes) or [0],
+                            f"lod {cpp_comment(l.name)}")
+                      for i, l in enumerate(m.lods)]
+        lod_funcs = []
+        used = set()
+        for i, l in enumerate(m.lods):
+            fn = "EvaluateLod" + camel_case(l.name)
+            if fn in used:
+                fn = f"EvaluateLod{i}"
+            used.add(fn)
+            lod_funcs.append({"index": i, "name": fn, "lod": cpp_comment(l.name),
+                              "size": len(l.nodes)})
+        kernels = [self.kernels[k] for k in self.kernels]
+        params = []
+        for i, p in enumerate(m.params):
+            bounds = "" if p.lo is None and p.hi is None else \
+                f" in [{cpp_double(p.lo) if p.lo is not None else '-inf'}, " \
+                f"{cpp_double(p.hi) if p.hi is not None else 'inf'}]"
+            desc = f"  {p.description}" if p.description else ""
+            params.append(cpp_comment(f"q[{i}] {p.name}: {p.kind} = "
+                                      f"{cpp_double(p.default)}{bounds}{desc}", 76))
+        normal = len(m.outputs)
+        ghosts = len(m.nodes) - normal
+        guard = (self.namespace.replace("::", "_") + "_" + m.name + "_h_").upper()
+        return {
+            "model": m.name, "struct": S, "namespace": self.namespace, "guard": guard,
+            "source": cpp_comment(self.source.main),
+            "num_params": P, "num_nodes": N, "num_ghosts": ghosts,
+            "num_triangles": len(m.triangles), "num_landmarks": len(m.landmarks),
+            "num_lods": len(m.lods), "nnz": len(cols), "params": params,
+            "arrays": arrays, "lod_tables": [table_text(t) for t in lod_tables],
+            "tables": [table_text(self.tables[k]) for k in self.tables],
+            "kernels": kernels, "lod_funcs": lod_funcs,
+            "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
+            "stats": self.stats, "loops": len(prog.loops),
+            "scratch_size": prog.scratch_size,
+        }
+
+
+def generate(model: ir.Model, namespace: str = "dag_models") -> Generated:
+    em = Emitter(model, namespace)
+    em.build()
+    ctx = em.context()
+    env = _env()
+    files = {
+        f"{model.name}.h": env.get_template("MODEL.h.jinja").render(**ctx),
+        f"{model.name}.cc": env.get_template("MODEL.cc.jinja").render(**ctx),
+    }
+    return Generated(files, em.stats, em.reports)

@@ -1,0 +1,120 @@
+"""Plan and lowering of a whole model: the program that every kernel is cut from.
+
+`build_program` runs the IR-level plan (clusters, loop groups, unit order), lowers every
+unit (a loop body, or a straight-line cluster into the one flat graph), decides which
+roots are stored in scratch storage (those read by another unit) and where, and the
+sparse Jacobian pattern of every output node.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .. import ir
+from .lower import Body, FlatLowering, Layout, lower_loop
+from .names import Names
+from .plan import LOOP_MIN, make_plan
+from .ssa import STAGE_OF_KIND, Graph
+
+
+@dataclass
+class FlatUnit:
+    root: int
+    val: list
+
+
+@dataclass
+class LoopUnit:
+    body: Body
+    id: int = 0
+
+
+@dataclass
+class Program:
+    model: ir.Model
+    plan: object
+    g: Graph
+    flat: FlatLowering
+    units: list
+    layouts: dict                 # root -> Layout
+    materialized: set             # roots stored in scratch
+    scratch_off: dict             # root -> offset of its entries in scratch
+    scratch_size: int
+    unit_of: dict                 # root -> index in units
+    row_cols: list                # per output row (3 * node + axis): its parameters
+    reports: list = field(default_factory=list)   # (pass name, summary)
+
+    @property
+    def loops(self) -> list:
+        return [u for u in self.units if isinstance(u, LoopUnit)]
+
+
+def build_program(model: ir.Model, loop_min: int = LOOP_MIN) -> Program:
+    plan = make_plan(model, loop_min)
+    g = Graph([STAGE_OF_KIND[p.kind] for p in model.params])
+    flat = FlatLowering(plan, g, Names())
+    units: list = []
+    for u in plan.units:
+        if u.looped:
+            for part in lower_loop(flat, u.members):
+                if isinstance(part, Body):
+                    units.append(LoopUnit(part))
+                else:
+                    units.append(FlatUnit(part, flat.lower_cluster(part)))
+        else:
+            r = u.members[0]
+            units.append(FlatUnit(r, flat.lower_cluster(r)))
+    loop_id = 0
+    unit_of = {}
+    for i, u in enumerate(units):
+        if isinstance(u, LoopUnit):
+            u.id = loop_id
+            loop_id += 1
+            for r in u.body.members:
+                unit_of[r] = i
+        else:
+            unit_of[u.root] = i
+
+    materialized = set(flat.loaded)
+    for u in units:
+        if isinstance(u, LoopUnit):
+            for roots in u.body.ext:
+                materialized.update(roots)
+    scratch_off = {}
+    size = 0
+    for u in units:
+        roots = u.body.members if isinstance(u, LoopUnit) else [u.root]
+        if any(r in materialized for r in roots):
+            for r in roots:
+                materialized.add(r)
+                scratch_off[r] = size
+                size += len(flat.layouts[r].entries)
+
+    row_cols = []
+    for n in model.outputs:
+        lay: Layout = flat.layouts[n]
+        rows = [[], [], []]
+        for a, p in lay.entries[3:]:
+            rows[a].append(p)
+        row_cols.extend(rows)
+
+    prog = Program(model, plan, g, flat, units, flat.layouts, materialized, scratch_off,
+                   size, unit_of, row_cols)
+    rep = plan.report
+    prog.reports.append(("plan", (
+        f"{rep['roots']} roots in {rep['signatures']} shapes; "
+        f"{rep['looped_roots']} in {rep['loops']} loops, "
+        f"{rep['straight_line_roots']} straight-line")))
+    body_values = sum(len(u.body.g.ops) for u in prog.loops)
+    columns = sum(len(u.body.g.columns) for u in prog.loops)
+    prog.reports.append(("lower", (
+        f"{len(g.ops)} flat values, {body_values} values in {len(prog.loops)} loop bodies, "
+        f"{columns} table columns; {len(materialized)} roots in scratch "
+        f"({size} doubles)")))
+    folded = g.report["folded"] + sum(u.body.g.report["folded"] for u in prog.loops)
+    simplified = g.report["simplified"] + sum(u.body.g.report["simplified"] for u in prog.loops)
+    prog.reports.append(("fold", f"{folded} operations folded to constants or tables, "
+                                 f"{simplified} simplified (x*1, x+0, x*0, -(-x), ...)"))
+    cse = g.report["cse"] + sum(u.body.g.report["cse"] for u in prog.loops)
+    prog.reports.append(("cse", f"{cse} repeated operations shared"))
+    return prog
