@@ -9,6 +9,11 @@ add_executable(dag_runtime_tests
   model_test.cc
   interpreter_test.cc
   eval_json_test.cc
+  camera_test.cc
+  mesh_test.cc
+  render_test.cc
+  visibility_test.cc
+  ceres_test.cc
 )
 target_link_libraries(dag_runtime_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
 target_compile_options(dag_runtime_tests PRIVATE -Wall -Wextra)

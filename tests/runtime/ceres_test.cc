@@ -1,0 +1,299 @@
+// Ceres integration: every cost function through ceres::GradientChecker, block
+// handling, one model evaluation per solver point, solves, degenerate inputs.
+#include <gtest/gtest.h>
+
+#include <ceres/ceres.h>
+#include <ceres/gradient_checker.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "dag/dag.h"
+#include "fixture_generated_model.h"
+#include "test_util.h"
+
+namespace {
+
+// The all_kinds IR: static s0, global quaternion q[0..3] and t[0..2], local l0, l1.
+std::unique_ptr<dag::InterpretedModel> AllKinds() {
+  return dag::LoadIr(dag_test::DataPath("all_kinds.json"));
+}
+
+dag::PinholeCamera Camera() {
+  dag::PinholeCamera camera = dag::PinholeCamera::FromFieldOfView(640, 480, 45.0);
+  camera.LookAt(Eigen::Vector3d(0.5, 0.3, 6.0), Eigen::Vector3d(0.3, 0.0, 0.4), Eigen::Vector3d::UnitY());
+  return camera;
+}
+
+// Probes the cost function at the cache's current values with GradientChecker.
+void ExpectGradientCheckPasses(const ceres::CostFunction& cost, const dag::ModelEvaluationCache& cache) {
+  ceres::NumericDiffOptions numeric;
+  // Ridders' first step is 32 times this relative size; the default (1e-2) would
+  // step across the kinks the test model has on purpose (abs, min, max, mod).
+  numeric.ridders_relative_initial_step_size = 1e-4;
+  const std::vector<const ceres::Manifold*>* euclidean = nullptr;
+  ceres::GradientChecker checker(&cost, euclidean, numeric);
+  ceres::GradientChecker::ProbeResults results;
+  std::vector<const double*> parameters(cache.blocks().begin(), cache.blocks().end());
+  EXPECT_TRUE(checker.Probe(parameters.data(), 1e-6, &results)) << results.error_log;
+  EXPECT_TRUE(results.return_value);
+}
+
+TEST(CeresModelTest, BlocksFollowTheParameterKinds) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  ASSERT_EQ(cache.num_blocks(), 3);
+  EXPECT_EQ(cache.block_sizes(), (std::vector<int>{1, 7, 2}));
+  EXPECT_EQ(cache.block_kind(1), dag::ParamKind::kGlobal);
+  EXPECT_EQ(cache.block(dag::ParamKind::kStatic), cache.blocks()[0]);
+  EXPECT_EQ(cache.BlockOfParam(8), 2);
+  EXPECT_EQ(cache.OffsetOfParam(8), 0);
+  EXPECT_EQ(cache.Params(), model->DefaultParams());
+  std::vector<double> q = model->DefaultParams();
+  q[9] = 0.75;
+  cache.SetParams(q);
+  EXPECT_EQ(cache.blocks()[2][1], 0.75);
+
+  const dag::GeneratedModel<dag_test_fixtures::FixturePoint> point("point");
+  dag::ModelEvaluationCache only_global(point, {0.5});
+  EXPECT_EQ(only_global.num_blocks(), 1);
+  EXPECT_EQ(only_global.block(dag::ParamKind::kStatic), nullptr);
+}
+
+TEST(CeresModelTest, PointResidualPassesTheGradientChecker) {
+  const auto model = AllKinds();
+  std::vector<double> q = model->DefaultParams();
+  q[9] = -0.2;
+  dag::ModelEvaluationCache cache(*model, q);
+  for (int node = 0; node < model->num_nodes(); ++node) {
+    const dag::PointResidual3D cost(&cache, node, Eigen::Vector3d(0.1, 0.2, 0.3), 2.0);
+    ExpectGradientCheckPasses(cost, cache);
+  }
+}
+
+TEST(CeresModelTest, ProjectionResidualPassesTheGradientChecker) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  for (int node = 0; node < model->num_nodes(); ++node) {
+    const dag::ProjectionResidual cost(&cache, node, Camera(), Eigen::Vector2d(300.0, 200.0), 0.5);
+    ExpectGradientCheckPasses(cost, cache);
+  }
+}
+
+TEST(CeresModelTest, GeneratedModelResidualsPassTheGradientChecker) {
+  const dag::GeneratedModel<dag_test_fixtures::FixtureArm> model("arm");
+  dag::ModelEvaluationCache cache(model, {1.5, 0.3, 0.2});
+  const dag::PointResidual3D point(&cache, 2, Eigen::Vector3d(1.0, 1.0, 0.0));
+  ExpectGradientCheckPasses(point, cache);
+  const dag::ProjectionResidual projection(&cache, 1, Camera(), Eigen::Vector2d(320.0, 240.0));
+  ExpectGradientCheckPasses(projection, cache);
+}
+
+TEST(CeresModelTest, PriorPassesTheGradientChecker) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  const dag::ParameterPrior prior(cache, {0, 8, 9, 2}, {1.0, 0.5, 0.0, 0.2}, {0.1, 0.2, 0.3, 0.5});
+  ExpectGradientCheckPasses(prior, cache);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {0.0}), std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {-1.0}), std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {42}, {1.0}, {1.0}), std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0, 1}, {1.0}, {1.0}), std::invalid_argument);
+}
+
+// Ceres wants every entry of each requested Jacobian block written, and may ask
+// for none or only some blocks.
+TEST(CeresModelTest, EveryRequestedJacobianEntryIsWrittenAndNullBlocksAreSkipped) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  const dag::ProjectionResidual cost(&cache, 3, Camera(), Eigen::Vector2d(1.0, 2.0));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::vector<double>> full(3);
+  std::vector<double*> jacobians(3);
+  for (int b = 0; b < 3; ++b) {
+    full[b].assign(2 * cache.block_sizes()[b], nan);
+    jacobians[b] = full[b].data();
+  }
+  double residuals[2];
+  ASSERT_TRUE(cost.Evaluate(cache.blocks().data(), residuals, jacobians.data()));
+  for (int b = 0; b < 3; ++b) {
+    for (double v : full[b]) EXPECT_TRUE(std::isfinite(v)) << "block " << b;
+  }
+  EXPECT_EQ(full[0].size(), 2u);
+  // The static block's column is not zero (s0 scales the model) ...
+  EXPECT_NE(full[0][0], 0.0);
+
+  std::vector<double> only_local(2 * 2, nan);
+  double* some[3] = {nullptr, nullptr, only_local.data()};
+  double residuals2[2];
+  ASSERT_TRUE(cost.Evaluate(cache.blocks().data(), residuals2, some));
+  EXPECT_EQ(only_local, full[2]);
+  ASSERT_TRUE(cost.Evaluate(cache.blocks().data(), residuals2, nullptr));
+  EXPECT_EQ(residuals2[0], residuals[0]);
+}
+
+TEST(CeresModelTest, DegenerateInputsAreFailedEvaluationsNotNaN) {
+  const auto model = AllKinds();
+  std::vector<double> q = model->DefaultParams();
+  for (int j = 1; j <= 4; ++j) q[j] = 0.0;  // a zero pose quaternion
+  dag::ModelEvaluationCache cache(*model, q);
+  double residuals[3];
+  const int posed = model->FindNode("posed");
+  const dag::PointResidual3D after_pose(&cache, posed, Eigen::Vector3d::Zero());
+  EXPECT_FALSE(after_pose.Evaluate(cache.blocks().data(), residuals, nullptr));
+  const dag::PointResidual3D before_pose(&cache, model->FindNode("mix"), Eigen::Vector3d::Zero());
+  EXPECT_TRUE(before_pose.Evaluate(cache.blocks().data(), residuals, nullptr));
+
+  // A node behind the camera.
+  dag::ModelEvaluationCache fine(*model, model->DefaultParams());
+  dag::PinholeCamera behind = Camera();
+  behind.LookAt(Eigen::Vector3d(0.0, 0.0, -6.0), Eigen::Vector3d(0.0, 0.0, -12.0), Eigen::Vector3d::UnitY());
+  const dag::ProjectionResidual hidden(&fine, 0, behind, Eigen::Vector2d(0.0, 0.0));
+  EXPECT_FALSE(hidden.Evaluate(fine.blocks().data(), residuals, nullptr));
+
+  // Residuals of nodes the cache does not evaluate, non-finite targets.
+  dag::ModelEvaluationCache subset(*model, model->DefaultParams(), {1, 2});
+  EXPECT_THROW(dag::PointResidual3D(&subset, 0, Eigen::Vector3d::Zero()), std::invalid_argument);
+  EXPECT_THROW(dag::PointResidual3D(&fine, 0, Eigen::Vector3d(0.0, std::nan(""), 0.0)),
+               std::invalid_argument);
+  EXPECT_THROW(dag::ModelEvaluationCache(*model, model->DefaultParams(), {99}), std::invalid_argument);
+  EXPECT_THROW(dag::ModelEvaluationCache(*model, model->DefaultParams(), {1, 1}), std::invalid_argument);
+  EXPECT_THROW(dag::ModelEvaluationCache(*model, {1.0}), std::invalid_argument);
+}
+
+// Fits pose and expression to 3-D targets made by the model itself, with the
+// static shape held constant; the model is evaluated once per solver point.
+TEST(CeresModelTest, SolvesPoseAndExpressionFromPointsEvaluatingOncePerPoint) {
+  const auto model = AllKinds();
+  std::vector<double> truth = model->DefaultParams();
+  truth[5] += 0.05;   // t[0]
+  truth[7] -= 0.1;    // t[2]
+  truth[8] = 0.55;    // l0
+  truth[9] = -0.15;   // l1
+  truth[2] += 0.05;   // q[1]
+  const dag::Evaluation target = model->EvaluateAt(truth);
+
+  std::vector<double> start = model->DefaultParams();
+  start[0] = truth[0];  // the static shape is known
+  dag::ModelEvaluationCache cache(*model, start);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
+  // Every node but "free", whose fmod of a pose parameter jumps.
+  for (int node = 0; node < model->num_nodes(); ++node) {
+    if (model->node_names()[node] == "free") continue;
+    problem.AddResidualBlock(
+        new dag::PointResidual3D(&cache, node,
+                                 Eigen::Vector3d(target.positions[3 * node], target.positions[3 * node + 1],
+                                                 target.positions[3 * node + 2])),
+        nullptr, cache.blocks());
+  }
+  dag::SetBoundsFromModel(&problem, cache);
+  ceres::Solver::Options options;
+  options.max_num_iterations = 100;
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  EXPECT_LT(summary.final_cost, 1e-20) << summary.BriefReport();
+  const std::vector<double> q = cache.Params();
+  EXPECT_EQ(q[0], truth[0]);  // held constant
+  EXPECT_NEAR(q[8], truth[8], 1e-6);
+  EXPECT_NEAR(q[9], truth[9], 1e-6);
+  // One evaluation per point Ceres evaluated, however many residual blocks read it.
+  EXPECT_LE(cache.evaluations(), summary.num_residual_evaluations + summary.num_jacobian_evaluations + 1);
+  EXPECT_LT(cache.evaluations(), 2 * (summary.iterations.size() + 2) + 5);
+}
+
+TEST(CeresModelTest, SolvesPoseFromProjectionsOfVisibleNodes) {
+  const auto model = AllKinds();
+  std::vector<double> truth = model->DefaultParams();
+  truth[5] += 0.08;
+  truth[6] -= 0.05;
+  truth[8] = 0.4;
+  const dag::Evaluation target = model->EvaluateAt(truth);
+  const dag::PinholeCamera camera = Camera();
+
+  const std::vector<int> visible = {1, 2, 3, 4, 5};
+  std::vector<double> start = model->DefaultParams();
+  dag::ModelEvaluationCache cache(*model, start, visible);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
+  // Hold the quaternion and l1 too: 5 nodes x 2 = 10 residuals for 4 unknowns.
+  cache.HoldParamsConstant(&problem, {1, 2, 3, 4, 9});
+  for (int node : visible) {
+    Eigen::Vector2d uv;
+    ASSERT_TRUE(camera.Project(Eigen::Vector3d(target.positions[3 * node], target.positions[3 * node + 1],
+                                               target.positions[3 * node + 2]),
+                               &uv));
+    problem.AddResidualBlock(new dag::ProjectionResidual(&cache, node, camera, uv), nullptr,
+                             cache.blocks());
+  }
+  dag::SetBoundsFromModel(&problem, cache);
+  ceres::Solver::Options options;
+  options.max_num_iterations = 100;
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  const std::vector<double> q = cache.Params();
+  for (int j : {1, 2, 3, 4, 9}) EXPECT_EQ(q[j], start[j]) << model->param(j).name;
+  EXPECT_NEAR(q[5], truth[5], 1e-6);
+  EXPECT_NEAR(q[6], truth[6], 1e-6);
+  EXPECT_NEAR(q[7], truth[7], 1e-6);
+  EXPECT_NEAR(q[8], truth[8], 1e-6);
+}
+
+TEST(CeresModelTest, BoundsAndPriorsComeFromTheDeclarations) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  ceres::Problem problem;
+  cache.AddParameterBlocks(&problem);
+  dag::SetBoundsFromModel(&problem, cache);
+  EXPECT_EQ(problem.GetParameterLowerBound(cache.blocks()[0], 0), 0.5);
+  EXPECT_EQ(problem.GetParameterUpperBound(cache.blocks()[0], 0), 2.0);
+  EXPECT_EQ(problem.GetParameterLowerBound(cache.blocks()[2], 0), 0.0);
+  EXPECT_EQ(problem.GetParameterUpperBound(cache.blocks()[2], 1), 1.0);
+  EXPECT_LT(problem.GetParameterLowerBound(cache.blocks()[1], 0), -1e300);  // unbounded
+
+  // A prior alone on the local block: it pulls the locals to their defaults.
+  std::vector<double> q = model->DefaultParams();
+  q[8] = 0.9;
+  q[9] = 0.5;
+  cache.SetParams(q);
+  ASSERT_NE(dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kLocal, 0.1), nullptr);
+  EXPECT_EQ(dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kGlobal, 0.1), nullptr);
+  ceres::Solver::Options options;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  EXPECT_NEAR(cache.Params()[8], model->param(8).default_value, 1e-8);
+  EXPECT_NEAR(cache.Params()[9], model->param(9).default_value, 1e-8);
+}
+
+TEST(CeresModelTest, AnEmptyNodeSubsetIsValid) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams(), {});
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kLocal, 0.5);
+  ceres::Solver::Options options;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  EXPECT_TRUE(summary.IsSolutionUsable());
+  EXPECT_TRUE(cache.nodes().empty());
+  double position[3];
+  EXPECT_FALSE(cache.NodeAt(cache.blocks().data(), 0, position, nullptr));
+}
+
+}  // namespace

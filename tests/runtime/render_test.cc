@@ -1,0 +1,143 @@
+// The software renderer: coverage, z-buffer, shading, textures, overlays.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "dag/render.h"
+
+namespace {
+
+// A camera at the origin looking down +z (identity pose), 100x80 pixels.
+dag::PinholeCamera Camera() { return dag::PinholeCamera(100.0, 100.0, 49.5, 39.5, 100, 80); }
+
+// A square of half-size h at depth z, counter-clockwise as the camera sees it
+// (image y points down, so that is clockwise in x-y with y up).
+dag::Mesh Square(double h, double z) {
+  dag::Mesh mesh;
+  mesh.vertices = {{-h, -h, z}, {-h, h, z}, {h, h, z}, {h, -h, z}};
+  mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  mesh.uvs = {{0, 1}, {0, 0}, {1, 0}, {1, 1}};
+  return mesh;
+}
+
+TEST(RenderTest, FillsTheProjectedSquareWithDepth) {
+  dag::Renderer r(Camera(), cv::Vec3b(1, 2, 3));
+  dag::RenderOptions options;
+  options.color = cv::Vec3b(200, 200, 200);
+  EXPECT_EQ(r.DrawMesh(Square(0.1, 1.0), options), 2);
+  // The square spans 100 * 0.1 / 1.0 = 10 pixels either side of the centre.
+  EXPECT_NE(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(1, 2, 3));
+  EXPECT_NE(r.image().at<cv::Vec3b>(31, 41), cv::Vec3b(1, 2, 3));
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 65), cv::Vec3b(1, 2, 3));
+  EXPECT_EQ(r.image().at<cv::Vec3b>(20, 50), cv::Vec3b(1, 2, 3));
+  EXPECT_NEAR(r.depth().at<double>(40, 50), 1.0, 1e-12);
+  EXPECT_TRUE(std::isinf(r.depth().at<double>(0, 0)));
+  EXPECT_NEAR(r.DepthAt(Eigen::Vector2d(50.2, 39.8)), 1.0, 1e-12);
+  EXPECT_TRUE(std::isinf(r.DepthAt(Eigen::Vector2d(-3, 5))));
+}
+
+TEST(RenderTest, NearerSurfacesWinWhateverTheOrder) {
+  dag::RenderOptions red, blue;
+  red.color = cv::Vec3b(0, 0, 255);
+  blue.color = cv::Vec3b(255, 0, 0);
+  red.ambient = blue.ambient = 1.0;  // unshaded colours
+  for (bool near_first : {true, false}) {
+    dag::Renderer r(Camera());
+    if (near_first) {
+      r.DrawMesh(Square(0.1, 1.0), red);
+      r.DrawMesh(Square(0.5, 2.0), blue);
+    } else {
+      r.DrawMesh(Square(0.5, 2.0), blue);
+      r.DrawMesh(Square(0.1, 1.0), red);
+    }
+    EXPECT_EQ(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(0, 0, 255));
+    EXPECT_EQ(r.image().at<cv::Vec3b>(40, 70), cv::Vec3b(255, 0, 0));
+  }
+}
+
+TEST(RenderTest, FlatAndGouraudAgreeOnAPlaneAndLightMatters) {
+  dag::RenderOptions flat, gouraud;
+  flat.shading = dag::Shading::kFlat;
+  gouraud.shading = dag::Shading::kGouraud;
+  dag::Renderer a(Camera()), b(Camera());
+  a.DrawMesh(Square(0.2, 1.0), flat);
+  b.DrawMesh(Square(0.2, 1.0), gouraud);
+  EXPECT_EQ(a.image().at<cv::Vec3b>(40, 50), b.image().at<cv::Vec3b>(40, 50));
+  dag::RenderOptions head_on = flat, grazing = flat;
+  head_on.light = Eigen::Vector3d(0, 0, -1);
+  grazing.light = Eigen::Vector3d(1, 0, -0.1);
+  dag::Renderer c(Camera()), d(Camera());
+  c.DrawMesh(Square(0.2, 1.0), head_on);
+  d.DrawMesh(Square(0.2, 1.0), grazing);
+  EXPECT_GT(c.image().at<cv::Vec3b>(40, 50)[0], d.image().at<cv::Vec3b>(40, 50)[0]);
+}
+
+TEST(RenderTest, BackFacesAreCulledOnRequest) {
+  dag::Mesh reversed = Square(0.2, 1.0);
+  for (dag::Triangle& t : reversed.triangles) std::swap(t[1], t[2]);
+  dag::RenderOptions options;
+  options.cull_back_faces = true;
+  dag::Renderer r(Camera());
+  EXPECT_EQ(r.DrawMesh(reversed, options), 0);
+  EXPECT_EQ(r.DrawMesh(Square(0.2, 1.0), options), 2);
+  options.cull_back_faces = false;
+  dag::Renderer two_sided(Camera());
+  EXPECT_EQ(two_sided.DrawMesh(reversed, options), 2);
+}
+
+TEST(RenderTest, TexturesFollowTheUvs) {
+  // Left half of the texture red, right half green.
+  cv::Mat texture(8, 8, CV_8UC3, cv::Scalar(0, 0, 255));
+  texture(cv::Rect(4, 0, 4, 8)).setTo(cv::Scalar(0, 255, 0));
+  dag::RenderOptions options;
+  options.texture = &texture;
+  options.ambient = 1.0;
+  dag::Renderer r(Camera());
+  r.DrawMesh(Square(0.2, 1.0), options);
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 35), cv::Vec3b(0, 0, 255));
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 65), cv::Vec3b(0, 255, 0));
+  cv::Mat wrong(4, 4, CV_32FC1);
+  options.texture = &wrong;
+  EXPECT_THROW(r.DrawMesh(Square(0.2, 1.0), options), std::invalid_argument);
+}
+
+TEST(RenderTest, DegenerateGeometryIsSkippedNotDrawn) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  dag::Mesh mesh;
+  mesh.vertices = {{0, 0, -1}, {1, 0, 1}, {0, 1, 1},     // one corner behind the camera
+                   {nan, 0, 1}, {0.1, 0, 1}, {0, 0.1, 1},  // not finite
+                   {0, 0, 1}, {0.1, 0, 1}, {0.2, 0, 1}};   // zero area
+  mesh.triangles = {{0, 1, 2}, {3, 4, 5}, {6, 7, 8}};
+  dag::Renderer r(Camera());
+  EXPECT_EQ(r.DrawMesh(mesh), 0);
+  EXPECT_EQ(r.DrawMesh(dag::Mesh()), 0);
+  r.DrawWireframe(mesh, cv::Vec3b(255, 255, 255));
+  r.DrawPoints(mesh.vertices, cv::Vec3b(255, 255, 255));
+}
+
+TEST(RenderTest, WireframeAndPointsRespectTheDepthTest) {
+  dag::Renderer r(Camera());
+  dag::RenderOptions options;
+  options.color = cv::Vec3b(10, 10, 10);
+  options.ambient = 1.0;
+  r.DrawMesh(Square(0.3, 1.0), options);
+  // An edge and a point behind the square are hidden, in front they are drawn.
+  r.DrawWireframe(Square(0.1, 2.0), cv::Vec3b(255, 255, 255));
+  r.DrawPoints({Eigen::Vector3d(0, 0, 2.0)}, cv::Vec3b(0, 255, 0), 1, true);
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(10, 10, 10));
+  r.DrawWireframe(Square(0.1, 0.5), cv::Vec3b(255, 255, 255));
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 30), cv::Vec3b(255, 255, 255));  // left edge x = -0.1/0.5
+  r.DrawPoints({Eigen::Vector3d(0, 0, 0.9)}, cv::Vec3b(0, 255, 0), 1, true);
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(0, 255, 0));
+}
+
+TEST(RenderTest, DrawsOverABackground) {
+  cv::Mat frame(80, 100, CV_8UC1, cv::Scalar(77));
+  dag::Renderer r(Camera(), frame);
+  EXPECT_EQ(r.image().type(), CV_8UC3);
+  EXPECT_EQ(r.image().at<cv::Vec3b>(0, 0), cv::Vec3b(77, 77, 77));
+  EXPECT_THROW(dag::Renderer(Camera(), cv::Mat(10, 10, CV_8UC3)), std::invalid_argument);
+}
+
+}  // namespace
