@@ -9,12 +9,14 @@
 
 import csv
 import difflib
+import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
-from collections import Counter, defaultdict
+from collections import Counter
 
 import pytest
 
@@ -154,7 +156,7 @@ def test_generator_is_deterministic(coarse_dir, tmp_path):
 # ---------------------------------------------------------------------------------
 # (b) mesh sanity
 # ---------------------------------------------------------------------------------
-def test_sizes(face, request):
+def test_sizes(face):
     n, t = len(face.v), len(face.f)
     if face.dir == FACE:            # the paper's mask: 1101 nodes, 2000 faces
         assert 1000 <= n <= 1250 and 1800 <= t <= 2300, (n, t)
@@ -344,12 +346,23 @@ def test_face_dag_checks_with_either_mesh(which, coarse_dir, tmp_path):
     r = subprocess.run([DAGC, "check", os.path.join(src, "face.dag")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    n = len(Face(src).v)
-    assert "%d normal nodes" % n in r.stdout, r.stdout
+    data = Face(src)
+    assert "%d normal nodes" % len(data.v) in r.stdout, r.stdout
+    r = subprocess.run([DAGC, "eval", os.path.join(src, "face.dag"), "--lod", "coarse"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    nodes = json.loads(r.stdout)["nodes"]
+    assert sorted(nodes) == sorted("face[%d]" % i for i in data.lod)
+
+
+def test_face_dag_has_no_node_indices():
+    """Everything index-related comes from the data files, so another mesh fits."""
+    with open(os.path.join(FACE, "face.dag")) as fh:
+        code = "\n".join(line.split("//")[0] for line in fh)
+    assert not re.search(r"\bface\s*\[\s*\d", code), "a literal index in face.dag"
 
 
 def dagc_eval(dag, *settings):
-    import json
     args = [DAGC, "eval", dag]
     for s in settings:
         args += ["--set", s]
