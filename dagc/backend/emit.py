@@ -206,7 +206,7 @@ class Emitter:
         self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
                                comment="EvaluatePrepared with a null jacobian."))
         self.staging.frozen = True
-        self.kernel(KernelSpec("PrepareStatic", "prepare", False,
+        self.kernel(KernelSpec("PrepareStatic", "prepare", True,
                                comment="Prepare: everything that depends only on static "
                                        "parameters."))
         for i, lod in enumerate(m.lods):

@@ -369,6 +369,14 @@ class KernelBuilder:
         body = u.body
         prog = self.prog
         members = body.members
+        if self.mode == "prepare" and self.staging.flat_first.get(ui):
+            # Shared static values that the loop of EvaluatePrepared reads.
+            stores = [(v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]")
+                      for v in self.staging.flat_first[ui]]
+            self.uses_prep = True
+            lines = self.flat_defs([v for v, _ in stores], ui)
+            lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
+            self.items.append(Item(["Shared static values of the loop below."], lines))
         idx = [m for m, r in enumerate(members) if r in needed]
         if not idx:
             return

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 from .. import ir
 
-LOOP_MIN = 8
+LOOP_MIN = 2
 
 _EMPTY: tuple = ()
 
