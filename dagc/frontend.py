@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 
 from . import ast, ir
@@ -42,6 +43,18 @@ def _flatten(path: str, chain: tuple, seen: set, active: list, out: list, errors
 
 def load_model(path: str) -> ir.Model:
     """Parse, check and elaborate a model; raises DagError with every problem found."""
+    # The elaborator allocates millions of small objects that live until the end: the
+    # cyclic garbage collector would rescan them over and over for nothing.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _load_model(path)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _load_model(path: str) -> ir.Model:
     path = os.path.normpath(path)
     stmts: list = []
     errors: list = []

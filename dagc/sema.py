@@ -150,6 +150,11 @@ class Elaborator:
         self.model_name = None
         self.poisoned: set[str] = set()
         self.anon_counter: dict[str, int] = {}
+        self.invariant: dict = {}          # (id(expr), layer) -> value
+        self.rel_memo: dict = {}
+        self.components_memo: dict = {}    # id(vector value) -> (value, its three scalars)
+        self.free: dict = {}               # id(expr) -> free names
+        self.invariant_keep: list = []     # keeps the keyed expressions alive
 
     # errors ---------------------------------------------------------------------------
     def err(self, loc, msg, *notes) -> DagError:
@@ -345,6 +350,14 @@ class Elaborator:
     def components(self, v, ctx: Ctx, loc: Location) -> tuple:
         if isinstance(v, General):
             return v.items
+        memo = self.components_memo.get(id(v))
+        if memo is not None and memo[0] is v:
+            return memo[1]
+        out = self._components(v, ctx, loc)
+        self.components_memo[id(v)] = (v, out)
+        return out
+
+    def _components(self, v, ctx: Ctx, loc: Location) -> tuple:
         v = self.materialize(v, ctx, loc)
         out = []
         for axis in range(3):
@@ -441,8 +454,59 @@ class Elaborator:
 
     # expressions -------------------------------------------------------------------------
     def eval(self, e: ast.Expr, ctx: Ctx):
-        m = getattr(self, "e_" + type(e).__name__)
-        return m(e, ctx)
+        t = type(e)
+        if t in _CACHEABLE:
+            # Loop-invariant expressions (no name bound by an enclosing loop or block) have
+            # one value per layer context: evaluate them once, e.g. the pose rotation that
+            # a layer applies to every node of a mesh.
+            free = self.free_names(e)
+            for scope in ctx.scopes:
+                if not free.isdisjoint(scope.keys()):
+                    break
+            else:
+                key = (id(e), ctx.layer)
+                hit = self.invariant.get(key, _MISS)
+                if hit is _MISS:
+                    hit = getattr(self, "e_" + t.__name__)(e, ctx)
+                    self.invariant[key] = hit
+                    self.invariant_keep.append(e)
+                return hit
+        return getattr(self, "e_" + t.__name__)(e, ctx)
+
+    def free_names(self, e) -> frozenset:
+        got = self.free.get(id(e))
+        if got is not None:
+            return got
+        names = set()
+        stack = [e]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, ast.Name):
+                names.add(x.id)
+            elif isinstance(x, ast.Comprehension):
+                inner = self.free_names(x.elem) | (self.free_names(x.cond) if x.cond else set())
+                names |= inner - {x.var, x.var2}
+                it = x.iterable
+                stack.extend([it.lo, it.hi] if isinstance(it, ast.RangeIter) else [it.expr])
+            elif isinstance(x, (ast.Binary,)):
+                stack += [x.left, x.right]
+            elif isinstance(x, ast.Unary):
+                stack.append(x.operand)
+            elif isinstance(x, (ast.Call, ast.Method)):
+                stack.extend(x.args)
+                stack.extend(k.value for k in x.kwargs)
+                if isinstance(x, ast.Method):
+                    stack.append(x.obj)
+            elif isinstance(x, (ast.Attr,)):
+                stack.append(x.obj)
+            elif isinstance(x, ast.Index):
+                stack += [x.obj, x.index]
+            elif isinstance(x, (ast.Tuple, ast.ListExpr)):
+                stack.extend(x.items)
+        got = frozenset(names)
+        self.free[id(e)] = got
+        self.invariant_keep.append(e)
+        return got
 
     def e_Num(self, e, ctx):
         return e.value
@@ -518,6 +582,15 @@ class Elaborator:
         return float(v)
 
     def whole(self, e, ctx, what="an index") -> int:
+        if type(e) is ast.Name:          # the common case: a loop variable
+            for scope in reversed(ctx.scopes):
+                v = scope.get(e.id, _MISS)
+                if v is not _MISS:
+                    if type(v) is float and v.is_integer():
+                        return int(v)
+                    break
+        elif type(e) is ast.Num and e.value.is_integer():
+            return int(e.value)
         v = self.const(e, ctx, what)
         if not float(v).is_integer():
             raise self.err(e.loc, f"{what} must be a whole number, not {_fmt(v)}")
@@ -686,10 +759,8 @@ class Elaborator:
             raise self.err(e.args[len(sig)].loc, f"{e.func}() takes at most {len(sig)} "
                                                  f"arguments ({', '.join(names)})")
         got: dict = {}
-        locs: dict = {}
         for (name, _, _), a in zip(sig, e.args):
             got[name] = a
-            locs[name] = a.loc
         for kw in e.kwargs:
             if kw.name not in names:
                 close = difflib.get_close_matches(kw.name, names, n=1)
@@ -699,7 +770,6 @@ class Elaborator:
             if kw.name in got:
                 raise self.err(kw.loc, f"{e.func}() got the argument '{kw.name}' twice")
             got[kw.name] = kw.value
-            locs[kw.name] = kw.value.loc
         out = {}
         for name, ty, default in sig:
             if name not in got:
@@ -707,18 +777,20 @@ class Elaborator:
                     raise self.err(e.loc, f"{e.func}() is missing the argument '{name}'")
                 out[name] = None if default is None else self.vconst(ZERO3)
                 continue
-            v = self.eval(got[name], ctx)
-            out[name] = self.check_type(v, ty, e.func, name, locs[name])
+            arg = got[name]
+            out[name] = self.check_type(self.eval(arg, ctx), ty, e.func, name, arg.loc)
         return out
 
     def check_type(self, v, ty, func, name, loc):
-        ok = {"vec": is_vec, "scalar": is_scalar, "mat": lambda x: isinstance(x, Mat),
-              "quat": lambda x: isinstance(x, Quat),
-              "pt": lambda x: is_vec(x) or isinstance(x, FrameV),
-              "const": lambda x: is_scalar(x)}[ty](v)
-        want = {"vec": "vec3", "scalar": "scalar", "mat": "mat3", "quat": "quat",
-                "pt": "vec3 or frame", "const": "compile-time number"}[ty]
+        if ty == "vec" or ty == "pt":
+            ok = is_vec(v) or (ty == "pt" and isinstance(v, FrameV))
+        elif ty == "scalar" or ty == "const":
+            ok = is_scalar(v)
+        else:
+            ok = isinstance(v, Mat if ty == "mat" else Quat)
         if not ok:
+            want = {"vec": "vec3", "scalar": "scalar", "mat": "mat3", "quat": "quat",
+                    "pt": "vec3 or frame", "const": "compile-time number"}[ty]
             raise self.err(loc, f"{func}(): '{name}' must be a {want}, but this is a "
                                 f"{type_name(v)}")
         if ty == "const" and isinstance(v, Sc):
@@ -1348,10 +1420,16 @@ class Elaborator:
 
     # whole file -------------------------------------------------------------------------------
     def rel(self, path: str) -> str:
-        main_dir = os.path.dirname(self.main_path)
-        if os.path.normpath(path) == os.path.normpath(self.main_path):
-            return ""
-        return os.path.relpath(path, main_dir or ".")
+        """`path` relative to the main file's directory; "" for the main file itself."""
+        got = self.rel_memo.get(path)
+        if got is None:
+            main_dir = os.path.dirname(self.main_path)
+            if os.path.normpath(path) == os.path.normpath(self.main_path):
+                got = ""
+            else:
+                got = os.path.relpath(path, main_dir or ".")
+            self.rel_memo[path] = got
+        return got
 
     def run(self, stmts):
         ctx = Ctx([], None)
@@ -1379,6 +1457,8 @@ class Elaborator:
 
 
 _FAILED = object()
+_MISS = object()
+_CACHEABLE = (ast.Call, ast.Method, ast.Binary, ast.Tuple)
 
 
 class Finisher:
@@ -1541,6 +1621,16 @@ class Finisher:
                 stack.pop()
             return remap[root]
 
+        tuple_memo: dict = {}
+
+        def scalars(items) -> tuple:
+            # Many nodes share one tuple (the pose rotation of every node): convert it once.
+            got = tuple_memo.get(id(items))
+            if got is None or got[0] is not items:
+                got = (items, tuple(scalar(x) for x in items))
+                tuple_memo[id(items)] = got
+            return got[1]
+
         nodes: list[ir.Node] = []
         for var in order:
             kind, f = var.dep
@@ -1556,19 +1646,19 @@ class Finisher:
                              vectors=tuple((scalar(s), tuple(l)) for s, l in f["vectors"]))
             elif kind == "rotate":
                 dep = ir.Dep("rotate", p=resolve(f["p"]).id,
-                             axis=tuple(scalar(x) for x in f["axis"]), angle=scalar(f["angle"]),
-                             center=tuple(scalar(x) for x in f["center"]))
+                             axis=scalars(f["axis"]), angle=scalar(f["angle"]),
+                             center=scalars(f["center"]))
             elif kind == "transform":
-                dep = ir.Dep("transform", p=resolve(f["p"]).id, R=tuple(scalar(x) for x in f["R"]),
-                             t=tuple(scalar(x) for x in f["t"]))
+                dep = ir.Dep("transform", p=resolve(f["p"]).id, R=scalars(f["R"]),
+                             t=scalars(f["t"]))
             elif kind == "affine":
-                dep = ir.Dep("affine", p=resolve(f["p"]).id, M=tuple(scalar(x) for x in f["M"]),
-                             t=tuple(scalar(x) for x in f["t"]))
+                dep = ir.Dep("affine", p=resolve(f["p"]).id, M=scalars(f["M"]),
+                             t=scalars(f["t"]))
             elif kind == "scale":
                 dep = ir.Dep("scale", p=resolve(f["p"]).id, s=scalar(f["s"]),
-                             center=tuple(scalar(x) for x in f["center"]))
+                             center=scalars(f["center"]))
             else:
-                dep = ir.Dep("expr", v=tuple(scalar(x) for x in f["v"]))
+                dep = ir.Dep("expr", v=scalars(f["v"]))
             loc = var.loc
             nodes.append(ir.Node(var.name, var.normal, dep, loc.line, el.rel(loc.file), loc.col))
 
