@@ -1,5 +1,6 @@
 #include "dag/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -92,6 +93,37 @@ Eigen::Vector3d PinholeCamera::Unproject(const Eigen::Vector2d& pixel, double de
 bool PinholeCamera::InImage(const Eigen::Vector2d& pixel) const {
   return pixel.x() >= -0.5 && pixel.y() >= -0.5 && pixel.x() < width_ - 0.5 &&
          pixel.y() < height_ - 0.5;
+}
+
+PinholeCamera FramingCamera(const std::vector<Eigen::Vector3d>& points, int width, int height,
+                            double yaw_deg, double pitch_deg, double vertical_fov_deg) {
+  PinholeCamera camera = PinholeCamera::FromFieldOfView(width, height, vertical_fov_deg);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(HUGE_VAL);
+  Eigen::Vector3d hi = Eigen::Vector3d::Constant(-HUGE_VAL);
+  for (const Eigen::Vector3d& p : points) {
+    if (!p.allFinite()) continue;
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 1.0;
+  if (lo.x() <= hi.x()) {
+    center = 0.5 * (lo + hi);
+    radius = 0.5 * (hi - lo).norm();
+    if (!(radius > 0.0)) radius = std::max(1e-3, 1e-3 * center.norm());
+  }
+  // The sphere fits the narrower of the two fields of view, with a margin.
+  const double half_fov_y = 0.5 * vertical_fov_deg * M_PI / 180.0;
+  const double half_fov_x = std::atan(std::tan(half_fov_y) * width / height);
+  const double distance = 1.1 * radius / std::sin(std::min(half_fov_x, half_fov_y));
+  const double yaw = yaw_deg * M_PI / 180.0;
+  const double pitch = pitch_deg * M_PI / 180.0;
+  const Eigen::Vector3d direction(std::sin(yaw) * std::cos(pitch), std::sin(pitch),
+                                  std::cos(yaw) * std::cos(pitch));
+  const Eigen::Vector3d up(-std::sin(yaw) * std::sin(pitch), std::cos(pitch),
+                           -std::cos(yaw) * std::sin(pitch));
+  camera.LookAt(center + distance * direction, center, up);
+  return camera;
 }
 
 Eigen::Matrix3d RotationFromQuaternion(double w, double x, double y, double z) {

@@ -1,5 +1,6 @@
 #include "dag/mesh.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <fstream>

@@ -61,3 +61,14 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
 else()
   message(STATUS "runtime tests: ${DAG_ACCEPTANCE_DIR} not found, acceptance tests skipped")
 endif()
+
+# The programs themselves.
+add_executable(dag_apps_tests apps_test.cc)
+target_link_libraries(dag_apps_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
+target_compile_options(dag_apps_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(dag_apps_tests PRIVATE
+  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
+  DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>"
+  DAG_RENDER_BINARY="$<TARGET_FILE:dag-render>")
+add_dependencies(dag_apps_tests dag-eval dag-render)
+gtest_discover_tests(dag_apps_tests TEST_PREFIX "runtime.apps." DISCOVERY_TIMEOUT 60)

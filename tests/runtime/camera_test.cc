@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 #include "dag/camera.h"
 
@@ -96,6 +97,38 @@ TEST(CameraTest, QuaternionsAreNormalisedAndZeroIsAnError) {
   EXPECT_NEAR(Rz(1, 0), std::sin(1.0), 1e-15);
   EXPECT_THROW(dag::RotationFromQuaternion(0.0, 0.0, 0.0, 0.0), std::invalid_argument);
   EXPECT_THROW(dag::RotationFromQuaternion(std::nan(""), 0.0, 0.0, 1.0), std::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(FramingCameraTest, EveryPointIsInTheImage) {
+  const std::vector<Eigen::Vector3d> points = {{-70, -114, -57}, {70, 76, 23}, {0, 0, 10},
+                                               {HUGE_VAL, 0, 0}};  // non-finite: ignored
+  for (double yaw : {0.0, 30.0, -90.0, 180.0}) {
+    for (double pitch : {0.0, 20.0, -45.0}) {
+      const dag::PinholeCamera camera = dag::FramingCamera(points, 320, 240, yaw, pitch);
+      for (int i = 0; i < 3; ++i) {
+        Eigen::Vector2d pixel;
+        ASSERT_TRUE(camera.Project(points[i], &pixel)) << yaw << " " << pitch;
+        EXPECT_TRUE(camera.InImage(pixel)) << yaw << " " << pitch << ": " << pixel.transpose();
+      }
+    }
+  }
+  // From the front, +y is up in the image and +x to the right.
+  const dag::PinholeCamera front = dag::FramingCamera(points, 320, 240);
+  Eigen::Vector2d a, b;
+  ASSERT_TRUE(front.Project(Eigen::Vector3d(0, 50, 0), &a));
+  ASSERT_TRUE(front.Project(Eigen::Vector3d(30, 0, 0), &b));
+  EXPECT_LT(a.y(), front.cy());
+  EXPECT_GT(b.x(), front.cx());
+}
+
+TEST(FramingCameraTest, DegeneratePointSetsStillGiveACamera) {
+  EXPECT_NO_THROW(dag::FramingCamera({}, 100, 100));
+  EXPECT_NO_THROW(dag::FramingCamera({Eigen::Vector3d(1, 2, 3)}, 100, 100));
+  EXPECT_NO_THROW(dag::FramingCamera({Eigen::Vector3d(NAN, 0, 0)}, 100, 100, 0.0, 90.0));
 }
 
 }  // namespace

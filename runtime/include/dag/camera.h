@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 namespace dag {
 
@@ -63,6 +64,15 @@ class PinholeCamera {
   Eigen::Matrix3d R_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_ = Eigen::Vector3d::Zero();
 };
+
+// A camera of the given image size that frames all finite `points`: it looks at
+// the centre of their bounding box from far enough for their bounding sphere to
+// fit the view. yaw_deg turns the camera about the world y axis and pitch_deg
+// raises it, from a default view from +z (towards -z, y up) -- the frame of the
+// face model, whose z axis points out of the face towards the viewer.
+PinholeCamera FramingCamera(const std::vector<Eigen::Vector3d>& points, int width, int height,
+                            double yaw_deg = 0.0, double pitch_deg = 0.0,
+                            double vertical_fov_deg = 30.0);
 
 // The rotation of the quaternion (w, x, y, z), normalised first. Throws
 // std::invalid_argument for a zero or non-finite quaternion (no rotation).
