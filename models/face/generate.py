@@ -25,7 +25,8 @@ close to that, "coarse" has a few hundred nodes):
    counter-clockwise is a consistently oriented manifold whose normals face +z.
 2. Boundary rings are laid out explicitly: the face outline, the two eye openings
    (almond shaped, between the upper and the lower lid) and the mouth opening (a thin
-   lens between the lips, whose two corners are the mouth corners).
+   lens between the lips, whose two corners are the mouth corners), with two more rings
+   around it that shape the lips (where they are fullest, and the vermilion border).
 3. A square lattice, split into triangles as a "4-8" mesh with a column on the midline
    and warped to be denser over the eyes, nose and mouth, fills the inside, keeping a
    margin away from the rings; each gap between a ring and the lattice is closed by
@@ -185,9 +186,9 @@ def height(ax, y):
     # Upper lip: philtrum groove, the vermilion with its cupid's bow.
     z -= 1.2 * bump(ax, y, 0.0, -53.0, 3.0, 5.0)
     z += 1.0 * bump(ax, y, 5.0, -53.0, 2.5, 5.0)
-    z += 5.0 * bump(ax, y, 0.0, -60.5, 16.0, 3.5)
+    z += 5.0 * bump(ax, y, 0.0, -60.0, 16.0, 4.0)
     # Lower lip, fuller.
-    z += 5.5 * bump(ax, y, 0.0, -69.5, 14.0, 4.0)
+    z += 5.5 * bump(ax, y, 0.0, -69.0, 14.0, 4.5)
     # The lips roll into the mouth line; the corners sit in a small hollow.
     z -= 3.0 * math.exp(-((y - Y_MOUTH) / 2.5) ** 2) * smoothstep(MOUTH_HALF + 4.0,
                                                                    MOUTH_HALF - 6.0, ax)
@@ -351,16 +352,33 @@ def mouth_line_y(ax):
     return Y_MOUTH + 0.8 * (ax / MOUTH_HALF) ** 2
 
 
-def mouth_half_ring(h):
-    """Upper and lower lip edges for x >= 0, from the midline to the left corner."""
+# The lips as three nested rings around the mouth opening: the lips' inner edges (the
+# opening, whose corners are the mouth corners), the line where the lips are fullest,
+# and the vermilion border. Per ring: the x of its lateral end, the upper and the lower
+# height above / below the mouth line at the midline.
+LIP_RINGS = [(MOUTH_HALF, None, None), (MOUTH_HALF + 1.5, 3.8, 4.5),
+             (MOUTH_HALF + 3.0, 7.5, 9.0)]
+
+
+def lip_ring_half(h, r):
+    """Ring r of LIP_RINGS for x >= 0: (upper, lower) edges from the midline to the
+    lateral end, which both share."""
+    x_end, up, down = LIP_RINGS[r]
     n = max(2, round(MOUTH_HALF / (0.75 * h)))
     upper, lower = [], []
     for k in range(n + 1):
-        # Denser towards the corner, where the lens is thin.
-        x = MOUTH_HALF * math.sin(0.5 * math.pi * k / n)
-        g = mouth_gap(x)
-        upper.append((x, mouth_line_y(x) + g))
-        lower.append((x, mouth_line_y(x) - g))
+        # Denser towards the corner, where the lips are thin.
+        x = x_end * math.sin(0.5 * math.pi * k / n)
+        if up is None:
+            gu = gl = mouth_gap(x)
+        else:
+            f = max(1.0 - (x / x_end) ** 2, 0.0) ** 0.6
+            gu = up * f
+            gl = down * f
+            if r == len(LIP_RINGS) - 1:
+                gu -= 1.0 * math.exp(-(x / 3.5) ** 2)        # cupid's bow
+        upper.append((x, mouth_line_y(x) + gu))
+        lower.append((x, mouth_line_y(x) - gl))
     return upper, lower
 
 
@@ -509,16 +527,19 @@ def build(h, c):
     left_eye = [mesh.add(x, y) for (x, y) in eye_pts]
     right_eye = [mesh.add(-x, y) for (x, y) in reversed(eye_pts)]   # ccw again
 
-    upper, lower = mouth_half_ring(h)
-    # ccw from the top midline: upper lip edge towards -x, lower lip edge to +x, back.
-    mouth = ([mesh.add(-x, y) for (x, y) in upper] +
-             [mesh.add(-x, y) for (x, y) in reversed(lower[1:-1])] +
-             [mesh.add(x, y) for (x, y) in lower] +
-             [mesh.add(x, y) for (x, y) in reversed(upper[1:-1])])
+    lips = []
+    for r in range(len(LIP_RINGS)):
+        upper, lower = lip_ring_half(h, r)
+        # ccw from the top midline: upper edge towards -x, lower edge to +x, back up.
+        lips.append([mesh.add(-x, y) for (x, y) in upper] +
+                    [mesh.add(-x, y) for (x, y) in reversed(lower[1:-1])] +
+                    [mesh.add(x, y) for (x, y) in lower] +
+                    [mesh.add(x, y) for (x, y) in reversed(upper[1:-1])])
+    mouth = lips[0]
 
     out_poly = [mesh.xy[i] for i in outline]
     eye_poly = [mesh.xy[i] for i in left_eye]
-    mouth_poly = [mesh.xy[i] for i in mouth]
+    mouth_poly = [mesh.xy[i] for i in lips[-1]]
 
     # Square lattice split into triangles as a "4-8" mesh (diagonals alternating from
     # cell to cell, mirrored across the midline), rows through the nose tip, a column on
@@ -604,7 +625,9 @@ def build(h, c):
     right_hole, mouth_hole, left_hole = holes
     new = []
     stitch_symmetric(mesh, outline, outer_lat, new)
-    stitch_symmetric(mesh, mouth_hole, mouth, new)
+    stitch_symmetric(mesh, mouth_hole, lips[-1], new)
+    for r in range(len(lips) - 1, 0, -1):
+        stitch_symmetric(mesh, lips[r], lips[r - 1], new)
     # Left eye: stitch the whole loop, starting at the points nearest the outer corner.
     eye_new = []
     o = left_hole
