@@ -301,3 +301,11 @@ def test_numbers_and_ranges_lex_as_specified(tmp_path):
 def test_strict_grammar_has_no_conflicts():
     from dagc.parser import make_parser
     make_parser(strict=True)     # raises on any LALR conflict or terminal collision
+
+
+def test_spec_quotes_the_grammar_whole():
+    import os
+    from helpers import ROOT
+    spec = open(os.path.join(ROOT, "spec", "grammar.md")).read()
+    grammar = open(os.path.join(ROOT, "dagc", "grammar.lark")).read()
+    assert "```lark\n" + grammar + "```" in spec
