@@ -58,6 +58,47 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
   gtest_discover_tests(dag_acceptance_tests TEST_PREFIX "runtime.acceptance."
     DISCOVERY_TIMEOUT 60
     PROPERTIES FIXTURES_REQUIRED runtime_acceptance_ir)
+
+  # The generated C++ of the acceptance models (dagc_add_model), registered by name,
+  # against the interpreter.
+  if(NOT COMMAND dagc_add_model AND EXISTS ${PROJECT_SOURCE_DIR}/cmake/DagcModel.cmake)
+    include(${PROJECT_SOURCE_DIR}/cmake/DagcModel.cmake)
+  endif()
+  if(COMMAND dagc_add_model AND EXISTS ${DAG_DAGC})
+    set(DAGC ${DAG_DAGC})
+    set(generated_dir ${CMAKE_CURRENT_BINARY_DIR}/acceptance_generated)
+    set(generated_libs)
+    set(registrations "// Written by tests/runtime/CMakeLists.txt: the acceptance models, by name.\n")
+    foreach(model_file IN LISTS acceptance_models)
+      get_filename_component(model ${model_file} NAME_WE)
+      dagc_add_model(dag_runtime_test_model_${model} MODEL ${model_file})
+      list(APPEND generated_libs dag_runtime_test_model_${model})
+      # snake_case model name -> the generated CamelCase struct
+      string(REPLACE "_" ";" parts ${model})
+      set(class "")
+      foreach(part IN LISTS parts)
+        string(SUBSTRING ${part} 0 1 first)
+        string(SUBSTRING ${part} 1 -1 rest)
+        string(TOUPPER ${first} first)
+        string(APPEND class ${first}${rest})
+      endforeach()
+      string(APPEND registrations "#include \"${model}.h\"\n")
+      string(APPEND registrations "DAG_REGISTER_MODEL(${model}, dag_models::${class});\n")
+    endforeach()
+    file(CONFIGURE OUTPUT ${generated_dir}/acceptance_models.cc
+         CONTENT "#include \"dag/registry.h\"\n${registrations}")
+    add_executable(dag_generated_tests generated_test.cc ${generated_dir}/acceptance_models.cc)
+    target_link_libraries(dag_generated_tests PRIVATE ${generated_libs}
+      dag_runtime nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+    target_compile_options(dag_generated_tests PRIVATE -Wall -Wextra)
+    target_compile_definitions(dag_generated_tests PRIVATE
+      DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
+      DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
+      DAG_ACCEPTANCE_IR_DIR="${DAG_ACCEPTANCE_IR_DIR}")
+    gtest_discover_tests(dag_generated_tests TEST_PREFIX "runtime.generated."
+      DISCOVERY_TIMEOUT 60
+      PROPERTIES FIXTURES_REQUIRED runtime_acceptance_ir)
+  endif()
 else()
   message(STATUS "runtime tests: ${DAG_ACCEPTANCE_DIR} not found, acceptance tests skipped")
 endif()
