@@ -1,0 +1,99 @@
+# googletest of the generated C++: every acceptance model (read in place from
+# ../shared/acceptance, never copied) and every model under models/ is compiled with
+# dagc_add_model; make_reference.py runs `dagc eval` at build time for each acceptance
+# case and for seeded random parameters; the tests check Evaluate, EvaluateSparse,
+# EvaluatePrepared and EvaluateLod against it (1e-9) and the Jacobians against central
+# finite differences (1e-6), and that cube_simple equals cube_ghost.
+if(POLICY CMP0116)
+  cmake_policy(SET CMP0116 NEW)
+endif()
+if(NOT COMMAND dagc_add_model)
+  include(${PROJECT_SOURCE_DIR}/cmake/DagcModel.cmake)
+endif()
+if(NOT DAGC)
+  set(DAGC ${PROJECT_SOURCE_DIR}/.venv/bin/dagc)
+endif()
+find_package(GTest REQUIRED)
+
+get_filename_component(dag_bin_dir ${DAGC} DIRECTORY)
+if(EXISTS ${dag_bin_dir}/python)
+  set(dag_python ${dag_bin_dir}/python)
+else()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  set(dag_python ${Python3_EXECUTABLE})
+endif()
+
+get_filename_component(dag_acceptance ${PROJECT_SOURCE_DIR}/../shared/acceptance ABSOLUTE)
+set(dag_models)
+if(EXISTS ${dag_acceptance}/models)
+  file(GLOB acceptance_models CONFIGURE_DEPENDS ${dag_acceptance}/models/*.dag)
+  list(APPEND dag_models ${acceptance_models})
+endif()
+file(GLOB_RECURSE repo_models CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/models/*.dag)
+foreach(f IN LISTS repo_models)
+  file(STRINGS ${f} has_model REGEX "^[ \t]*model[ \t]+[A-Za-z_]")
+  if(has_model)  # imported parts have no `model` line
+    list(APPEND dag_models ${f})
+  endif()
+endforeach()
+list(SORT dag_models)
+
+set(test_sources)
+set(test_libs)
+set(references)
+foreach(model_file IN LISTS dag_models)
+  file(STRINGS ${model_file} line REGEX "^[ \t]*model[ \t]+[A-Za-z_][A-Za-z0-9_]*")
+  list(GET line 0 line)
+  string(REGEX REPLACE "^[ \t]*model[ \t]+([A-Za-z_][A-Za-z0-9_]*).*$" "\\1" model "${line}")
+  set(lib dagc_test_model_${model})
+  dagc_add_model(${lib} MODEL ${model_file})
+  list(APPEND test_libs ${lib})
+
+  set(ref ${CMAKE_CURRENT_BINARY_DIR}/reference/${model}.ref)
+  add_custom_command(
+    OUTPUT ${ref}
+    COMMAND ${dag_python} ${CMAKE_CURRENT_SOURCE_DIR}/make_reference.py
+            --dagc ${DAGC} --model ${model_file} --cases ${dag_acceptance}/cases.json
+            --output ${ref} --depfile ${ref}.d
+    DEPENDS ${model_file} ${CMAKE_CURRENT_SOURCE_DIR}/make_reference.py
+    DEPFILE ${ref}.d
+    COMMENT "dagc eval: reference results of ${model}"
+    VERBATIM)
+  list(APPEND references ${ref})
+
+  # CamelCase struct name, as dagc names it.
+  string(REPLACE "_" ";" parts ${model})
+  set(struct "")
+  foreach(p IN LISTS parts)
+    if(p)
+      string(SUBSTRING ${p} 0 1 first)
+      string(TOUPPER ${first} first)
+      string(SUBSTRING ${p} 1 -1 rest)
+      string(APPEND struct ${first}${rest})
+    endif()
+  endforeach()
+  set(DAG_MODEL ${model})
+  set(DAG_MODEL_FILE ${model_file})
+  set(DAG_STRUCT ${struct})
+  set(DAG_SUITE Generated_${struct})
+  set(DAG_REFERENCE ${ref})
+  configure_file(model_test.cc.in ${CMAKE_CURRENT_BINARY_DIR}/${model}_test.cc @ONLY)
+  list(APPEND test_sources ${CMAKE_CURRENT_BINARY_DIR}/${model}_test.cc)
+endforeach()
+
+add_custom_target(dagc_generated_references DEPENDS ${references})
+list(FIND test_libs dagc_test_model_cube_simple has_simple)
+list(FIND test_libs dagc_test_model_cube_ghost has_ghost)
+if(has_simple GREATER -1 AND has_ghost GREATER -1)
+  list(APPEND test_sources cube_equal_test.cc)
+endif()
+add_executable(dagc_generated_tests ${test_sources})
+add_dependencies(dagc_generated_tests dagc_generated_references)
+target_include_directories(dagc_generated_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dagc_generated_tests PRIVATE ${test_libs} GTest::gtest GTest::gtest_main)
+target_compile_options(dagc_generated_tests PRIVATE -Wall -Wextra)
+foreach(lib IN LISTS test_libs)
+  target_compile_options(${lib} PRIVATE -Wall -Wextra)
+endforeach()
+include(GoogleTest)
+gtest_discover_tests(dagc_generated_tests TEST_PREFIX "generated." DISCOVERY_TIMEOUT 60)
