@@ -334,7 +334,6 @@ def test_level_of_detail(face):
 DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
 
 
-@pytest.mark.skipif(not os.path.exists(DAGC), reason="dagc is not installed")
 @pytest.mark.parametrize("which", ["fine", "coarse"])
 def test_face_dag_checks_with_either_mesh(which, coarse_dir, tmp_path):
     src = FACE
@@ -371,7 +370,6 @@ def dagc_eval(dag, *settings):
     return json.loads(r.stdout)["positions"]
 
 
-@pytest.mark.skipif(not os.path.exists(DAGC), reason="dagc is not installed")
 def test_face_dag_expressions_move_the_right_way():
     dag = os.path.join(FACE, "face.dag")
     f = Face(FACE)
@@ -403,7 +401,6 @@ def test_face_dag_expressions_move_the_right_way():
     assert left[corner][0] > rest[corner][0] + 2.0 and left[corner][1] > rest[corner][1] + 2.0
 
 
-@pytest.mark.skipif(not os.path.exists(DAGC), reason="dagc is not installed")
 @pytest.mark.parametrize("settings", [
     ("jaw=1", "brow=1", "smile_left=1", "smile_right=1"),
     ("brow=-1", "smile_left=-1", "smile_right=-1"),
