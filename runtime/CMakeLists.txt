@@ -27,3 +27,7 @@ target_link_libraries(dag_runtime
   PUBLIC Eigen3::Eigen Ceres::ceres ${OpenCV_LIBS}
   PRIVATE nlohmann_json::nlohmann_json)
 target_include_directories(dag_runtime SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+# dag_add_registered_models(<target> MODELS ...): generated models a program can pick
+# by name.
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/DagRegisteredModels.cmake)
