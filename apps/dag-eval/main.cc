@@ -1,6 +1,7 @@
-// dag-eval: the JSON of `dagc eval`, computed in C++ by a compiled-in model of the
-// registry or by the interpreted DAG of an IR file.
-//   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME] [--list]
+// dag-eval: the JSON of `dagc eval`, computed in C++ by a compiled-in model of
+// the registry or by the interpreted DAG of an IR file.
+//   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]
+//   [--list]
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -12,7 +13,8 @@ namespace {
 
 int Usage(const char* message) {
   if (message != nullptr) std::cerr << "dag-eval: " << message << "\n";
-  std::cerr << "usage: dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]\n"
+  std::cerr << "usage: dag-eval --model NAME|FILE.json [--set name=value ...] "
+               "[--lod NAME]\n"
                "       dag-eval --list    (the registered models)\n";
   return 2;
 }
@@ -54,9 +56,11 @@ int main(int argc, char** argv) {
       lod = model->FindLod(lod_name);
       if (lod < 0) {
         std::string known;
-        for (const dag::Lod& l : model->lods()) known += (known.empty() ? "" : ", ") + l.name;
-        std::cerr << "dag-eval: model '" << model->name() << "' has no lod '" << lod_name
-                  << "' (lods: " << (known.empty() ? "none" : known) << ")\n";
+        for (const dag::Lod& l : model->lods())
+          known += (known.empty() ? "" : ", ") + l.name;
+        std::cerr << "dag-eval: model '" << model->name() << "' has no lod '"
+                  << lod_name << "' (lods: " << (known.empty() ? "none" : known)
+                  << ")\n";
         return 1;
       }
     }

@@ -1,14 +1,14 @@
 // dag-render: any registered model or IR file drawn by the runtime's software
 // renderer, with the camera framing the model.
 //   dag-render --model NAME|FILE.json [--set name=value ...] --output OUT.png
-//              [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] [--nodes] [--landmarks]
+//              [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] [--nodes]
+//              [--landmarks]
 #include <cstdlib>
 #include <iostream>
-#include <string>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
 
 #include "dag/dag.h"
 
@@ -29,8 +29,10 @@ struct Options {
 
 int Usage(const std::string& message) {
   if (!message.empty()) std::cerr << "dag-render: " << message << "\n";
-  std::cerr << "usage: dag-render --model NAME|FILE.json [--set name=value ...] --output OUT.png\n"
-               "                  [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] [--nodes]\n"
+  std::cerr << "usage: dag-render --model NAME|FILE.json [--set name=value "
+               "...] --output OUT.png\n"
+               "                  [--size WxH] [--yaw DEG] [--pitch DEG] "
+               "[--wireframe] [--nodes]\n"
                "                  [--landmarks]\n";
   return 2;
 }
@@ -38,15 +40,19 @@ int Usage(const std::string& message) {
 bool ParseNumber(const std::string& text, double* value) {
   char* end = nullptr;
   *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && end == text.c_str() + text.size() && std::isfinite(*value);
+  return !text.empty() && end == text.c_str() + text.size() &&
+         std::isfinite(*value);
 }
 
 bool ParseSize(const std::string& text, int* width, int* height) {
   const size_t x = text.find('x');
   if (x == std::string::npos) return false;
   double w = 0.0, h = 0.0;
-  if (!ParseNumber(text.substr(0, x), &w) || !ParseNumber(text.substr(x + 1), &h)) return false;
-  if (w < 16 || h < 16 || w > 8192 || h > 8192 || w != static_cast<int>(w) || h != static_cast<int>(h)) {
+  if (!ParseNumber(text.substr(0, x), &w) ||
+      !ParseNumber(text.substr(x + 1), &h))
+    return false;
+  if (w < 16 || h < 16 || w > 8192 || h > 8192 || w != static_cast<int>(w) ||
+      h != static_cast<int>(h)) {
     return false;
   }
   *width = static_cast<int>(w);
@@ -68,11 +74,13 @@ int main(int argc, char** argv) {
     } else if (arg == "--output" && has_value) {
       o.output = argv[++i];
     } else if (arg == "--size" && has_value) {
-      if (!ParseSize(argv[++i], &o.width, &o.height)) return Usage("--size wants WxH, e.g. 640x480");
+      if (!ParseSize(argv[++i], &o.width, &o.height))
+        return Usage("--size wants WxH, e.g. 640x480");
     } else if (arg == "--yaw" && has_value) {
       if (!ParseNumber(argv[++i], &o.yaw)) return Usage("--yaw wants degrees");
     } else if (arg == "--pitch" && has_value) {
-      if (!ParseNumber(argv[++i], &o.pitch)) return Usage("--pitch wants degrees");
+      if (!ParseNumber(argv[++i], &o.pitch))
+        return Usage("--pitch wants degrees");
     } else if (arg == "--wireframe") {
       o.wireframe = true;
     } else if (arg == "--nodes") {
@@ -93,7 +101,8 @@ int main(int argc, char** argv) {
     const std::unique_ptr<dag::Model> model = dag::LoadModel(o.model);
     const std::vector<double> q = dag::ParamsFromSettings(*model, o.settings);
     const dag::Evaluation e = model->EvaluateAt(q, /*with_jacobian=*/false);
-    if (!dag::AllFinite(e.positions.data(), static_cast<int>(e.positions.size()))) {
+    if (!dag::AllFinite(e.positions.data(),
+                        static_cast<int>(e.positions.size()))) {
       std::cerr << "dag-render: the model is not finite at these parameters "
                    "(a degenerate input such as a zero quaternion?)\n";
       return 1;
@@ -110,18 +119,21 @@ int main(int argc, char** argv) {
     const int marker = std::max(2, std::min(o.width, o.height) / 160);
     // A model without triangles is a point cloud: its nodes are all there is.
     if (o.nodes || mesh.triangles.empty()) {
-      renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), marker, /*depth_test=*/true);
+      renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), marker,
+                          /*depth_test=*/true);
     }
     if (o.landmarks) {
       for (const dag::Landmark& l : model->landmarks()) {
         const Eigen::Vector3d& p = mesh.vertices[l.node];
-        renderer.DrawPoints({p}, cv::Vec3b(40, 40, 230), 2 * marker, /*depth_test=*/false);
+        renderer.DrawPoints({p}, cv::Vec3b(40, 40, 230), 2 * marker,
+                            /*depth_test=*/false);
         Eigen::Vector2d pixel;
         if (camera.Project(p, &pixel) && camera.InImage(pixel)) {
           cv::putText(renderer.mutable_image(), l.name,
                       cv::Point(static_cast<int>(pixel.x()) + 3 * marker,
                                 static_cast<int>(pixel.y()) - 2 * marker),
-                      cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(230, 230, 230), 1, cv::LINE_AA);
+                      cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(230, 230, 230),
+                      1, cv::LINE_AA);
         }
       }
     }

@@ -17,8 +17,8 @@ std::vector<int> AllNodes(const Model& model) {
 
 // Writes rows x P of q-ordered Jacobian `jq` (row-major) into the per-block
 // Jacobians that Ceres asked for, every entry (zeros included), scaled.
-void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq, int rows,
-                     double scale, double** jacobians) {
+void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq,
+                     int rows, double scale, double** jacobians) {
   if (jacobians == nullptr) return;
   const int P = cache.model().num_params();
   for (int b = 0; b < cache.num_blocks(); ++b) {
@@ -30,35 +30,41 @@ void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq, int ro
     if (block == nullptr) continue;
     const int size = cache.block_sizes()[cache.BlockOfParam(j)];
     const int offset = cache.OffsetOfParam(j);
-    for (int r = 0; r < rows; ++r) block[r * size + offset] = scale * jq[r * P + j];
+    for (int r = 0; r < rows; ++r)
+      block[r * size + offset] = scale * jq[r * P + j];
   }
 }
 
-void CheckNodeInCache(const ModelEvaluationCache& cache, int node, const char* who) {
+void CheckNodeInCache(const ModelEvaluationCache& cache, int node,
+                      const char* who) {
   if (cache.SlotOfNode(node) < 0) {
-    throw std::invalid_argument(std::string(who) + ": node " + std::to_string(node) +
+    throw std::invalid_argument(std::string(who) + ": node " +
+                                std::to_string(node) +
                                 " is not among the nodes the cache evaluates");
   }
 }
 
 }  // namespace
 
-ModelEvaluationCache::ModelEvaluationCache(const Model& model, const std::vector<double>& q)
+ModelEvaluationCache::ModelEvaluationCache(const Model& model,
+                                           const std::vector<double>& q)
     : ModelEvaluationCache(model, q, AllNodes(model)) {}
 
-ModelEvaluationCache::ModelEvaluationCache(const Model& model, const std::vector<double>& q,
+ModelEvaluationCache::ModelEvaluationCache(const Model& model,
+                                           const std::vector<double>& q,
                                            std::vector<int> nodes)
     : model_(model) {
   const int P = model.num_params();
   if (static_cast<int>(q.size()) != P) {
-    throw std::invalid_argument("ModelEvaluationCache: model '" + model.name() + "' takes " +
-                                std::to_string(P) + " parameters, got " +
-                                std::to_string(q.size()));
+    throw std::invalid_argument("ModelEvaluationCache: model '" + model.name() +
+                                "' takes " + std::to_string(P) +
+                                " parameters, got " + std::to_string(q.size()));
   }
   param_block_.assign(P, -1);
   param_offset_.assign(P, -1);
   for (int kind = 0; kind < kNumParamKinds; ++kind) {
-    const std::vector<int> params = model.ParamsOfKind(static_cast<ParamKind>(kind));
+    const std::vector<int> params =
+        model.ParamsOfKind(static_cast<ParamKind>(kind));
     storage_[kind].resize(params.size());
     for (size_t k = 0; k < params.size(); ++k) {
       param_offset_[params[k]] = static_cast<int>(k);
@@ -67,7 +73,8 @@ ModelEvaluationCache::ModelEvaluationCache(const Model& model, const std::vector
   }
   for (int kind = 0; kind < kNumParamKinds; ++kind) {
     if (storage_[kind].empty()) continue;
-    for (int j : model.ParamsOfKind(static_cast<ParamKind>(kind))) param_block_[j] = num_blocks();
+    for (int j : model.ParamsOfKind(static_cast<ParamKind>(kind)))
+      param_block_[j] = num_blocks();
     block_pointers_.push_back(storage_[kind].data());
     block_sizes_.push_back(static_cast<int>(storage_[kind].size()));
     block_kinds_.push_back(static_cast<ParamKind>(kind));
@@ -90,7 +97,8 @@ std::vector<double> ModelEvaluationCache::Params() const {
 
 void ModelEvaluationCache::SetParams(const std::vector<double>& q) {
   if (static_cast<int>(q.size()) != model_.num_params()) {
-    throw std::invalid_argument("ModelEvaluationCache::SetParams: wrong number of parameters");
+    throw std::invalid_argument(
+        "ModelEvaluationCache::SetParams: wrong number of parameters");
   }
   for (int j = 0; j < model_.num_params(); ++j) {
     block_pointers_[param_block_[j]][param_offset_[j]] = q[j];
@@ -108,12 +116,13 @@ void ModelEvaluationCache::SetNodes(std::vector<int> nodes) {
   for (size_t k = 0; k < nodes.size(); ++k) {
     const int node = nodes[k];
     if (node < 0 || node >= model_.num_nodes()) {
-      throw std::invalid_argument("ModelEvaluationCache: model '" + model_.name() +
-                                  "' has no normal node " + std::to_string(node));
+      throw std::invalid_argument("ModelEvaluationCache: model '" +
+                                  model_.name() + "' has no normal node " +
+                                  std::to_string(node));
     }
     if (slot_of_node_[node] >= 0) {
-      throw std::invalid_argument("ModelEvaluationCache: node " + std::to_string(node) +
-                                  " listed twice");
+      throw std::invalid_argument("ModelEvaluationCache: node " +
+                                  std::to_string(node) + " listed twice");
     }
     slot_of_node_[node] = static_cast<int>(k);
   }
@@ -122,7 +131,8 @@ void ModelEvaluationCache::SetNodes(std::vector<int> nodes) {
   has_jacobian_ = false;
 }
 
-void ModelEvaluationCache::EvaluateLocked(const std::vector<double>& q, bool with_jacobian) {
+void ModelEvaluationCache::EvaluateLocked(const std::vector<double>& q,
+                                          bool with_jacobian) {
   const size_t P = static_cast<size_t>(model_.num_params());
   positions_.resize(3 * nodes_.size());
   jacobian_.resize(with_jacobian ? 3 * nodes_.size() * P : 0);
@@ -140,20 +150,22 @@ void ModelEvaluationCache::PrepareForEvaluation(bool evaluate_jacobians,
                                                 bool /*new_evaluation_point*/) {
   std::lock_guard<std::mutex> lock(mutex_);
   // The values decide rather than Ceres' flag alone: the cache may have been
-  // evaluated elsewhere (GradientChecker, Problem::Evaluate) since the last call.
+  // evaluated elsewhere (GradientChecker, Problem::Evaluate) since the last
+  // call.
   const std::vector<double> q = Params();
   if (!valid_ || q != cached_q_ || (evaluate_jacobians && !has_jacobian_)) {
     EvaluateLocked(q, evaluate_jacobians);
   }
 }
 
-bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node, double* position,
-                                  double* jacobian) {
+bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node,
+                                  double* position, double* jacobian) {
   const int slot = SlotOfNode(node);
   if (slot < 0) return false;
   const int P = model_.num_params();
   std::vector<double> q(P);
-  for (int j = 0; j < P; ++j) q[j] = parameters[param_block_[j]][param_offset_[j]];
+  for (int j = 0; j < P; ++j)
+    q[j] = parameters[param_block_[j]][param_offset_[j]];
   std::lock_guard<std::mutex> lock(mutex_);
   if (!valid_ || q != cached_q_ || (jacobian != nullptr && !has_jacobian_)) {
     EvaluateLocked(q, jacobian != nullptr);
@@ -169,14 +181,17 @@ bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node, dou
 }
 
 void ModelEvaluationCache::AddParameterBlocks(ceres::Problem* problem) {
-  for (int b = 0; b < num_blocks(); ++b) problem->AddParameterBlock(block_pointers_[b], block_sizes_[b]);
+  for (int b = 0; b < num_blocks(); ++b)
+    problem->AddParameterBlock(block_pointers_[b], block_sizes_[b]);
 }
 
-void ModelEvaluationCache::HoldKindConstant(ceres::Problem* problem, ParamKind kind) {
+void ModelEvaluationCache::HoldKindConstant(ceres::Problem* problem,
+                                            ParamKind kind) {
   double* b = block(kind);
   if (b == nullptr) return;
   if (!problem->HasParameterBlock(b)) {
-    problem->AddParameterBlock(b, static_cast<int>(storage_[static_cast<int>(kind)].size()));
+    problem->AddParameterBlock(
+        b, static_cast<int>(storage_[static_cast<int>(kind)].size()));
   }
   problem->SetParameterBlockConstant(b);
 }
@@ -186,7 +201,8 @@ void ModelEvaluationCache::HoldParamsConstant(ceres::Problem* problem,
   std::vector<std::vector<int>> held(num_blocks());
   for (int j : params) {
     if (j < 0 || j >= model_.num_params()) {
-      throw std::invalid_argument("HoldParamsConstant: no parameter " + std::to_string(j));
+      throw std::invalid_argument("HoldParamsConstant: no parameter " +
+                                  std::to_string(j));
     }
     held[param_block_[j]].push_back(param_offset_[j]);
   }
@@ -201,7 +217,8 @@ void ModelEvaluationCache::HoldParamsConstant(ceres::Problem* problem,
     if (static_cast<int>(offsets.size()) == block_sizes_[b]) {
       problem->SetParameterBlockConstant(block_pointers_[b]);
     } else {
-      problem->SetManifold(block_pointers_[b], new ceres::SubsetManifold(block_sizes_[b], offsets));
+      problem->SetManifold(block_pointers_[b],
+                           new ceres::SubsetManifold(block_sizes_[b], offsets));
     }
   }
 }
@@ -211,71 +228,94 @@ PointResidual3D::PointResidual3D(ModelEvaluationCache* cache, int node,
     : cache_(cache), node_(node), target_(target), weight_(weight) {
   CheckNodeInCache(*cache, node, "PointResidual3D");
   if (!target.allFinite() || !std::isfinite(weight)) {
-    throw std::invalid_argument("PointResidual3D: the target and weight must be finite");
+    throw std::invalid_argument(
+        "PointResidual3D: the target and weight must be finite");
   }
   set_num_residuals(3);
   *mutable_parameter_block_sizes() = cache->block_sizes();
 }
 
-bool PointResidual3D::Evaluate(double const* const* parameters, double* residuals,
-                               double** jacobians) const {
+bool PointResidual3D::Evaluate(double const* const* parameters,
+                               double* residuals, double** jacobians) const {
   const int P = cache_->model().num_params();
   double position[3];
   std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->NodeAt(parameters, node_, position, jacobians ? jq.data() : nullptr)) return false;
-  for (int a = 0; a < 3; ++a) residuals[a] = weight_ * (position[a] - target_[a]);
+  if (!cache_->NodeAt(parameters, node_, position,
+                      jacobians ? jq.data() : nullptr))
+    return false;
+  for (int a = 0; a < 3; ++a)
+    residuals[a] = weight_ * (position[a] - target_[a]);
   SplitIntoBlocks(*cache_, jq.data(), 3, weight_, jacobians);
   return true;
 }
 
 ProjectionResidual::ProjectionResidual(ModelEvaluationCache* cache, int node,
-                                       const PinholeCamera& camera, const Eigen::Vector2d& observed,
+                                       const PinholeCamera& camera,
+                                       const Eigen::Vector2d& observed,
                                        double weight)
-    : cache_(cache), node_(node), camera_(camera), observed_(observed), weight_(weight) {
+    : cache_(cache),
+      node_(node),
+      camera_(camera),
+      observed_(observed),
+      weight_(weight) {
   CheckNodeInCache(*cache, node, "ProjectionResidual");
   if (!observed.allFinite() || !std::isfinite(weight)) {
-    throw std::invalid_argument("ProjectionResidual: the observation and weight must be finite");
+    throw std::invalid_argument(
+        "ProjectionResidual: the observation and weight must be finite");
   }
   set_num_residuals(2);
   *mutable_parameter_block_sizes() = cache->block_sizes();
 }
 
-bool ProjectionResidual::Evaluate(double const* const* parameters, double* residuals,
-                                  double** jacobians) const {
+bool ProjectionResidual::Evaluate(double const* const* parameters,
+                                  double* residuals, double** jacobians) const {
   const int P = cache_->model().num_params();
   double position[3];
   std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->NodeAt(parameters, node_, position, jacobians ? jq.data() : nullptr)) return false;
+  if (!cache_->NodeAt(parameters, node_, position,
+                      jacobians ? jq.data() : nullptr))
+    return false;
   Eigen::Vector2d pixel;
   Eigen::Matrix<double, 2, 3> d_pixel;
-  if (!camera_.Project(Eigen::Vector3d(position[0], position[1], position[2]), &pixel,
-                       jacobians ? &d_pixel : nullptr)) {
+  if (!camera_.Project(Eigen::Vector3d(position[0], position[1], position[2]),
+                       &pixel, jacobians ? &d_pixel : nullptr)) {
     return false;  // behind the camera: no defined projection
   }
   residuals[0] = weight_ * (pixel.x() - observed_.x());
   residuals[1] = weight_ * (pixel.y() - observed_.y());
   if (jacobians == nullptr) return true;
   // d r / d q = weight * (d pixel / d p) (d p / d q)
-  const Eigen::Map<const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> jp(jq.data(), 3, P);
-  const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> jr = d_pixel * jp;
+  const Eigen::Map<
+      const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>>
+      jp(jq.data(), 3, P);
+  const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> jr =
+      d_pixel * jp;
   SplitIntoBlocks(*cache_, jr.data(), 2, weight_, jacobians);
   return true;
 }
 
-ParameterPrior::ParameterPrior(const ModelEvaluationCache& cache, std::vector<int> params,
-                               std::vector<double> means, std::vector<double> sigmas)
-    : params_(std::move(params)), means_(std::move(means)), sigmas_(std::move(sigmas)) {
-  if (params_.empty() || params_.size() != means_.size() || params_.size() != sigmas_.size()) {
-    throw std::invalid_argument("ParameterPrior: needs one mean and one sigma per parameter");
+ParameterPrior::ParameterPrior(const ModelEvaluationCache& cache,
+                               std::vector<int> params,
+                               std::vector<double> means,
+                               std::vector<double> sigmas)
+    : params_(std::move(params)),
+      means_(std::move(means)),
+      sigmas_(std::move(sigmas)) {
+  if (params_.empty() || params_.size() != means_.size() ||
+      params_.size() != sigmas_.size()) {
+    throw std::invalid_argument(
+        "ParameterPrior: needs one mean and one sigma per parameter");
   }
   for (size_t k = 0; k < params_.size(); ++k) {
     if (params_[k] < 0 || params_[k] >= cache.model().num_params()) {
-      throw std::invalid_argument("ParameterPrior: no parameter " + std::to_string(params_[k]));
+      throw std::invalid_argument("ParameterPrior: no parameter " +
+                                  std::to_string(params_[k]));
     }
-    if (!std::isfinite(means_[k]) || !(sigmas_[k] > 0.0) || !std::isfinite(sigmas_[k])) {
-      throw std::invalid_argument("ParameterPrior: parameter '" +
-                                  cache.model().param(params_[k]).name +
-                                  "' needs a finite mean and a positive, finite sigma");
+    if (!std::isfinite(means_[k]) || !(sigmas_[k] > 0.0) ||
+        !std::isfinite(sigmas_[k])) {
+      throw std::invalid_argument(
+          "ParameterPrior: parameter '" + cache.model().param(params_[k]).name +
+          "' needs a finite mean and a positive, finite sigma");
     }
     blocks_.push_back(cache.BlockOfParam(params_[k]));
     offsets_.push_back(cache.OffsetOfParam(params_[k]));
@@ -284,27 +324,32 @@ ParameterPrior::ParameterPrior(const ModelEvaluationCache& cache, std::vector<in
   *mutable_parameter_block_sizes() = cache.block_sizes();
 }
 
-bool ParameterPrior::Evaluate(double const* const* parameters, double* residuals,
-                              double** jacobians) const {
+bool ParameterPrior::Evaluate(double const* const* parameters,
+                              double* residuals, double** jacobians) const {
   const int n = static_cast<int>(params_.size());
   for (int k = 0; k < n; ++k) {
-    residuals[k] = (parameters[blocks_[k]][offsets_[k]] - means_[k]) / sigmas_[k];
+    residuals[k] =
+        (parameters[blocks_[k]][offsets_[k]] - means_[k]) / sigmas_[k];
   }
   if (jacobians == nullptr) return true;
   const std::vector<int32_t>& sizes = parameter_block_sizes();
   for (size_t b = 0; b < sizes.size(); ++b) {
-    if (jacobians[b] != nullptr) std::fill(jacobians[b], jacobians[b] + n * sizes[b], 0.0);
+    if (jacobians[b] != nullptr)
+      std::fill(jacobians[b], jacobians[b] + n * sizes[b], 0.0);
   }
   for (int k = 0; k < n; ++k) {
     if (jacobians[blocks_[k]] != nullptr) {
-      jacobians[blocks_[k]][k * sizes[blocks_[k]] + offsets_[k]] = 1.0 / sigmas_[k];
+      jacobians[blocks_[k]][k * sizes[blocks_[k]] + offsets_[k]] =
+          1.0 / sigmas_[k];
     }
   }
   return true;
 }
 
-ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem, ModelEvaluationCache* cache,
-                                         ParamKind kind, double relative_sigma) {
+ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem,
+                                         ModelEvaluationCache* cache,
+                                         ParamKind kind,
+                                         double relative_sigma) {
   std::vector<int> params;
   std::vector<double> means, sigmas;
   for (int j : cache->model().ParamsOfKind(kind)) {
@@ -315,16 +360,20 @@ ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem, ModelEvaluatio
     sigmas.push_back(relative_sigma * (p.upper - p.lower));
   }
   if (params.empty()) return nullptr;
-  return problem->AddResidualBlock(new ParameterPrior(*cache, params, means, sigmas), nullptr,
-                                   cache->blocks());
+  return problem->AddResidualBlock(
+      new ParameterPrior(*cache, params, means, sigmas), nullptr,
+      cache->blocks());
 }
 
-void SetBoundsFromModel(ceres::Problem* problem, const ModelEvaluationCache& cache) {
+void SetBoundsFromModel(ceres::Problem* problem,
+                        const ModelEvaluationCache& cache) {
   for (int j = 0; j < cache.model().num_params(); ++j) {
     const ParamInfo& p = cache.model().param(j);
     double* block = cache.blocks()[cache.BlockOfParam(j)];
-    if (p.has_lower()) problem->SetParameterLowerBound(block, cache.OffsetOfParam(j), p.lower);
-    if (p.has_upper()) problem->SetParameterUpperBound(block, cache.OffsetOfParam(j), p.upper);
+    if (p.has_lower())
+      problem->SetParameterLowerBound(block, cache.OffsetOfParam(j), p.lower);
+    if (p.has_upper())
+      problem->SetParameterUpperBound(block, cache.OffsetOfParam(j), p.upper);
   }
 }
 

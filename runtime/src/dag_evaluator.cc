@@ -1,5 +1,6 @@
-// The interpreted DAG's evaluation: each scalar form and each dependency kind with
-// its own chain rule (spec/ir.md), over the parameter columns it depends on.
+// The interpreted DAG's evaluation: each scalar form and each dependency kind
+// with its own chain rule (spec/ir.md), over the parameter columns it depends
+// on.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -12,9 +13,10 @@ namespace internal {
 
 void Traversal::ThrowCycle(int item) const {
   const int num_scalars = static_cast<int>(dag_->scalars.size());
-  std::string what = item < num_scalars
-                         ? "scalar " + std::to_string(item)
-                         : "node '" + dag_->nodes[item - num_scalars].name + "'";
+  std::string what =
+      item < num_scalars
+          ? "scalar " + std::to_string(item)
+          : "node '" + dag_->nodes[item - num_scalars].name + "'";
   throw std::runtime_error("the IR's DAG has a cycle through " + what);
 }
 
@@ -24,7 +26,8 @@ DagEvaluator::DagEvaluator(const IrDag& dag)
       num_scalars_(static_cast<int>(dag.scalars.size())),
       traversal_(dag) {
   // Structural pass over every node: which parameters each item can depend on
-  // (one bit set per item). It visits the whole DAG, so it also proves it acyclic.
+  // (one bit set per item). It visits the whole DAG, so it also proves it
+  // acyclic.
   const int num_items = num_scalars_ + static_cast<int>(dag.nodes.size());
   const size_t words = (static_cast<size_t>(num_params_) + 63) / 64;
   std::vector<std::uint64_t> bits(static_cast<size_t>(num_items) * words, 0);
@@ -73,10 +76,12 @@ void DagEvaluator::Evaluate(const double* q, const std::vector<int>& nodes,
 
 void DagEvaluator::ComputeScalar(int s) {
   const ScalarDef& def = dag_.scalars[s];
-  const double a = def.a >= 0 && def.op != ScalarOp::kParam && def.op != ScalarOp::kComp
-                       ? scalar_value_[def.a]
-                       : 0.0;
-  const double b = def.b >= 0 && def.op != ScalarOp::kComp ? scalar_value_[def.b] : 0.0;
+  const double a =
+      def.a >= 0 && def.op != ScalarOp::kParam && def.op != ScalarOp::kComp
+          ? scalar_value_[def.a]
+          : 0.0;
+  const double b =
+      def.b >= 0 && def.op != ScalarOp::kComp ? scalar_value_[def.b] : 0.0;
   // value = f(a, b); gradient = da * grad(a) + db * grad(b).
   double value = 0.0;
   double da = 0.0;
@@ -157,8 +162,8 @@ void DagEvaluator::ComputeScalar(int s) {
       break;
     case ScalarOp::kPow:
       value = std::pow(a, b);
-      // d/da b a^(b-1) (zero for a constant exponent 0); d/db a^b ln a, taken as
-      // zero where ln a is undefined (the exponent then must be constant).
+      // d/da b a^(b-1) (zero for a constant exponent 0); d/db a^b ln a, taken
+      // as zero where ln a is undefined (the exponent then must be constant).
       da = b == 0.0 ? 0.0 : b * std::pow(a, b - 1.0);
       db = a > 0.0 ? value * std::log(a) : 0.0;
       break;
@@ -203,14 +208,17 @@ void DagEvaluator::ComputeScalar(int s) {
       break;
     }
     default: {
-      const double* ga = &scalar_gradient_[static_cast<size_t>(def.a) * num_params_];
+      const double* ga =
+          &scalar_gradient_[static_cast<size_t>(def.a) * num_params_];
       if (IsBinary(def.op)) {
-        const double* gb = &scalar_gradient_[static_cast<size_t>(def.b) * num_params_];
+        const double* gb =
+            &scalar_gradient_[static_cast<size_t>(def.b) * num_params_];
         for (int k = 0; k < count; ++k) {
           const int j = cols[k];
-          // A zero factor times a zero gradient stays zero even when the factor is
-          // infinite (e.g. pow's exponent branch at a = 0).
-          g[j] = (ga[j] != 0.0 ? da * ga[j] : 0.0) + (gb[j] != 0.0 ? db * gb[j] : 0.0);
+          // A zero factor times a zero gradient stays zero even when the factor
+          // is infinite (e.g. pow's exponent branch at a = 0).
+          g[j] = (ga[j] != 0.0 ? da * ga[j] : 0.0) +
+                 (gb[j] != 0.0 ? db * gb[j] : 0.0);
         }
       } else {
         for (int k = 0; k < count; ++k) {
@@ -290,8 +298,10 @@ void DagEvaluator::ComputeNode(int n) {
       // r = c + v cos(t) + (k x v) sin(t) + k (k . v)(1 - cos(t)), v = p - c,
       // k = axis / |axis|.
       const double* p = position(node.p);
-      const double axis[3] = {value(node.axis[0]), value(node.axis[1]), value(node.axis[2])};
-      const double c[3] = {value(node.center[0]), value(node.center[1]), value(node.center[2])};
+      const double axis[3] = {value(node.axis[0]), value(node.axis[1]),
+                              value(node.axis[2])};
+      const double c[3] = {value(node.center[0]), value(node.center[1]),
+                           value(node.center[2])};
       const double angle = value(node.angle);
       const double norm = std::sqrt(Dot(axis, axis));
       const double v[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
@@ -317,8 +327,10 @@ void DagEvaluator::ComputeNode(int n) {
         pos[a] = c[a] + v[a] * cs + kxv[a] * sn + k[a] * kv * (1.0 - cs);
       }
       if (!jacobian) break;
-      const double* gaxis[3] = {grad(node.axis[0]), grad(node.axis[1]), grad(node.axis[2])};
-      const double* gc[3] = {grad(node.center[0]), grad(node.center[1]), grad(node.center[2])};
+      const double* gaxis[3] = {grad(node.axis[0]), grad(node.axis[1]),
+                                grad(node.axis[2])};
+      const double* gc[3] = {grad(node.center[0]), grad(node.center[1]),
+                             grad(node.center[2])};
       const double* gangle = grad(node.angle);
       const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
                              jacobian_row(node.p, 2)};
@@ -327,10 +339,12 @@ void DagEvaluator::ComputeNode(int n) {
         const double daxis[3] = {gaxis[0][j], gaxis[1][j], gaxis[2][j]};
         const double dc[3] = {gc[0][j], gc[1][j], gc[2][j]};
         const double dangle = gangle[j];
-        const double dv[3] = {jp[0][j] - dc[0], jp[1][j] - dc[1], jp[2][j] - dc[2]};
+        const double dv[3] = {jp[0][j] - dc[0], jp[1][j] - dc[1],
+                              jp[2][j] - dc[2]};
         // dk = (I - k k^T) daxis / |axis|
         const double kda = Dot(k, daxis);
-        const double dk[3] = {(daxis[0] - k[0] * kda) / norm, (daxis[1] - k[1] * kda) / norm,
+        const double dk[3] = {(daxis[0] - k[0] * kda) / norm,
+                              (daxis[1] - k[1] * kda) / norm,
                               (daxis[2] - k[2] * kda) / norm};
         double dkxv[3];
         double kxdv[3];
@@ -340,7 +354,8 @@ void DagEvaluator::ComputeNode(int n) {
         for (int a = 0; a < 3; ++a) {
           jac[a * P + j] = dc[a] + dv[a] * cs - v[a] * sn * dangle +
                            (dkxv[a] + kxdv[a]) * sn + kxv[a] * cs * dangle +
-                           (dk[a] * kv + k[a] * dkv) * (1.0 - cs) + k[a] * kv * sn * dangle;
+                           (dk[a] * kv + k[a] * dkv) * (1.0 - cs) +
+                           k[a] * kv * sn * dangle;
         }
       }
       break;
@@ -353,7 +368,8 @@ void DagEvaluator::ComputeNode(int n) {
       double m[9];
       for (int e = 0; e < 9; ++e) m[e] = value(node.m[e]);
       for (int a = 0; a < 3; ++a) {
-        pos[a] = m[3 * a] * p[0] + m[3 * a + 1] * p[1] + m[3 * a + 2] * p[2] + value(node.t[a]);
+        pos[a] = m[3 * a] * p[0] + m[3 * a + 1] * p[1] + m[3 * a + 2] * p[2] +
+                 value(node.t[a]);
       }
       if (!jacobian) break;
       const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
@@ -366,7 +382,8 @@ void DagEvaluator::ComputeNode(int n) {
         for (int idx = 0; idx < count; ++idx) {
           const int j = cols[idx];
           double d = gt[j];
-          for (int b = 0; b < 3; ++b) d += gm[3 * a + b][j] * p[b] + m[3 * a + b] * jp[b][j];
+          for (int b = 0; b < 3; ++b)
+            d += gm[3 * a + b][j] * p[b] + m[3 * a + b] * jp[b][j];
           dst[j] = d;
         }
       }

@@ -10,23 +10,26 @@
 
 namespace dag {
 
-std::vector<double> ParamsFromSettings(const Model& model,
-                                       const std::vector<std::string>& settings) {
+std::vector<double> ParamsFromSettings(
+    const Model& model, const std::vector<std::string>& settings) {
   std::vector<double> q = model.DefaultParams();
   for (const std::string& setting : settings) {
     const size_t eq = setting.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw std::invalid_argument("--set '" + setting + "': expected name=value");
+      throw std::invalid_argument("--set '" + setting +
+                                  "': expected name=value");
     }
     const std::string name = setting.substr(0, eq);
     const std::string text = setting.substr(eq + 1);
     const int index = model.FindParam(name);
     if (index < 0) {
       std::string known;
-      for (const ParamInfo& p : model.params()) known += (known.empty() ? "" : ", ") + p.name;
-      throw std::invalid_argument("--set '" + setting + "': model '" + model.name() +
-                                  "' has no parameter '" + name + "' (parameters: " +
-                                  (known.empty() ? "none" : known) + ")");
+      for (const ParamInfo& p : model.params())
+        known += (known.empty() ? "" : ", ") + p.name;
+      throw std::invalid_argument(
+          "--set '" + setting + "': model '" + model.name() +
+          "' has no parameter '" + name +
+          "' (parameters: " + (known.empty() ? "none" : known) + ")");
     }
     const char* begin = text.c_str();
     char* end = nullptr;
@@ -46,7 +49,8 @@ std::string FormatDouble(double x) {
   // Shortest round-trip digits in scientific form, then laid out as Python's
   // repr: positional for exponents -4 .. 15, scientific otherwise.
   char buf[64];
-  const auto result = std::to_chars(buf, buf + sizeof(buf), x, std::chars_format::scientific);
+  const auto result =
+      std::to_chars(buf, buf + sizeof(buf), x, std::chars_format::scientific);
   std::string sci(buf, result.ptr);
   const size_t e = sci.find('e');
   std::string mantissa = sci.substr(0, e);
@@ -88,13 +92,27 @@ std::string JsonString(const std::string& s) {
     if (c < 0x80) {
       ++i;
       switch (c) {
-        case '"': out += "\\\""; break;
-        case '\\': out += "\\\\"; break;
-        case '\n': out += "\\n"; break;
-        case '\r': out += "\\r"; break;
-        case '\t': out += "\\t"; break;
-        case '\b': out += "\\b"; break;
-        case '\f': out += "\\f"; break;
+        case '"':
+          out += "\\\"";
+          break;
+        case '\\':
+          out += "\\\\";
+          break;
+        case '\n':
+          out += "\\n";
+          break;
+        case '\r':
+          out += "\\r";
+          break;
+        case '\t':
+          out += "\\t";
+          break;
+        case '\b':
+          out += "\\b";
+          break;
+        case '\f':
+          out += "\\f";
+          break;
         default:
           if (c < 0x20) {
             std::snprintf(buf, sizeof(buf), "\\u%04x", c);
@@ -172,8 +190,9 @@ class JsonWriter {
 std::string EvalJson(const Model& model, const std::vector<double>& q, int lod,
                      bool* all_finite) {
   if (static_cast<int>(q.size()) != model.num_params()) {
-    throw std::invalid_argument("EvalJson: model '" + model.name() + "' takes " +
-                                std::to_string(model.num_params()) + " parameters");
+    throw std::invalid_argument(
+        "EvalJson: model '" + model.name() + "' takes " +
+        std::to_string(model.num_params()) + " parameters");
   }
   std::vector<int> nodes;
   if (lod >= 0) {
@@ -190,8 +209,9 @@ std::string EvalJson(const Model& model, const std::vector<double>& q, int lod,
     model.Evaluate(q.data(), positions.data(), jacobian.data());
   }
   if (all_finite != nullptr) {
-    *all_finite = AllFinite(positions.data(), static_cast<int>(positions.size())) &&
-                  AllFinite(jacobian.data(), static_cast<int>(jacobian.size()));
+    *all_finite =
+        AllFinite(positions.data(), static_cast<int>(positions.size())) &&
+        AllFinite(jacobian.data(), static_cast<int>(jacobian.size()));
   }
 
   JsonWriter w;
@@ -199,11 +219,14 @@ std::string EvalJson(const Model& model, const std::vector<double>& q, int lod,
   w.Key("model", true);
   w.Raw(JsonString(model.name()));
   w.Key("params", false);
-  w.List(P, [&](size_t i) { w.Raw(JsonString(model.param(static_cast<int>(i)).name)); });
+  w.List(P, [&](size_t i) {
+    w.Raw(JsonString(model.param(static_cast<int>(i)).name));
+  });
   w.Key("q", false);
   w.List(P, [&](size_t i) { w.Raw(FormatDouble(q[i])); });
   w.Key("nodes", false);
-  w.List(nodes.size(), [&](size_t k) { w.Raw(JsonString(model.node_names()[nodes[k]])); });
+  w.List(nodes.size(),
+         [&](size_t k) { w.Raw(JsonString(model.node_names()[nodes[k]])); });
   w.Key("positions", false);
   w.List(nodes.size(), [&](size_t k) {
     w.List(3, [&](size_t a) { w.Raw(FormatDouble(positions[3 * k + a])); });

@@ -9,8 +9,8 @@
 
 namespace dag {
 
-std::unique_ptr<InterpretedModel> InterpretedModel::FromJson(const std::string& text,
-                                                             const std::string& origin) {
+std::unique_ptr<InterpretedModel> InterpretedModel::FromJson(
+    const std::string& text, const std::string& origin) {
   internal::ParsedIr ir = internal::ParseIr(text, origin);
   try {
     return std::unique_ptr<InterpretedModel>(new InterpretedModel(
@@ -23,7 +23,8 @@ std::unique_ptr<InterpretedModel> InterpretedModel::FromJson(const std::string& 
   }
 }
 
-InterpretedModel::InterpretedModel(ModelDescription description, std::string source,
+InterpretedModel::InterpretedModel(ModelDescription description,
+                                   std::string source,
                                    std::unique_ptr<internal::IrDag> dag)
     : Model(std::move(description)),
       source_(std::move(source)),
@@ -41,17 +42,23 @@ InterpretedModel::InterpretedModel(ModelDescription description, std::string sou
 
 InterpretedModel::~InterpretedModel() = default;
 
-int InterpretedModel::num_dag_nodes() const { return static_cast<int>(dag_->nodes.size()); }
-int InterpretedModel::num_scalars() const { return static_cast<int>(dag_->scalars.size()); }
+int InterpretedModel::num_dag_nodes() const {
+  return static_cast<int>(dag_->nodes.size());
+}
+int InterpretedModel::num_scalars() const {
+  return static_cast<int>(dag_->scalars.size());
+}
 
-void InterpretedModel::Evaluate(const double* q, double* positions, double* jacobian) const {
+void InterpretedModel::Evaluate(const double* q, double* positions,
+                                double* jacobian) const {
   std::vector<int> all(num_nodes());
   for (int i = 0; i < num_nodes(); ++i) all[i] = i;
   EvaluateNodes(all, q, positions, jacobian);
 }
 
-void InterpretedModel::EvaluateNodes(const std::vector<int>& nodes, const double* q,
-                                     double* positions, double* jacobian) const {
+void InterpretedModel::EvaluateNodes(const std::vector<int>& nodes,
+                                     const double* q, double* positions,
+                                     double* jacobian) const {
   std::vector<int> dag_nodes;
   dag_nodes.reserve(nodes.size());
   for (int node : nodes) {

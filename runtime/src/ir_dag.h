@@ -1,6 +1,6 @@
-// Internal: the IR of spec/ir.md in memory, its parser, and the evaluator of the
-// interpreted DAG (nodes asking their dependencies, dependencies asking their
-// parents, every value and gradient cached for one evaluation).
+// Internal: the IR of spec/ir.md in memory, its parser, and the evaluator of
+// the interpreted DAG (nodes asking their dependencies, dependencies asking
+// their parents, every value and gradient cached for one evaluation).
 #ifndef DAG_SRC_IR_DAG_H_
 #define DAG_SRC_IR_DAG_H_
 
@@ -17,52 +17,84 @@ namespace dag {
 namespace internal {
 
 enum class ScalarOp : std::uint8_t {
-  kConst, kParam, kComp,
+  kConst,
+  kParam,
+  kComp,
   // unary
-  kNeg, kSin, kCos, kTan, kAsin, kAcos, kAtan, kExp, kLog, kSqrt, kAbs,
+  kNeg,
+  kSin,
+  kCos,
+  kTan,
+  kAsin,
+  kAcos,
+  kAtan,
+  kExp,
+  kLog,
+  kSqrt,
+  kAbs,
   // binary
-  kAdd, kSub, kMul, kDiv, kPow, kMod, kMin, kMax, kAtan2,
+  kAdd,
+  kSub,
+  kMul,
+  kDiv,
+  kPow,
+  kMod,
+  kMin,
+  kMax,
+  kAtan2,
 };
 
-inline bool IsUnary(ScalarOp op) { return op >= ScalarOp::kNeg && op <= ScalarOp::kAbs; }
+inline bool IsUnary(ScalarOp op) {
+  return op >= ScalarOp::kNeg && op <= ScalarOp::kAbs;
+}
 inline bool IsBinary(ScalarOp op) { return op >= ScalarOp::kAdd; }
 
 struct ScalarDef {
   ScalarOp op = ScalarOp::kConst;
-  int a = -1;          // param: parameter index; comp: node; operators: first operand
-  int b = -1;          // comp: axis; binary operators: second operand
+  int a = -1;  // param: parameter index; comp: node; operators: first operand
+  int b = -1;  // comp: axis; binary operators: second operand
   double value = 0.0;  // const
 };
 
 enum class DepKind : std::uint8_t {
-  kFixed, kLinear, kAddVector, kRotate, kTransform, kAffine, kScale, kExpr,
+  kFixed,
+  kLinear,
+  kAddVector,
+  kRotate,
+  kTransform,
+  kAffine,
+  kScale,
+  kExpr,
 };
 
-// A node with its dependency. Node operands index IrDag::nodes, the other operands
-// IrDag::scalars; which fields a kind uses is in spec/ir.md.
+// A node with its dependency. Node operands index IrDag::nodes, the other
+// operands IrDag::scalars; which fields a kind uses is in spec/ir.md.
 struct NodeDef {
   std::string name;
   bool normal = false;
   int line = 0;
   DepKind kind = DepKind::kFixed;
-  std::array<double, 3> c{};                                    // fixed, linear, add_vector
-  std::vector<std::pair<double, int>> terms;                    // linear, add_vector: (w, node)
-  std::vector<std::pair<int, std::array<double, 3>>> vectors;  // add_vector: (s, l)
-  int p = -1;                                                   // rotate .. scale: the node moved
-  int angle = -1;                                               // rotate
-  int s = -1;                                                   // scale
-  std::array<int, 3> axis{{-1, -1, -1}};                        // rotate
-  std::array<int, 3> center{{-1, -1, -1}};                      // rotate, scale
-  std::array<int, 9> m{{-1, -1, -1, -1, -1, -1, -1, -1, -1}};   // transform R, affine M
-  std::array<int, 3> t{{-1, -1, -1}};                           // transform, affine
-  std::array<int, 3> v{{-1, -1, -1}};                           // expr
+  std::array<double, 3> c{};                  // fixed, linear, add_vector
+  std::vector<std::pair<double, int>> terms;  // linear, add_vector: (w, node)
+  std::vector<std::pair<int, std::array<double, 3>>>
+      vectors;                              // add_vector: (s, l)
+  int p = -1;                               // rotate .. scale: the node moved
+  int angle = -1;                           // rotate
+  int s = -1;                               // scale
+  std::array<int, 3> axis{{-1, -1, -1}};    // rotate
+  std::array<int, 3> center{{-1, -1, -1}};  // rotate, scale
+  std::array<int, 9> m{
+      {-1, -1, -1, -1, -1, -1, -1, -1, -1}};  // transform R, affine M
+  std::array<int, 3> t{{-1, -1, -1}};         // transform, affine
+  std::array<int, 3> v{{-1, -1, -1}};         // expr
 };
 
 struct IrDag {
   int num_params = 0;
   std::vector<ScalarDef> scalars;
   std::vector<NodeDef> nodes;
-  std::vector<int> outputs;  // normal nodes (indices into nodes) in output order
+  std::vector<int>
+      outputs;  // normal nodes (indices into nodes) in output order
 };
 
 struct ParsedIr {
@@ -120,8 +152,9 @@ void ForEachOperand(const IrDag& dag, int item, F&& f) {
 }
 
 // Demand-driven post-order over the DAG without recursion (a model's layers can
-// chain thousands of nodes): Demand(item) runs compute(id) once per pass for the
-// item and everything it reads, operands first. A cycle throws std::runtime_error.
+// chain thousands of nodes): Demand(item) runs compute(id) once per pass for
+// the item and everything it reads, operands first. A cycle throws
+// std::runtime_error.
 class Traversal {
  public:
   explicit Traversal(const IrDag& dag)
@@ -163,21 +196,24 @@ class Traversal {
   std::vector<int> stack_;
 };
 
-// Values and gradients of every scalar and node, cached per evaluation. Each item
-// only ever writes the gradient columns of the parameters it structurally depends
-// on, so the rest stay zero from allocation and the chain rules can skip them.
+// Values and gradients of every scalar and node, cached per evaluation. Each
+// item only ever writes the gradient columns of the parameters it structurally
+// depends on, so the rest stay zero from allocation and the chain rules can
+// skip them.
 class DagEvaluator {
  public:
   // Checks that the DAG is acyclic and finds each item's parameter columns.
   explicit DagEvaluator(const IrDag& dag);
 
   // Evaluates nodes (indices into IrDag::nodes) and what they read at q.
-  void Evaluate(const double* q, const std::vector<int>& nodes, bool with_jacobian);
+  void Evaluate(const double* q, const std::vector<int>& nodes,
+                bool with_jacobian);
 
   const double* position(int node) const { return &node_position_[3 * node]; }
   // Row `axis` of the node's 3 x P Jacobian, P doubles.
   const double* jacobian_row(int node, int axis) const {
-    return &node_jacobian_[(3 * static_cast<size_t>(node) + axis) * num_params_];
+    return &node_jacobian_[(3 * static_cast<size_t>(node) + axis) *
+                           num_params_];
   }
   // The parameter columns the node structurally depends on (sorted).
   std::pair<const int*, int> node_columns(int node) const {

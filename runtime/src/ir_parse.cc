@@ -1,5 +1,6 @@
-// Reading the IR JSON of spec/ir.md. Every check names the field it failed on, so a
-// malformed file gives "model.json: nodes[3].dep.p: ..." instead of a crash.
+// Reading the IR JSON of spec/ir.md. Every check names the field it failed on,
+// so a malformed file gives "model.json: nodes[3].dep.p: ..." instead of a
+// crash.
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -18,24 +19,28 @@ using nlohmann::json;
 
 const std::map<std::string, ScalarOp>& ScalarOps() {
   static const auto* ops = new std::map<std::string, ScalarOp>{
-      {"const", ScalarOp::kConst}, {"param", ScalarOp::kParam}, {"comp", ScalarOp::kComp},
-      {"neg", ScalarOp::kNeg},     {"sin", ScalarOp::kSin},     {"cos", ScalarOp::kCos},
-      {"tan", ScalarOp::kTan},     {"asin", ScalarOp::kAsin},   {"acos", ScalarOp::kAcos},
-      {"atan", ScalarOp::kAtan},   {"exp", ScalarOp::kExp},     {"log", ScalarOp::kLog},
-      {"sqrt", ScalarOp::kSqrt},   {"abs", ScalarOp::kAbs},     {"add", ScalarOp::kAdd},
-      {"sub", ScalarOp::kSub},     {"mul", ScalarOp::kMul},     {"div", ScalarOp::kDiv},
-      {"pow", ScalarOp::kPow},     {"mod", ScalarOp::kMod},     {"min", ScalarOp::kMin},
-      {"max", ScalarOp::kMax},     {"atan2", ScalarOp::kAtan2},
+      {"const", ScalarOp::kConst}, {"param", ScalarOp::kParam},
+      {"comp", ScalarOp::kComp},   {"neg", ScalarOp::kNeg},
+      {"sin", ScalarOp::kSin},     {"cos", ScalarOp::kCos},
+      {"tan", ScalarOp::kTan},     {"asin", ScalarOp::kAsin},
+      {"acos", ScalarOp::kAcos},   {"atan", ScalarOp::kAtan},
+      {"exp", ScalarOp::kExp},     {"log", ScalarOp::kLog},
+      {"sqrt", ScalarOp::kSqrt},   {"abs", ScalarOp::kAbs},
+      {"add", ScalarOp::kAdd},     {"sub", ScalarOp::kSub},
+      {"mul", ScalarOp::kMul},     {"div", ScalarOp::kDiv},
+      {"pow", ScalarOp::kPow},     {"mod", ScalarOp::kMod},
+      {"min", ScalarOp::kMin},     {"max", ScalarOp::kMax},
+      {"atan2", ScalarOp::kAtan2},
   };
   return *ops;
 }
 
 const std::map<std::string, DepKind>& DepKinds() {
   static const auto* kinds = new std::map<std::string, DepKind>{
-      {"fixed", DepKind::kFixed},         {"linear", DepKind::kLinear},
+      {"fixed", DepKind::kFixed},          {"linear", DepKind::kLinear},
       {"add_vector", DepKind::kAddVector}, {"rotate", DepKind::kRotate},
-      {"transform", DepKind::kTransform}, {"affine", DepKind::kAffine},
-      {"scale", DepKind::kScale},         {"expr", DepKind::kExpr},
+      {"transform", DepKind::kTransform},  {"affine", DepKind::kAffine},
+      {"scale", DepKind::kScale},          {"expr", DepKind::kExpr},
   };
   return *kinds;
 }
@@ -44,11 +49,13 @@ class IrReader {
  public:
   explicit IrReader(std::string origin) : origin_(std::move(origin)) {}
 
-  [[noreturn]] void Fail(const std::string& path, const std::string& message) const {
+  [[noreturn]] void Fail(const std::string& path,
+                         const std::string& message) const {
     throw std::runtime_error(origin_ + ": " + path + ": " + message);
   }
 
-  const json& Field(const json& object, const char* key, const std::string& path) const {
+  const json& Field(const json& object, const char* key,
+                    const std::string& path) const {
     if (!object.is_object()) Fail(path, "expected an object");
     auto it = object.find(key);
     if (it == object.end()) Fail(Join(path, key), "missing");
@@ -66,7 +73,8 @@ class IrReader {
     if (!value.is_array()) Fail(path, "expected an array");
     return value;
   }
-  const json& Array(const json& value, const std::string& path, size_t size) const {
+  const json& Array(const json& value, const std::string& path,
+                    size_t size) const {
     Array(value, path);
     if (value.size() != size) {
       Fail(path, "expected " + std::to_string(size) + " entries, got " +
@@ -94,19 +102,21 @@ class IrReader {
   }
 
   // An index in [0, limit); `what` names what it indexes, for the message.
-  int Index(const json& value, const std::string& path, int limit, const char* what) const {
+  int Index(const json& value, const std::string& path, int limit,
+            const char* what) const {
     long long i = 0;
     if (value.is_number_integer()) {
       i = value.get<long long>();
-    } else if (value.is_number_float() && std::floor(value.get<double>()) == value.get<double>() &&
+    } else if (value.is_number_float() &&
+               std::floor(value.get<double>()) == value.get<double>() &&
                std::fabs(value.get<double>()) < 1e15) {
       i = static_cast<long long>(value.get<double>());
     } else {
       Fail(path, std::string("expected an index of a ") + what);
     }
     if (i < 0 || i >= limit) {
-      Fail(path, std::string(what) + " index " + std::to_string(i) + " out of range [0, " +
-                     std::to_string(limit) + ")");
+      Fail(path, std::string(what) + " index " + std::to_string(i) +
+                     " out of range [0, " + std::to_string(limit) + ")");
     }
     return static_cast<int>(i);
   }
@@ -118,36 +128,46 @@ class IrReader {
 ParamInfo ReadParam(const IrReader& r, const json& j, const std::string& path) {
   ParamInfo p;
   p.name = r.String(r.Field(j, "name", path), IrReader::Join(path, "name"));
-  if (p.name.empty()) r.Fail(IrReader::Join(path, "name"), "empty parameter name");
-  const std::string kind = r.String(r.Field(j, "kind", path), IrReader::Join(path, "kind"));
+  if (p.name.empty())
+    r.Fail(IrReader::Join(path, "name"), "empty parameter name");
+  const std::string kind =
+      r.String(r.Field(j, "kind", path), IrReader::Join(path, "kind"));
   try {
     p.kind = ParseParamKind(kind);
   } catch (const std::invalid_argument& e) {
     r.Fail(IrReader::Join(path, "kind"), e.what());
   }
-  p.default_value = r.Number(r.Field(j, "default", path), IrReader::Join(path, "default"));
-  if (j.contains("lo")) p.lower = r.Bound(j["lo"], IrReader::Join(path, "lo"), -HUGE_VAL);
-  if (j.contains("hi")) p.upper = r.Bound(j["hi"], IrReader::Join(path, "hi"), HUGE_VAL);
+  p.default_value =
+      r.Number(r.Field(j, "default", path), IrReader::Join(path, "default"));
+  if (j.contains("lo"))
+    p.lower = r.Bound(j["lo"], IrReader::Join(path, "lo"), -HUGE_VAL);
+  if (j.contains("hi"))
+    p.upper = r.Bound(j["hi"], IrReader::Join(path, "hi"), HUGE_VAL);
   if (p.lower > p.upper) r.Fail(path, "lo is greater than hi");
   if (j.contains("description") && !j["description"].is_null()) {
-    p.description = r.String(j["description"], IrReader::Join(path, "description"));
+    p.description =
+        r.String(j["description"], IrReader::Join(path, "description"));
   }
   return p;
 }
 
-ScalarDef ReadScalar(const IrReader& r, const json& j, const std::string& path, int self,
-                     int num_params, int num_nodes) {
+ScalarDef ReadScalar(const IrReader& r, const json& j, const std::string& path,
+                     int self, int num_params, int num_nodes) {
   r.Array(j, path);
   if (j.empty()) r.Fail(path, "empty scalar");
   const std::string op_name = r.String(j[0], IrReader::At(path, 0));
   auto it = ScalarOps().find(op_name);
-  if (it == ScalarOps().end()) r.Fail(IrReader::At(path, 0), "unknown scalar form '" + op_name + "'");
+  if (it == ScalarOps().end())
+    r.Fail(IrReader::At(path, 0), "unknown scalar form '" + op_name + "'");
   ScalarDef s;
   s.op = it->second;
-  const size_t arity = (s.op == ScalarOp::kConst || s.op == ScalarOp::kParam || IsUnary(s.op)) ? 1 : 2;
+  const size_t arity =
+      (s.op == ScalarOp::kConst || s.op == ScalarOp::kParam || IsUnary(s.op))
+          ? 1
+          : 2;
   if (j.size() != arity + 1) {
-    r.Fail(path, "'" + op_name + "' takes " + std::to_string(arity) + " operand(s), got " +
-                     std::to_string(j.size() - 1));
+    r.Fail(path, "'" + op_name + "' takes " + std::to_string(arity) +
+                     " operand(s), got " + std::to_string(j.size() - 1));
   }
   switch (s.op) {
     case ScalarOp::kConst:
@@ -164,62 +184,75 @@ ScalarDef ReadScalar(const IrReader& r, const json& j, const std::string& path, 
       // Operands come before the scalar itself (spec/ir.md), so scalars alone
       // cannot form a cycle.
       s.a = r.Index(j[1], IrReader::At(path, 1), self, "earlier scalar");
-      if (arity == 2) s.b = r.Index(j[2], IrReader::At(path, 2), self, "earlier scalar");
+      if (arity == 2)
+        s.b = r.Index(j[2], IrReader::At(path, 2), self, "earlier scalar");
       break;
   }
   return s;
 }
 
 template <size_t N>
-std::array<int, N> ReadScalarRefs(const IrReader& r, const json& dep, const char* key,
-                                  const std::string& path, int num_scalars) {
+std::array<int, N> ReadScalarRefs(const IrReader& r, const json& dep,
+                                  const char* key, const std::string& path,
+                                  int num_scalars) {
   const std::string field = IrReader::Join(path, key);
   const json& a = r.Array(r.Field(dep, key, path), field, N);
   std::array<int, N> out{};
-  for (size_t k = 0; k < N; ++k) out[k] = r.Index(a[k], IrReader::At(field, k), num_scalars, "scalar");
+  for (size_t k = 0; k < N; ++k)
+    out[k] = r.Index(a[k], IrReader::At(field, k), num_scalars, "scalar");
   return out;
 }
 
-std::array<double, 3> ReadVec3(const IrReader& r, const json& value, const std::string& path) {
+std::array<double, 3> ReadVec3(const IrReader& r, const json& value,
+                               const std::string& path) {
   r.Array(value, path, 3);
-  return {r.Number(value[0], IrReader::At(path, 0)), r.Number(value[1], IrReader::At(path, 1)),
+  return {r.Number(value[0], IrReader::At(path, 0)),
+          r.Number(value[1], IrReader::At(path, 1)),
           r.Number(value[2], IrReader::At(path, 2))};
 }
 
-void ReadTerms(const IrReader& r, const json& dep, const std::string& path, int num_nodes,
-               NodeDef* node) {
+void ReadTerms(const IrReader& r, const json& dep, const std::string& path,
+               int num_nodes, NodeDef* node) {
   const std::string field = IrReader::Join(path, "terms");
   const json& terms = r.Array(r.Field(dep, "terms", path), field);
   for (size_t i = 0; i < terms.size(); ++i) {
     const std::string tp = IrReader::At(field, i);
     r.Array(terms[i], tp, 2);
-    node->terms.emplace_back(r.Number(terms[i][0], IrReader::At(tp, 0)),
-                             r.Index(terms[i][1], IrReader::At(tp, 1), num_nodes, "node"));
+    node->terms.emplace_back(
+        r.Number(terms[i][0], IrReader::At(tp, 0)),
+        r.Index(terms[i][1], IrReader::At(tp, 1), num_nodes, "node"));
   }
   node->c = dep.contains("c") ? ReadVec3(r, dep["c"], IrReader::Join(path, "c"))
                               : std::array<double, 3>{0.0, 0.0, 0.0};
 }
 
-NodeDef ReadNode(const IrReader& r, const json& j, const std::string& path, int num_nodes,
-                 int num_scalars) {
+NodeDef ReadNode(const IrReader& r, const json& j, const std::string& path,
+                 int num_nodes, int num_scalars) {
   NodeDef n;
   n.name = r.String(r.Field(j, "name", path), IrReader::Join(path, "name"));
   const json& normal = r.Field(j, "normal", path);
-  if (!normal.is_boolean()) r.Fail(IrReader::Join(path, "normal"), "expected true or false");
+  if (!normal.is_boolean())
+    r.Fail(IrReader::Join(path, "normal"), "expected true or false");
   n.normal = normal.get<bool>();
-  if (j.contains("line") && j["line"].is_number_integer()) n.line = j["line"].get<int>();
+  if (j.contains("line") && j["line"].is_number_integer())
+    n.line = j["line"].get<int>();
 
   const std::string dp = IrReader::Join(path, "dep");
   const json& dep = r.Field(j, "dep", path);
-  const std::string kind = r.String(r.Field(dep, "kind", dp), IrReader::Join(dp, "kind"));
+  const std::string kind =
+      r.String(r.Field(dep, "kind", dp), IrReader::Join(dp, "kind"));
   auto it = DepKinds().find(kind);
-  if (it == DepKinds().end()) r.Fail(IrReader::Join(dp, "kind"), "unknown dependency kind '" + kind + "'");
+  if (it == DepKinds().end())
+    r.Fail(IrReader::Join(dp, "kind"),
+           "unknown dependency kind '" + kind + "'");
   n.kind = it->second;
   const auto node_ref = [&](const char* key) {
-    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_nodes, "node");
+    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_nodes,
+                   "node");
   };
   const auto scalar_ref = [&](const char* key) {
-    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_scalars, "scalar");
+    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_scalars,
+                   "scalar");
   };
   switch (n.kind) {
     case DepKind::kFixed:
@@ -235,8 +268,9 @@ NodeDef ReadNode(const IrReader& r, const json& j, const std::string& path, int 
       for (size_t i = 0; i < vectors.size(); ++i) {
         const std::string vp = IrReader::At(field, i);
         r.Array(vectors[i], vp, 2);
-        n.vectors.emplace_back(r.Index(vectors[i][0], IrReader::At(vp, 0), num_scalars, "scalar"),
-                               ReadVec3(r, vectors[i][1], IrReader::At(vp, 1)));
+        n.vectors.emplace_back(
+            r.Index(vectors[i][0], IrReader::At(vp, 0), num_scalars, "scalar"),
+            ReadVec3(r, vectors[i][1], IrReader::At(vp, 1)));
       }
       break;
     }
@@ -291,15 +325,18 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
   ParsedIr ir;
   ModelDescription& d = ir.description;
   d.name = r.String(r.Field(root, "model", ""), "model");
-  if (root.contains("source") && root["source"].is_string()) ir.source = root["source"].get<std::string>();
+  if (root.contains("source") && root["source"].is_string())
+    ir.source = root["source"].get<std::string>();
 
   const json& params = r.Array(r.Field(root, "params", ""), "params");
-  for (size_t i = 0; i < params.size(); ++i) d.params.push_back(ReadParam(r, params[i], IrReader::At("params", i)));
+  for (size_t i = 0; i < params.size(); ++i)
+    d.params.push_back(ReadParam(r, params[i], IrReader::At("params", i)));
   {
     std::unordered_set<std::string> names;
     for (size_t i = 0; i < d.params.size(); ++i) {
       if (!names.insert(d.params[i].name).second) {
-        r.Fail(IrReader::At("params", i) + ".name", "parameter '" + d.params[i].name + "' declared twice");
+        r.Fail(IrReader::At("params", i) + ".name",
+               "parameter '" + d.params[i].name + "' declared twice");
       }
     }
   }
@@ -312,12 +349,13 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
   const int num_scalars = static_cast<int>(scalars.size());
   dag.scalars.reserve(scalars.size());
   for (int i = 0; i < num_scalars; ++i) {
-    dag.scalars.push_back(ReadScalar(r, scalars[i], IrReader::At("scalars", i), i,
-                                     dag.num_params, num_nodes));
+    dag.scalars.push_back(ReadScalar(r, scalars[i], IrReader::At("scalars", i),
+                                     i, dag.num_params, num_nodes));
   }
   dag.nodes.reserve(nodes.size());
   for (int i = 0; i < num_nodes; ++i) {
-    dag.nodes.push_back(ReadNode(r, nodes[i], IrReader::At("nodes", i), num_nodes, num_scalars));
+    dag.nodes.push_back(ReadNode(r, nodes[i], IrReader::At("nodes", i),
+                                 num_nodes, num_scalars));
   }
 
   const json& outputs = r.Array(r.Field(root, "outputs", ""), "outputs");
@@ -325,15 +363,19 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
   for (size_t i = 0; i < outputs.size(); ++i) {
     const std::string op = IrReader::At("outputs", i);
     const int n = r.Index(outputs[i], op, num_nodes, "node");
-    if (!dag.nodes[n].normal) r.Fail(op, "node '" + dag.nodes[n].name + "' is a ghost node, not a normal node");
-    if (is_output[n]) r.Fail(op, "node '" + dag.nodes[n].name + "' listed twice");
+    if (!dag.nodes[n].normal)
+      r.Fail(op, "node '" + dag.nodes[n].name +
+                     "' is a ghost node, not a normal node");
+    if (is_output[n])
+      r.Fail(op, "node '" + dag.nodes[n].name + "' listed twice");
     is_output[n] = true;
     dag.outputs.push_back(n);
     d.node_names.push_back(dag.nodes[n].name);
   }
   for (int n = 0; n < num_nodes; ++n) {
     if (dag.nodes[n].normal && !is_output[n]) {
-      r.Fail(IrReader::At("nodes", n), "normal node '" + dag.nodes[n].name + "' is missing from outputs");
+      r.Fail(IrReader::At("nodes", n),
+             "normal node '" + dag.nodes[n].name + "' is missing from outputs");
     }
   }
   const int num_outputs = static_cast<int>(dag.outputs.size());
@@ -344,7 +386,9 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
       const std::string tp = IrReader::At("triangles", i);
       r.Array(triangles[i], tp, 3);
       Triangle t;
-      for (int k = 0; k < 3; ++k) t[k] = r.Index(triangles[i][k], IrReader::At(tp, k), num_outputs, "output");
+      for (int k = 0; k < 3; ++k)
+        t[k] = r.Index(triangles[i][k], IrReader::At(tp, k), num_outputs,
+                       "output");
       d.triangles.push_back(t);
     }
   }
@@ -354,7 +398,8 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
       const std::string lp = IrReader::At("landmarks", i);
       Landmark l;
       l.name = r.String(r.Field(landmarks[i], "name", lp), lp + ".name");
-      l.node = r.Index(r.Field(landmarks[i], "node", lp), lp + ".node", num_outputs, "output");
+      l.node = r.Index(r.Field(landmarks[i], "node", lp), lp + ".node",
+                       num_outputs, "output");
       d.landmarks.push_back(std::move(l));
     }
   }
@@ -364,9 +409,11 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
       const std::string lp = IrReader::At("lods", i);
       Lod lod;
       lod.name = r.String(r.Field(lods[i], "name", lp), lp + ".name");
-      const json& members = r.Array(r.Field(lods[i], "nodes", lp), lp + ".nodes");
+      const json& members =
+          r.Array(r.Field(lods[i], "nodes", lp), lp + ".nodes");
       for (size_t k = 0; k < members.size(); ++k) {
-        lod.nodes.push_back(r.Index(members[k], IrReader::At(lp + ".nodes", k), num_outputs, "output"));
+        lod.nodes.push_back(r.Index(members[k], IrReader::At(lp + ".nodes", k),
+                                    num_outputs, "output"));
       }
       d.lods.push_back(std::move(lod));
     }

@@ -13,17 +13,20 @@ Mesh MeshFromPositions(const Model& model, const double* positions) {
   Mesh mesh;
   mesh.vertices.reserve(model.num_nodes());
   for (int i = 0; i < model.num_nodes(); ++i) {
-    mesh.vertices.emplace_back(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
+    mesh.vertices.emplace_back(positions[3 * i], positions[3 * i + 1],
+                               positions[3 * i + 2]);
   }
   mesh.triangles = model.triangles();
   return mesh;
 }
 
 std::vector<Eigen::Vector3d> VertexNormals(const Mesh& mesh) {
-  std::vector<Eigen::Vector3d> normals(mesh.vertices.size(), Eigen::Vector3d::Zero());
+  std::vector<Eigen::Vector3d> normals(mesh.vertices.size(),
+                                       Eigen::Vector3d::Zero());
   for (const Triangle& t : mesh.triangles) {
     const Eigen::Vector3d& a = mesh.vertices[t[0]];
-    const Eigen::Vector3d n = (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
+    const Eigen::Vector3d n =
+        (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
     if (!n.allFinite()) continue;
     for (int k = 0; k < 3; ++k) normals[t[k]] += n;  // |n| is twice the area
   }
@@ -36,27 +39,32 @@ std::vector<Eigen::Vector3d> VertexNormals(const Mesh& mesh) {
 
 namespace {
 
-[[noreturn]] void ObjError(const std::string& origin, int line, const std::string& message) {
-  throw std::runtime_error(origin + ":" + std::to_string(line) + ": " + message);
+[[noreturn]] void ObjError(const std::string& origin, int line,
+                           const std::string& message) {
+  throw std::runtime_error(origin + ":" + std::to_string(line) + ": " +
+                           message);
 }
 
 // An OBJ index (1-based, or negative counting back from the last element read).
-int ResolveIndex(const std::string& text, int count, const std::string& origin, int line,
-                 const char* what) {
+int ResolveIndex(const std::string& text, int count, const std::string& origin,
+                 int line, const char* what) {
   size_t used = 0;
   long value = 0;
   try {
     value = std::stol(text, &used);
   } catch (const std::exception&) {
-    ObjError(origin, line, std::string("bad ") + what + " index '" + text + "'");
+    ObjError(origin, line,
+             std::string("bad ") + what + " index '" + text + "'");
   }
   if (used != text.size() || value == 0) {
-    ObjError(origin, line, std::string("bad ") + what + " index '" + text + "'");
+    ObjError(origin, line,
+             std::string("bad ") + what + " index '" + text + "'");
   }
   const long index = value > 0 ? value - 1 : count + value;
   if (index < 0 || index >= count) {
-    ObjError(origin, line, std::string(what) + " index " + text + " out of range (" +
-                               std::to_string(count) + " defined so far)");
+    ObjError(origin, line,
+             std::string(what) + " index " + text + " out of range (" +
+                 std::to_string(count) + " defined so far)");
   }
   return static_cast<int>(index);
 }
@@ -92,22 +100,24 @@ Mesh ParseObj(std::istream& in, const std::string& origin) {
       std::string corner;
       while (s >> corner) {
         const size_t slash = corner.find('/');
-        const int v = ResolveIndex(corner.substr(0, slash), static_cast<int>(mesh.vertices.size()),
+        const int v = ResolveIndex(corner.substr(0, slash),
+                                   static_cast<int>(mesh.vertices.size()),
                                    origin, line, "vertex");
         if (slash != std::string::npos) {
           const size_t slash2 = corner.find('/', slash + 1);
-          const std::string t = corner.substr(slash + 1, slash2 == std::string::npos
-                                                             ? std::string::npos
-                                                             : slash2 - slash - 1);
+          const std::string t = corner.substr(
+              slash + 1, slash2 == std::string::npos ? std::string::npos
+                                                     : slash2 - slash - 1);
           if (!t.empty()) {
-            const int ti = ResolveIndex(t, static_cast<int>(texcoords.size()), origin, line,
-                                        "texture coordinate");
+            const int ti = ResolveIndex(t, static_cast<int>(texcoords.size()),
+                                        origin, line, "texture coordinate");
             if (vertex_uv[v] < 0) vertex_uv[v] = ti;
           }
         }
         corners.push_back(v);
       }
-      if (corners.size() < 3) ObjError(origin, line, "a face needs at least three corners");
+      if (corners.size() < 3)
+        ObjError(origin, line, "a face needs at least three corners");
       for (size_t k = 1; k + 1 < corners.size(); ++k) {
         mesh.triangles.push_back({corners[0], corners[k], corners[k + 1]});
       }
@@ -135,7 +145,8 @@ void WriteObj(std::ostream& out, const Mesh& mesh) {
   out << "# " << mesh.vertices.size() << " vertices, " << mesh.triangles.size()
       << " triangles\n";
   for (const Eigen::Vector3d& v : mesh.vertices) {
-    std::snprintf(buf, sizeof(buf), "v %.17g %.17g %.17g\n", v.x(), v.y(), v.z());
+    std::snprintf(buf, sizeof(buf), "v %.17g %.17g %.17g\n", v.x(), v.y(),
+                  v.z());
     out << buf;
   }
   const bool uvs = mesh.has_uvs();
@@ -160,7 +171,8 @@ void WriteObj(const std::string& path, const Mesh& mesh) {
   if (!out) throw std::runtime_error(path + ": cannot write the OBJ file");
   WriteObj(out, mesh);
   out.flush();
-  if (!out) throw std::runtime_error(path + ": error while writing the OBJ file");
+  if (!out)
+    throw std::runtime_error(path + ": error while writing the OBJ file");
 }
 
 }  // namespace dag

@@ -32,26 +32,29 @@ namespace {
 void CheckNode(const std::string& model, const std::string& what, int node,
                int num_nodes) {
   if (node < 0 || node >= num_nodes) {
-    throw std::invalid_argument("model '" + model + "': " + what + " refers to node " +
-                                std::to_string(node) + ", but the model has " +
+    throw std::invalid_argument("model '" + model + "': " + what +
+                                " refers to node " + std::to_string(node) +
+                                ", but the model has " +
                                 std::to_string(num_nodes) + " normal nodes");
   }
 }
 
 }  // namespace
 
-Model::Model(ModelDescription description) : description_(std::move(description)) {
+Model::Model(ModelDescription description)
+    : description_(std::move(description)) {
   const ModelDescription& d = description_;
   const int n = static_cast<int>(d.node_names.size());
   std::unordered_set<std::string> seen;
   for (size_t i = 0; i < d.params.size(); ++i) {
     const ParamInfo& p = d.params[i];
     if (!seen.insert(p.name).second) {
-      throw std::invalid_argument("model '" + d.name + "': parameter '" + p.name +
-                                  "' declared twice");
+      throw std::invalid_argument("model '" + d.name + "': parameter '" +
+                                  p.name + "' declared twice");
     }
     if (std::isnan(p.lower) || std::isnan(p.upper) || p.lower > p.upper) {
-      throw std::invalid_argument("model '" + d.name + "': parameter '" + p.name +
+      throw std::invalid_argument("model '" + d.name + "': parameter '" +
+                                  p.name +
                                   "' has bounds that are not an interval");
     }
   }
@@ -64,7 +67,8 @@ Model::Model(ModelDescription description) : description_(std::move(description)
     CheckNode(d.name, "landmark '" + l.name + "'", l.node, n);
   }
   for (const Lod& lod : d.lods) {
-    for (int node : lod.nodes) CheckNode(d.name, "lod '" + lod.name + "'", node, n);
+    for (int node : lod.nodes)
+      CheckNode(d.name, "lod '" + lod.name + "'", node, n);
   }
 }
 
@@ -131,7 +135,8 @@ void Model::EvaluateNodes(const std::vector<int>& nodes, const double* q,
     }
   }
   if (nodes.empty()) return;
-  // One buffer per thread: the tracker evaluates a subset every solver iteration.
+  // One buffer per thread: the tracker evaluates a subset every solver
+  // iteration.
   thread_local std::vector<double> all_positions;
   thread_local std::vector<double> all_jacobian;
   all_positions.resize(3 * static_cast<size_t>(n));
@@ -150,18 +155,20 @@ void Model::EvaluateNodes(const std::vector<int>& nodes, const double* q,
   }
 }
 
-Evaluation Model::EvaluateAt(const std::vector<double>& q, bool with_jacobian) const {
+Evaluation Model::EvaluateAt(const std::vector<double>& q,
+                             bool with_jacobian) const {
   if (static_cast<int>(q.size()) != num_params()) {
     throw std::invalid_argument("model '" + name() + "' takes " +
-                                std::to_string(num_params()) + " parameters, got " +
-                                std::to_string(q.size()));
+                                std::to_string(num_params()) +
+                                " parameters, got " + std::to_string(q.size()));
   }
   Evaluation e;
   e.positions.resize(3 * static_cast<size_t>(num_nodes()));
   if (with_jacobian) {
     e.jacobian.resize(3 * static_cast<size_t>(num_nodes()) * num_params());
   }
-  Evaluate(q.data(), e.positions.data(), with_jacobian ? e.jacobian.data() : nullptr);
+  Evaluate(q.data(), e.positions.data(),
+           with_jacobian ? e.jacobian.data() : nullptr);
   return e;
 }
 

@@ -8,13 +8,17 @@
 namespace dag {
 
 ModelRegistry& ModelRegistry::Global() {
-  static ModelRegistry* registry = new ModelRegistry;  // never destroyed: used at exit
+  static ModelRegistry* registry =
+      new ModelRegistry;  // never destroyed: used at exit
   return *registry;
 }
 
 void ModelRegistry::Register(const std::string& name, Factory factory) {
-  if (name.empty()) throw std::invalid_argument("model registered without a name");
-  if (!factory) throw std::invalid_argument("model '" + name + "' registered without a factory");
+  if (name.empty())
+    throw std::invalid_argument("model registered without a name");
+  if (!factory)
+    throw std::invalid_argument("model '" + name +
+                                "' registered without a factory");
   if (!factories_.emplace(name, std::move(factory)).second) {
     throw std::invalid_argument("model '" + name + "' registered twice");
   }
@@ -32,9 +36,9 @@ std::unique_ptr<Model> ModelRegistry::Create(std::string_view name) const {
       known += known.empty() ? "" : ", ";
       known += entry.first;
     }
-    throw std::runtime_error("unknown model '" + std::string(name) + "' (registered: " +
-                             (known.empty() ? "none" : known) +
-                             "; an IR file must end in .json)");
+    throw std::runtime_error(
+        "unknown model '" + std::string(name) + "' (registered: " +
+        (known.empty() ? "none" : known) + "; an IR file must end in .json)");
   }
   return it->second();
 }
@@ -48,7 +52,8 @@ std::vector<std::string> ModelRegistry::Names() const {
 std::unique_ptr<Model> LoadModel(const std::string& name_or_path) {
   const std::string suffix = ".json";
   if (name_or_path.size() >= suffix.size() &&
-      name_or_path.compare(name_or_path.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      name_or_path.compare(name_or_path.size() - suffix.size(), suffix.size(),
+                           suffix) == 0) {
     return LoadIr(name_or_path);
   }
   return ModelRegistry::Global().Create(name_or_path);

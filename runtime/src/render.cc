@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <stdexcept>
 #include <utility>
-
-#include <opencv2/imgproc.hpp>
 
 namespace dag {
 namespace {
@@ -20,7 +19,8 @@ cv::Vec3b Scale(cv::Vec3b color, double intensity) {
                    cv::saturate_cast<uchar>(color[2] * intensity));
 }
 
-double Lambert(const Eigen::Vector3d& normal, const Eigen::Vector3d& light, double ambient) {
+double Lambert(const Eigen::Vector3d& normal, const Eigen::Vector3d& light,
+               double ambient) {
   return ambient + (1.0 - ambient) * std::max(0.0, normal.dot(light));
 }
 
@@ -35,8 +35,10 @@ cv::Vec3b SampleBilinear(const cv::Mat& texture, const Eigen::Vector2d& uv) {
   const double fy = y - y0;
   cv::Vec3b out;
   for (int c = 0; c < 3; ++c) {
-    const double top = (1 - fx) * texture.at<cv::Vec3b>(y0, x0)[c] + fx * texture.at<cv::Vec3b>(y0, x1)[c];
-    const double bottom = (1 - fx) * texture.at<cv::Vec3b>(y1, x0)[c] + fx * texture.at<cv::Vec3b>(y1, x1)[c];
+    const double top = (1 - fx) * texture.at<cv::Vec3b>(y0, x0)[c] +
+                       fx * texture.at<cv::Vec3b>(y0, x1)[c];
+    const double bottom = (1 - fx) * texture.at<cv::Vec3b>(y1, x0)[c] +
+                          fx * texture.at<cv::Vec3b>(y1, x1)[c];
     out[c] = cv::saturate_cast<uchar>((1 - fy) * top + fy * bottom);
   }
   return out;
@@ -46,20 +48,25 @@ cv::Vec3b SampleBilinear(const cv::Mat& texture, const Eigen::Vector2d& uv) {
 
 Renderer::Renderer(const PinholeCamera& camera, cv::Vec3b background)
     : camera_(camera),
-      image_(camera.height(), camera.width(), CV_8UC3, cv::Scalar(background[0], background[1], background[2])),
-      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {}
+      image_(camera.height(), camera.width(), CV_8UC3,
+             cv::Scalar(background[0], background[1], background[2])),
+      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {
+}
 
 Renderer::Renderer(const PinholeCamera& camera, const cv::Mat& background)
-    : camera_(camera), depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {
+    : camera_(camera),
+      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {
   if (background.cols != camera.width() || background.rows != camera.height()) {
-    throw std::invalid_argument("Renderer: the background is not the camera's image size");
+    throw std::invalid_argument(
+        "Renderer: the background is not the camera's image size");
   }
   if (background.type() == CV_8UC3) {
     image_ = background.clone();
   } else if (background.type() == CV_8UC1) {
     cv::cvtColor(background, image_, cv::COLOR_GRAY2BGR);
   } else {
-    throw std::invalid_argument("Renderer: the background must be CV_8UC3 or CV_8UC1");
+    throw std::invalid_argument(
+        "Renderer: the background must be CV_8UC3 or CV_8UC1");
   }
 }
 
@@ -71,10 +78,12 @@ void Renderer::Clear(cv::Vec3b background) {
 void Renderer::ClearDepth() { depth_.setTo(cv::Scalar(kInfinity)); }
 
 // Projects each triangle, culls and rasterises it with a depth test at pixel
-// centres; fragment(triangle, x, y, barycentric) runs for every pixel that passes
-// (after the depth is written). Barycentric coordinates are perspective-correct.
+// centres; fragment(triangle, x, y, barycentric) runs for every pixel that
+// passes (after the depth is written). Barycentric coordinates are
+// perspective-correct.
 template <typename Fragment>
-int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces, Fragment&& fragment) {
+int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces,
+                        Fragment&& fragment) {
   const int width = camera_.width();
   const int height = camera_.height();
   std::vector<Eigen::Vector3d> camera_points(mesh.vertices.size());
@@ -87,14 +96,19 @@ int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces, Fragment&& fragm
   int drawn = 0;
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
     const Triangle& tri = mesh.triangles[t];
-    if (!projectable[tri[0]] || !projectable[tri[1]] || !projectable[tri[2]]) continue;
+    if (!projectable[tri[0]] || !projectable[tri[1]] || !projectable[tri[2]])
+      continue;
     const Eigen::Vector3d& p0 = camera_points[tri[0]];
-    const Eigen::Vector3d normal = (camera_points[tri[1]] - p0).cross(camera_points[tri[2]] - p0);
+    const Eigen::Vector3d normal =
+        (camera_points[tri[1]] - p0).cross(camera_points[tri[2]] - p0);
     if (cull_back_faces && !(normal.dot(p0) < 0.0)) continue;
-    const Eigen::Vector2d s[3] = {pixels[tri[0]], pixels[tri[1]], pixels[tri[2]]};
-    const double inverse_z[3] = {1.0 / camera_points[tri[0]].z(), 1.0 / camera_points[tri[1]].z(),
+    const Eigen::Vector2d s[3] = {pixels[tri[0]], pixels[tri[1]],
+                                  pixels[tri[2]]};
+    const double inverse_z[3] = {1.0 / camera_points[tri[0]].z(),
+                                 1.0 / camera_points[tri[1]].z(),
                                  1.0 / camera_points[tri[2]].z()};
-    const double area = (s[1] - s[0]).x() * (s[2] - s[0]).y() - (s[1] - s[0]).y() * (s[2] - s[0]).x();
+    const double area = (s[1] - s[0]).x() * (s[2] - s[0]).y() -
+                        (s[1] - s[0]).y() * (s[2] - s[0]).x();
     if (!(std::fabs(area) > 1e-12)) continue;
     const double min_x = std::min({s[0].x(), s[1].x(), s[2].x()});
     const double max_x = std::max({s[0].x(), s[1].x(), s[2].x()});
@@ -115,11 +129,14 @@ int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces, Fragment&& fragm
         for (int k = 0; k < 3; ++k) {
           const Eigen::Vector2d& a = s[(k + 1) % 3];
           const Eigen::Vector2d& b = s[(k + 2) % 3];
-          l[k] = ((b.x() - a.x()) * (y - a.y()) - (b.y() - a.y()) * (x - a.x())) * inverse_area;
+          l[k] =
+              ((b.x() - a.x()) * (y - a.y()) - (b.y() - a.y()) * (x - a.x())) *
+              inverse_area;
         }
         if (l[0] < -1e-9 || l[1] < -1e-9 || l[2] < -1e-9) continue;
         // 1/z is linear in screen space.
-        const double w[3] = {l[0] * inverse_z[0], l[1] * inverse_z[1], l[2] * inverse_z[2]};
+        const double w[3] = {l[0] * inverse_z[0], l[1] * inverse_z[1],
+                             l[2] * inverse_z[2]};
         const double sum = w[0] + w[1] + w[2];
         const double z = 1.0 / sum;
         if (!(z < depth_row[x])) continue;
@@ -134,16 +151,20 @@ int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces, Fragment&& fragm
 
 int Renderer::DrawMesh(const Mesh& mesh, const RenderOptions& options) {
   const Eigen::Matrix3d& R = camera_.rotation();
-  const Eigen::Vector3d light = options.light.norm() > 0.0 ? Eigen::Vector3d(options.light.normalized())
-                                                           : Eigen::Vector3d(0.0, 0.0, -1.0);
-  const bool textured = options.texture != nullptr && !options.texture->empty() &&
+  const Eigen::Vector3d light =
+      options.light.norm() > 0.0 ? Eigen::Vector3d(options.light.normalized())
+                                 : Eigen::Vector3d(0.0, 0.0, -1.0);
+  const bool textured = options.texture != nullptr &&
+                        !options.texture->empty() &&
                         options.texture->type() == CV_8UC3 && mesh.has_uvs();
-  if (options.texture != nullptr && !options.texture->empty() && options.texture->type() != CV_8UC3) {
-    throw std::invalid_argument("Renderer::DrawMesh: the texture must be CV_8UC3");
+  if (options.texture != nullptr && !options.texture->empty() &&
+      options.texture->type() != CV_8UC3) {
+    throw std::invalid_argument(
+        "Renderer::DrawMesh: the texture must be CV_8UC3");
   }
 
-  // Intensity per vertex (Gouraud) or per triangle (flat), lighting the side that
-  // faces the camera.
+  // Intensity per vertex (Gouraud) or per triangle (flat), lighting the side
+  // that faces the camera.
   std::vector<double> vertex_intensity;
   std::vector<double> triangle_intensity;
   if (options.shading == Shading::kGouraud) {
@@ -159,31 +180,39 @@ int Renderer::DrawMesh(const Mesh& mesh, const RenderOptions& options) {
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
       const Triangle& tri = mesh.triangles[t];
       const Eigen::Vector3d p0 = camera_.ToCamera(mesh.vertices[tri[0]]);
-      Eigen::Vector3d n = (camera_.ToCamera(mesh.vertices[tri[1]]) - p0)
-                              .cross(camera_.ToCamera(mesh.vertices[tri[2]]) - p0);
-      n = n.norm() > 0.0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+      Eigen::Vector3d n =
+          (camera_.ToCamera(mesh.vertices[tri[1]]) - p0)
+              .cross(camera_.ToCamera(mesh.vertices[tri[2]]) - p0);
+      n = n.norm() > 0.0 ? Eigen::Vector3d(n.normalized())
+                         : Eigen::Vector3d::Zero();
       if (n.dot(p0) > 0.0) n = -n;
       triangle_intensity[t] = Lambert(n, light, options.ambient);
     }
   }
 
-  return Rasterize(mesh, options.cull_back_faces, [&](size_t t, int x, int y, const double* b) {
-    const Triangle& tri = mesh.triangles[t];
-    const double intensity = options.shading == Shading::kGouraud
-                                 ? b[0] * vertex_intensity[tri[0]] + b[1] * vertex_intensity[tri[1]] +
-                                       b[2] * vertex_intensity[tri[2]]
-                                 : triangle_intensity[t];
-    cv::Vec3b base = options.color;
-    if (textured) {
-      const Eigen::Vector2d uv = b[0] * mesh.uvs[tri[0]] + b[1] * mesh.uvs[tri[1]] + b[2] * mesh.uvs[tri[2]];
-      base = SampleBilinear(*options.texture, uv);
-    }
-    image_.at<cv::Vec3b>(y, x) = Scale(base, intensity);
-  });
+  return Rasterize(mesh, options.cull_back_faces,
+                   [&](size_t t, int x, int y, const double* b) {
+                     const Triangle& tri = mesh.triangles[t];
+                     const double intensity =
+                         options.shading == Shading::kGouraud
+                             ? b[0] * vertex_intensity[tri[0]] +
+                                   b[1] * vertex_intensity[tri[1]] +
+                                   b[2] * vertex_intensity[tri[2]]
+                             : triangle_intensity[t];
+                     cv::Vec3b base = options.color;
+                     if (textured) {
+                       const Eigen::Vector2d uv = b[0] * mesh.uvs[tri[0]] +
+                                                  b[1] * mesh.uvs[tri[1]] +
+                                                  b[2] * mesh.uvs[tri[2]];
+                       base = SampleBilinear(*options.texture, uv);
+                     }
+                     image_.at<cv::Vec3b>(y, x) = Scale(base, intensity);
+                   });
 }
 
 int Renderer::DrawDepth(const Mesh& mesh, bool cull_back_faces) {
-  return Rasterize(mesh, cull_back_faces, [](size_t, int, int, const double*) {});
+  return Rasterize(mesh, cull_back_faces,
+                   [](size_t, int, int, const double*) {});
 }
 
 double Renderer::DepthAt(const Eigen::Vector2d& pixel) const {
@@ -194,24 +223,30 @@ double Renderer::DepthAt(const Eigen::Vector2d& pixel) const {
   return depth_.at<double>(y, x);
 }
 
-bool Renderer::PassesDepthTest(const Eigen::Vector2d& pixel, double z, double depth_tolerance) const {
+bool Renderer::PassesDepthTest(const Eigen::Vector2d& pixel, double z,
+                               double depth_tolerance) const {
   return z <= DepthAt(pixel) + depth_tolerance * std::fabs(z);
 }
 
-void Renderer::DrawWireframe(const Mesh& mesh, cv::Vec3b color, bool depth_test, double depth_tolerance) {
+void Renderer::DrawWireframe(const Mesh& mesh, cv::Vec3b color, bool depth_test,
+                             double depth_tolerance) {
   std::set<std::pair<int, int>> edges;
   for (const Triangle& t : mesh.triangles) {
     for (int k = 0; k < 3; ++k) {
-      edges.emplace(std::min(t[k], t[(k + 1) % 3]), std::max(t[k], t[(k + 1) % 3]));
+      edges.emplace(std::min(t[k], t[(k + 1) % 3]),
+                    std::max(t[k], t[(k + 1) % 3]));
     }
   }
   for (const auto& [a, b] : edges) {
     const Eigen::Vector3d pa = camera_.ToCamera(mesh.vertices[a]);
     const Eigen::Vector3d pb = camera_.ToCamera(mesh.vertices[b]);
     Eigen::Vector2d sa, sb;
-    if (!camera_.ProjectCameraPoint(pa, &sa) || !camera_.ProjectCameraPoint(pb, &sb)) continue;
+    if (!camera_.ProjectCameraPoint(pa, &sa) ||
+        !camera_.ProjectCameraPoint(pb, &sb))
+      continue;
     const double length = (sb - sa).lpNorm<Eigen::Infinity>();
-    if (length > 4.0 * (camera_.width() + camera_.height())) continue;  // nearly at the eye
+    if (length > 4.0 * (camera_.width() + camera_.height()))
+      continue;  // nearly at the eye
     const int steps = std::max(1, static_cast<int>(std::ceil(length)));
     for (int i = 0; i <= steps; ++i) {
       const double f = static_cast<double>(i) / steps;
@@ -219,23 +254,28 @@ void Renderer::DrawWireframe(const Mesh& mesh, cv::Vec3b color, bool depth_test,
       if (!camera_.InImage(s)) continue;
       const double z = 1.0 / ((1.0 - f) / pa.z() + f / pb.z());
       if (depth_test && !PassesDepthTest(s, z, depth_tolerance)) continue;
-      image_.at<cv::Vec3b>(static_cast<int>(std::lround(s.y())), static_cast<int>(std::lround(s.x()))) = color;
+      image_.at<cv::Vec3b>(static_cast<int>(std::lround(s.y())),
+                           static_cast<int>(std::lround(s.x()))) = color;
     }
   }
 }
 
-void Renderer::DrawPoints(const std::vector<Eigen::Vector3d>& points, cv::Vec3b color, int radius,
-                          bool depth_test, double depth_tolerance) {
+void Renderer::DrawPoints(const std::vector<Eigen::Vector3d>& points,
+                          cv::Vec3b color, int radius, bool depth_test,
+                          double depth_tolerance) {
   for (const Eigen::Vector3d& world : points) {
     const Eigen::Vector3d p = camera_.ToCamera(world);
     Eigen::Vector2d s;
     if (!camera_.ProjectCameraPoint(p, &s) || !camera_.InImage(s)) continue;
     if (depth_test && !PassesDepthTest(s, p.z(), depth_tolerance)) continue;
-    const cv::Point center(static_cast<int>(std::lround(s.x())), static_cast<int>(std::lround(s.y())));
+    const cv::Point center(static_cast<int>(std::lround(s.x())),
+                           static_cast<int>(std::lround(s.y())));
     if (radius <= 0) {
       image_.at<cv::Vec3b>(center) = color;
     } else {
-      cv::circle(image_, center, radius, cv::Scalar(color[0], color[1], color[2]), cv::FILLED, cv::LINE_AA);
+      cv::circle(image_, center, radius,
+                 cv::Scalar(color[0], color[1], color[2]), cv::FILLED,
+                 cv::LINE_AA);
     }
   }
 }

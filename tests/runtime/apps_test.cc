@@ -1,14 +1,12 @@
 // dag-eval and dag-render as programs: exit codes, messages, outputs.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <memory>
-#include <string>
-
 #include <opencv2/imgcodecs.hpp>
+#include <string>
 
 #include "test_util.h"
 
@@ -20,12 +18,14 @@ struct CommandResult {
 };
 
 CommandResult RunCommand(const std::string& command) {
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen((command + " 2>&1").c_str(), "r"), pclose);
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(
+      popen((command + " 2>&1").c_str(), "r"), pclose);
   CommandResult run{-1, ""};
   if (!pipe) return run;
   std::array<char, 4096> buf;
   size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) run.output.append(buf.data(), n);
+  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0)
+    run.output.append(buf.data(), n);
   const int status = pclose(pipe.release());
   run.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return run;
@@ -34,40 +34,49 @@ CommandResult RunCommand(const std::string& command) {
 const std::string kCube = dag_test::DataPath("cube_simple.json");
 
 TEST(DagEvalTest, PrintsTheJsonAndExitsZero) {
-  const CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube + " --set width=2");
+  const CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) +
+                                       " --model " + kCube + " --set width=2");
   EXPECT_EQ(run.status, 0) << run.output;
-  EXPECT_EQ(run.output.rfind("{\n \"model\": \"cube_simple\"", 0), 0u) << run.output;
+  EXPECT_EQ(run.output.rfind("{\n \"model\": \"cube_simple\"", 0), 0u)
+      << run.output;
   EXPECT_NE(run.output.find("\n  2.0,\n"), std::string::npos);
 }
 
 TEST(DagEvalTest, ErrorsAreMessagesWithExitOne) {
-  CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube + " --set widht=2");
+  CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " +
+                                 kCube + " --set widht=2");
   EXPECT_EQ(run.status, 1);
-  EXPECT_NE(run.output.find("no parameter 'widht'"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("no parameter 'widht'"), std::string::npos)
+      << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model no_such_model");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("unknown model"), std::string::npos) << run.output;
-  run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube + " --lod nope");
+  run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube +
+                   " --lod nope");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("lods: front"), std::string::npos) << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --bogus");
   EXPECT_EQ(run.status, 2);
-  run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube + " --lod front");
+  run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube +
+                   " --lod front");
   EXPECT_EQ(run.status, 0) << run.output;
 }
 
 TEST(DagEvalTest, ANonFiniteModelIsReported) {
-  const CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " +
-                             dag_test::DataPath("all_kinds.json") +
-                             " --set 'q[0]=0' --set 'q[1]=0' --set 'q[2]=0' --set 'q[3]=0'");
+  const CommandResult run = RunCommand(
+      std::string(DAG_EVAL_BINARY) + " --model " +
+      dag_test::DataPath("all_kinds.json") +
+      " --set 'q[0]=0' --set 'q[1]=0' --set 'q[2]=0' --set 'q[3]=0'");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("not finite"), std::string::npos) << run.output;
 }
 
 TEST(DagRenderTest, DrawsTheModel) {
   const std::string out = ::testing::TempDir() + "/dag_render_test.png";
-  const CommandResult run = RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube + " --output " +
-                             out + " --size 160x120 --yaw 30 --pitch 20 --wireframe --nodes --landmarks");
+  const CommandResult run = RunCommand(
+      std::string(DAG_RENDER_BINARY) + " --model " + kCube + " --output " +
+      out +
+      " --size 160x120 --yaw 30 --pitch 20 --wireframe --nodes --landmarks");
   ASSERT_EQ(run.status, 0) << run.output;
   const cv::Mat image = cv::imread(out);
   ASSERT_FALSE(image.empty());
@@ -79,11 +88,16 @@ TEST(DagRenderTest, DrawsTheModel) {
 }
 
 TEST(DagRenderTest, BadArgumentsAreErrors) {
-  EXPECT_EQ(RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube).status, 2);
+  EXPECT_EQ(
+      RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube).status,
+      2);
   EXPECT_EQ(RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube +
-                       " --output /tmp/x.png --size 10").status, 2);
-  const CommandResult run = RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube +
-                             " --output /nonexistent/dir/x.png");
+                       " --output /tmp/x.png --size 10")
+                .status,
+            2);
+  const CommandResult run =
+      RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube +
+                 " --output /nonexistent/dir/x.png");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("cannot write"), std::string::npos) << run.output;
 }

@@ -1,9 +1,8 @@
 // Ceres integration: every cost function through ceres::GradientChecker, block
 // handling, one model evaluation per solver point, solves, degenerate inputs.
-#include <gtest/gtest.h>
-
 #include <ceres/ceres.h>
 #include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
@@ -16,28 +15,35 @@
 
 namespace {
 
-// The all_kinds IR: static s0, global quaternion q[0..3] and t[0..2], local l0, l1.
+// The all_kinds IR: static s0, global quaternion q[0..3] and t[0..2], local l0,
+// l1.
 std::unique_ptr<dag::InterpretedModel> AllKinds() {
   return dag::LoadIr(dag_test::DataPath("all_kinds.json"));
 }
 
 dag::PinholeCamera Camera() {
-  dag::PinholeCamera camera = dag::PinholeCamera::FromFieldOfView(640, 480, 45.0);
-  camera.LookAt(Eigen::Vector3d(0.5, 0.3, 6.0), Eigen::Vector3d(0.3, 0.0, 0.4), Eigen::Vector3d::UnitY());
+  dag::PinholeCamera camera =
+      dag::PinholeCamera::FromFieldOfView(640, 480, 45.0);
+  camera.LookAt(Eigen::Vector3d(0.5, 0.3, 6.0), Eigen::Vector3d(0.3, 0.0, 0.4),
+                Eigen::Vector3d::UnitY());
   return camera;
 }
 
 // Probes the cost function at the cache's current values with GradientChecker.
-void ExpectGradientCheckPasses(const ceres::CostFunction& cost, const dag::ModelEvaluationCache& cache) {
+void ExpectGradientCheckPasses(const ceres::CostFunction& cost,
+                               const dag::ModelEvaluationCache& cache) {
   ceres::NumericDiffOptions numeric;
-  // Ridders' first step is 32 times this relative size; the default (1e-2) would
-  // step across the kinks the test model has on purpose (abs, min, max, mod).
+  // Ridders' first step is 32 times this relative size; the default (1e-2)
+  // would step across the kinks the test model has on purpose (abs, min, max,
+  // mod).
   numeric.ridders_relative_initial_step_size = 1e-4;
   const std::vector<const ceres::Manifold*>* euclidean = nullptr;
   ceres::GradientChecker checker(&cost, euclidean, numeric);
   ceres::GradientChecker::ProbeResults results;
-  std::vector<const double*> parameters(cache.blocks().begin(), cache.blocks().end());
-  EXPECT_TRUE(checker.Probe(parameters.data(), 1e-6, &results)) << results.error_log;
+  std::vector<const double*> parameters(cache.blocks().begin(),
+                                        cache.blocks().end());
+  EXPECT_TRUE(checker.Probe(parameters.data(), 1e-6, &results))
+      << results.error_log;
   EXPECT_TRUE(results.return_value);
 }
 
@@ -68,7 +74,8 @@ TEST(CeresModelTest, PointResidualPassesTheGradientChecker) {
   q[9] = -0.2;
   dag::ModelEvaluationCache cache(*model, q);
   for (int node = 0; node < model->num_nodes(); ++node) {
-    const dag::PointResidual3D cost(&cache, node, Eigen::Vector3d(0.1, 0.2, 0.3), 2.0);
+    const dag::PointResidual3D cost(&cache, node,
+                                    Eigen::Vector3d(0.1, 0.2, 0.3), 2.0);
     ExpectGradientCheckPasses(cost, cache);
   }
 }
@@ -77,7 +84,8 @@ TEST(CeresModelTest, ProjectionResidualPassesTheGradientChecker) {
   const auto model = AllKinds();
   dag::ModelEvaluationCache cache(*model, model->DefaultParams());
   for (int node = 0; node < model->num_nodes(); ++node) {
-    const dag::ProjectionResidual cost(&cache, node, Camera(), Eigen::Vector2d(300.0, 200.0), 0.5);
+    const dag::ProjectionResidual cost(&cache, node, Camera(),
+                                       Eigen::Vector2d(300.0, 200.0), 0.5);
     ExpectGradientCheckPasses(cost, cache);
   }
 }
@@ -87,27 +95,35 @@ TEST(CeresModelTest, GeneratedModelResidualsPassTheGradientChecker) {
   dag::ModelEvaluationCache cache(model, {1.5, 0.3, 0.2});
   const dag::PointResidual3D point(&cache, 2, Eigen::Vector3d(1.0, 1.0, 0.0));
   ExpectGradientCheckPasses(point, cache);
-  const dag::ProjectionResidual projection(&cache, 1, Camera(), Eigen::Vector2d(320.0, 240.0));
+  const dag::ProjectionResidual projection(&cache, 1, Camera(),
+                                           Eigen::Vector2d(320.0, 240.0));
   ExpectGradientCheckPasses(projection, cache);
 }
 
 TEST(CeresModelTest, PriorPassesTheGradientChecker) {
   const auto model = AllKinds();
   dag::ModelEvaluationCache cache(*model, model->DefaultParams());
-  const dag::ParameterPrior prior(cache, {0, 8, 9, 2}, {1.0, 0.5, 0.0, 0.2}, {0.1, 0.2, 0.3, 0.5});
+  const dag::ParameterPrior prior(cache, {0, 8, 9, 2}, {1.0, 0.5, 0.0, 0.2},
+                                  {0.1, 0.2, 0.3, 0.5});
   ExpectGradientCheckPasses(prior, cache);
-  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {0.0}), std::invalid_argument);
-  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {-1.0}), std::invalid_argument);
-  EXPECT_THROW(dag::ParameterPrior(cache, {42}, {1.0}, {1.0}), std::invalid_argument);
-  EXPECT_THROW(dag::ParameterPrior(cache, {0, 1}, {1.0}, {1.0}), std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {0.0}),
+               std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0}, {1.0}, {-1.0}),
+               std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {42}, {1.0}, {1.0}),
+               std::invalid_argument);
+  EXPECT_THROW(dag::ParameterPrior(cache, {0, 1}, {1.0}, {1.0}),
+               std::invalid_argument);
 }
 
 // Ceres wants every entry of each requested Jacobian block written, and may ask
 // for none or only some blocks.
-TEST(CeresModelTest, EveryRequestedJacobianEntryIsWrittenAndNullBlocksAreSkipped) {
+TEST(CeresModelTest,
+     EveryRequestedJacobianEntryIsWrittenAndNullBlocksAreSkipped) {
   const auto model = AllKinds();
   dag::ModelEvaluationCache cache(*model, model->DefaultParams());
-  const dag::ProjectionResidual cost(&cache, 3, Camera(), Eigen::Vector2d(1.0, 2.0));
+  const dag::ProjectionResidual cost(&cache, 3, Camera(),
+                                     Eigen::Vector2d(1.0, 2.0));
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::vector<double>> full(3);
   std::vector<double*> jacobians(3);
@@ -116,7 +132,8 @@ TEST(CeresModelTest, EveryRequestedJacobianEntryIsWrittenAndNullBlocksAreSkipped
     jacobians[b] = full[b].data();
   }
   double residuals[2];
-  ASSERT_TRUE(cost.Evaluate(cache.blocks().data(), residuals, jacobians.data()));
+  ASSERT_TRUE(
+      cost.Evaluate(cache.blocks().data(), residuals, jacobians.data()));
   for (int b = 0; b < 3; ++b) {
     for (double v : full[b]) EXPECT_TRUE(std::isfinite(v)) << "block " << b;
   }
@@ -142,23 +159,31 @@ TEST(CeresModelTest, DegenerateInputsAreFailedEvaluationsNotNaN) {
   const int posed = model->FindNode("posed");
   const dag::PointResidual3D after_pose(&cache, posed, Eigen::Vector3d::Zero());
   EXPECT_FALSE(after_pose.Evaluate(cache.blocks().data(), residuals, nullptr));
-  const dag::PointResidual3D before_pose(&cache, model->FindNode("mix"), Eigen::Vector3d::Zero());
+  const dag::PointResidual3D before_pose(&cache, model->FindNode("mix"),
+                                         Eigen::Vector3d::Zero());
   EXPECT_TRUE(before_pose.Evaluate(cache.blocks().data(), residuals, nullptr));
 
   // A node behind the camera.
   dag::ModelEvaluationCache fine(*model, model->DefaultParams());
   dag::PinholeCamera behind = Camera();
-  behind.LookAt(Eigen::Vector3d(0.0, 0.0, -6.0), Eigen::Vector3d(0.0, 0.0, -12.0), Eigen::Vector3d::UnitY());
-  const dag::ProjectionResidual hidden(&fine, 0, behind, Eigen::Vector2d(0.0, 0.0));
+  behind.LookAt(Eigen::Vector3d(0.0, 0.0, -6.0),
+                Eigen::Vector3d(0.0, 0.0, -12.0), Eigen::Vector3d::UnitY());
+  const dag::ProjectionResidual hidden(&fine, 0, behind,
+                                       Eigen::Vector2d(0.0, 0.0));
   EXPECT_FALSE(hidden.Evaluate(fine.blocks().data(), residuals, nullptr));
 
   // Residuals of nodes the cache does not evaluate, non-finite targets.
   dag::ModelEvaluationCache subset(*model, model->DefaultParams(), {1, 2});
-  EXPECT_THROW(dag::PointResidual3D(&subset, 0, Eigen::Vector3d::Zero()), std::invalid_argument);
-  EXPECT_THROW(dag::PointResidual3D(&fine, 0, Eigen::Vector3d(0.0, std::nan(""), 0.0)),
+  EXPECT_THROW(dag::PointResidual3D(&subset, 0, Eigen::Vector3d::Zero()),
                std::invalid_argument);
-  EXPECT_THROW(dag::ModelEvaluationCache(*model, model->DefaultParams(), {99}), std::invalid_argument);
-  EXPECT_THROW(dag::ModelEvaluationCache(*model, model->DefaultParams(), {1, 1}), std::invalid_argument);
+  EXPECT_THROW(
+      dag::PointResidual3D(&fine, 0, Eigen::Vector3d(0.0, std::nan(""), 0.0)),
+      std::invalid_argument);
+  EXPECT_THROW(dag::ModelEvaluationCache(*model, model->DefaultParams(), {99}),
+               std::invalid_argument);
+  EXPECT_THROW(
+      dag::ModelEvaluationCache(*model, model->DefaultParams(), {1, 1}),
+      std::invalid_argument);
   EXPECT_THROW(dag::ModelEvaluationCache(*model, {1.0}), std::invalid_argument);
 }
 
@@ -167,11 +192,11 @@ TEST(CeresModelTest, DegenerateInputsAreFailedEvaluationsNotNaN) {
 TEST(CeresModelTest, SolvesPoseAndExpressionFromPointsEvaluatingOncePerPoint) {
   const auto model = AllKinds();
   std::vector<double> truth = model->DefaultParams();
-  truth[5] += 0.05;   // t[0]
-  truth[7] -= 0.1;    // t[2]
-  truth[8] = 0.55;    // l0
-  truth[9] = -0.15;   // l1
-  truth[2] += 0.05;   // q[1]
+  truth[5] += 0.05;  // t[0]
+  truth[7] -= 0.1;   // t[2]
+  truth[8] = 0.55;   // l0
+  truth[9] = -0.15;  // l1
+  truth[2] += 0.05;  // q[1]
   const dag::Evaluation target = model->EvaluateAt(truth);
 
   std::vector<double> start = model->DefaultParams();
@@ -186,9 +211,11 @@ TEST(CeresModelTest, SolvesPoseAndExpressionFromPointsEvaluatingOncePerPoint) {
   for (int node = 0; node < model->num_nodes(); ++node) {
     if (model->node_names()[node] == "free") continue;
     problem.AddResidualBlock(
-        new dag::PointResidual3D(&cache, node,
-                                 Eigen::Vector3d(target.positions[3 * node], target.positions[3 * node + 1],
-                                                 target.positions[3 * node + 2])),
+        new dag::PointResidual3D(
+            &cache, node,
+            Eigen::Vector3d(target.positions[3 * node],
+                            target.positions[3 * node + 1],
+                            target.positions[3 * node + 2])),
         nullptr, cache.blocks());
   }
   dag::SetBoundsFromModel(&problem, cache);
@@ -205,8 +232,10 @@ TEST(CeresModelTest, SolvesPoseAndExpressionFromPointsEvaluatingOncePerPoint) {
   EXPECT_EQ(q[0], truth[0]);  // held constant
   EXPECT_NEAR(q[8], truth[8], 1e-6);
   EXPECT_NEAR(q[9], truth[9], 1e-6);
-  // One evaluation per point Ceres evaluated, however many residual blocks read it.
-  EXPECT_LE(cache.evaluations(), summary.num_residual_evaluations + summary.num_jacobian_evaluations + 1);
+  // One evaluation per point Ceres evaluated, however many residual blocks read
+  // it.
+  EXPECT_LE(cache.evaluations(), summary.num_residual_evaluations +
+                                     summary.num_jacobian_evaluations + 1);
   EXPECT_LT(cache.evaluations(), 2 * (summary.iterations.size() + 2) + 5);
 }
 
@@ -231,11 +260,13 @@ TEST(CeresModelTest, SolvesPoseFromProjectionsOfVisibleNodes) {
   cache.HoldParamsConstant(&problem, {1, 2, 3, 4, 9});
   for (int node : visible) {
     Eigen::Vector2d uv;
-    ASSERT_TRUE(camera.Project(Eigen::Vector3d(target.positions[3 * node], target.positions[3 * node + 1],
+    ASSERT_TRUE(camera.Project(Eigen::Vector3d(target.positions[3 * node],
+                                               target.positions[3 * node + 1],
                                                target.positions[3 * node + 2]),
                                &uv));
-    problem.AddResidualBlock(new dag::ProjectionResidual(&cache, node, camera, uv), nullptr,
-                             cache.blocks());
+    problem.AddResidualBlock(
+        new dag::ProjectionResidual(&cache, node, camera, uv), nullptr,
+        cache.blocks());
   }
   dag::SetBoundsFromModel(&problem, cache);
   ceres::Solver::Options options;
@@ -247,7 +278,8 @@ TEST(CeresModelTest, SolvesPoseFromProjectionsOfVisibleNodes) {
   ceres::Solve(options, &problem, &summary);
   ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
   const std::vector<double> q = cache.Params();
-  for (int j : {1, 2, 3, 4, 9}) EXPECT_EQ(q[j], start[j]) << model->param(j).name;
+  for (int j : {1, 2, 3, 4, 9})
+    EXPECT_EQ(q[j], start[j]) << model->param(j).name;
   EXPECT_NEAR(q[5], truth[5], 1e-6);
   EXPECT_NEAR(q[6], truth[6], 1e-6);
   EXPECT_NEAR(q[7], truth[7], 1e-6);
@@ -264,15 +296,20 @@ TEST(CeresModelTest, BoundsAndPriorsComeFromTheDeclarations) {
   EXPECT_EQ(problem.GetParameterUpperBound(cache.blocks()[0], 0), 2.0);
   EXPECT_EQ(problem.GetParameterLowerBound(cache.blocks()[2], 0), 0.0);
   EXPECT_EQ(problem.GetParameterUpperBound(cache.blocks()[2], 1), 1.0);
-  EXPECT_LT(problem.GetParameterLowerBound(cache.blocks()[1], 0), -1e300);  // unbounded
+  EXPECT_LT(problem.GetParameterLowerBound(cache.blocks()[1], 0),
+            -1e300);  // unbounded
 
   // A prior alone on the local block: it pulls the locals to their defaults.
   std::vector<double> q = model->DefaultParams();
   q[8] = 0.9;
   q[9] = 0.5;
   cache.SetParams(q);
-  ASSERT_NE(dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kLocal, 0.1), nullptr);
-  EXPECT_EQ(dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kGlobal, 0.1), nullptr);
+  ASSERT_NE(
+      dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kLocal, 0.1),
+      nullptr);
+  EXPECT_EQ(
+      dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kGlobal, 0.1),
+      nullptr);
   ceres::Solver::Options options;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);

@@ -1,6 +1,6 @@
 // TEST FIXTURE, not a model: a hand-written struct of the shape `dagc compile`
-// generates (design/interfaces.md plus kinds, bounds and levels of detail), so the
-// runtime's adapter and registry can be tested without the code generator.
+// generates (design/interfaces.md plus kinds, bounds and levels of detail), so
+// the runtime's adapter and registry can be tested without the code generator.
 //
 // Three nodes: base = (0, 0, 0); tip = base + len * (cos a, sin a, 0);
 // lifted = tip + bend * (0, 0, 1). q = (len: static, a: global, bend: local).
@@ -34,21 +34,23 @@ struct FixtureArm {
   static void Evaluate(const double* q, double* positions, double* jacobian) {
     const double c = std::cos(q[1]);
     const double s = std::sin(q[1]);
-    const double p[9] = {0, 0, 0, q[0] * c, q[0] * s, 0, q[0] * c, q[0] * s, q[2]};
+    const double p[9] = {0, 0,        0,        q[0] * c, q[0] * s,
+                         0, q[0] * c, q[0] * s, q[2]};
     for (int i = 0; i < 9; ++i) positions[i] = p[i];
     if (jacobian == nullptr) return;
     for (int i = 0; i < 27; ++i) jacobian[i] = 0.0;
     for (int node = 1; node < 3; ++node) {
       double* row = jacobian + 9 * node;
-      row[0] = c;            // dx/dlen
-      row[1] = -q[0] * s;    // dx/da
-      row[3] = s;            // dy/dlen
-      row[4] = q[0] * c;     // dy/da
+      row[0] = c;          // dx/dlen
+      row[1] = -q[0] * s;  // dx/da
+      row[3] = s;          // dy/dlen
+      row[4] = q[0] * c;   // dy/da
     }
     jacobian[8 * 3 + 2] = 1.0;  // dz(lifted)/dbend
   }
 
-  static void EvaluateLod(int lod, const double* q, double* positions, double* jacobian) {
+  static void EvaluateLod(int lod, const double* q, double* positions,
+                          double* jacobian) {
     (void)lod;  // the only lod: nodes 0 and 2
     double all_p[9];
     double all_j[27];
@@ -58,23 +60,26 @@ struct FixtureArm {
       for (int a = 0; a < 3; ++a) {
         positions[3 * k + a] = all_p[3 * node + a];
         if (jacobian == nullptr) continue;
-        for (int j = 0; j < 3; ++j) jacobian[(3 * k + a) * 3 + j] = all_j[(3 * node + a) * 3 + j];
+        for (int j = 0; j < 3; ++j)
+          jacobian[(3 * k + a) * 3 + j] = all_j[(3 * node + a) * 3 + j];
       }
     }
   }
 
-  // Rows: base x y z (empty), tip x y (len, a), tip z (empty), lifted x y (len, a),
-  // lifted z (bend).
+  // Rows: base x y z (empty), tip x y (len, a), tip z (empty), lifted x y (len,
+  // a), lifted z (bend).
   static constexpr int kJacobianNonZeros = 9;
   static constexpr int kJacobianRowStart[] = {0, 0, 0, 0, 2, 4, 4, 6, 8, 9};
   static constexpr int kJacobianCols[] = {0, 1, 0, 1, 0, 1, 0, 1, 2};
 
-  static void EvaluateSparse(const double* q, double* positions, double* values) {
+  static void EvaluateSparse(const double* q, double* positions,
+                             double* values) {
     double jacobian[27];
     Evaluate(q, positions, jacobian);
     int v = 0;
     for (int row = 0; row < 9; ++row) {
-      for (int k = kJacobianRowStart[row]; k < kJacobianRowStart[row + 1]; ++k) {
+      for (int k = kJacobianRowStart[row]; k < kJacobianRowStart[row + 1];
+           ++k) {
         values[v++] = jacobian[row * 3 + kJacobianCols[k]];
       }
     }
@@ -82,8 +87,8 @@ struct FixtureArm {
 };
 
 // The minimal shape: no kinds, bounds, lods, triangles or landmarks (zero-count
-// arrays omitted), to check that the adapter copes with what a generator may leave
-// out. One node: p = (x, 0, 0).
+// arrays omitted), to check that the adapter copes with what a generator may
+// leave out. One node: p = (x, 0, 0).
 struct FixturePoint {
   static constexpr int kNumParams = 1;
   static constexpr int kNumNodes = 1;
@@ -103,7 +108,8 @@ struct FixturePoint {
       jacobian[1] = jacobian[2] = 0.0;
     }
   }
-  static void EvaluateSparse(const double* q, double* positions, double* values) {
+  static void EvaluateSparse(const double* q, double* positions,
+                             double* values) {
     Evaluate(q, positions, nullptr);
     values[0] = 1.0;
   }

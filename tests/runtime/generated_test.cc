@@ -23,14 +23,17 @@ json ReadJson(const std::string& path) {
   return json::parse(in);
 }
 
-std::vector<std::string> RegisteredModels() { return dag::ModelRegistry::Global().Names(); }
+std::vector<std::string> RegisteredModels() {
+  return dag::ModelRegistry::Global().Names();
+}
 
 class GeneratedModelTest : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(GeneratedModelTest, AgreesWithTheInterpreter) {
-  const std::unique_ptr<dag::Model> generated = dag::ModelRegistry::Global().Create(GetParam());
-  const std::unique_ptr<dag::Model> interpreted =
-      dag::LoadIr(std::string(DAG_ACCEPTANCE_IR_DIR) + "/" + GetParam() + ".json");
+  const std::unique_ptr<dag::Model> generated =
+      dag::ModelRegistry::Global().Create(GetParam());
+  const std::unique_ptr<dag::Model> interpreted = dag::LoadIr(
+      std::string(DAG_ACCEPTANCE_IR_DIR) + "/" + GetParam() + ".json");
   ASSERT_EQ(generated->num_params(), interpreted->num_params());
   ASSERT_EQ(generated->node_names(), interpreted->node_names());
   EXPECT_EQ(generated->triangles(), interpreted->triangles());
@@ -62,9 +65,11 @@ TEST_P(GeneratedModelTest, AgreesWithTheInterpreter) {
     const dag::Evaluation a = generated->EvaluateAt(q);
     const dag::Evaluation b = interpreted->EvaluateAt(q);
     for (int r = 0; r < rows; ++r) {
-      EXPECT_TRUE(dag_test::Near(a.positions[r], b.positions[r], 1e-12)) << "row " << r;
+      EXPECT_TRUE(dag_test::Near(a.positions[r], b.positions[r], 1e-12))
+          << "row " << r;
       for (int j = 0; j < P; ++j) {
-        EXPECT_TRUE(dag_test::Near(a.jacobian[r * P + j], b.jacobian[r * P + j], 1e-12))
+        EXPECT_TRUE(
+            dag_test::Near(a.jacobian[r * P + j], b.jacobian[r * P + j], 1e-12))
             << "d row " << r << " / d " << generated->param(j).name;
       }
     }
@@ -83,7 +88,8 @@ TEST_P(GeneratedModelTest, AgreesWithTheInterpreter) {
     for (size_t lod = 0; lod < generated->lods().size(); ++lod) {
       const std::vector<int>& nodes = generated->lods()[lod].nodes;
       std::vector<double> lp(3 * nodes.size()), lj(3 * nodes.size() * P);
-      generated->EvaluateLod(static_cast<int>(lod), q.data(), lp.data(), lj.data());
+      generated->EvaluateLod(static_cast<int>(lod), q.data(), lp.data(),
+                             lj.data());
       for (size_t k = 0; k < nodes.size(); ++k) {
         for (int axis = 0; axis < 3; ++axis) {
           EXPECT_EQ(lp[3 * k + axis], a.positions[3 * nodes[k] + axis]);
@@ -94,11 +100,14 @@ TEST_P(GeneratedModelTest, AgreesWithTheInterpreter) {
 }
 
 TEST_P(GeneratedModelTest, JacobianMatchesFiniteDifferences) {
-  const std::unique_ptr<dag::Model> model = dag::ModelRegistry::Global().Create(GetParam());
-  dag_test::ExpectJacobianMatchesFiniteDifferences(*model, model->DefaultParams());
+  const std::unique_ptr<dag::Model> model =
+      dag::ModelRegistry::Global().Create(GetParam());
+  dag_test::ExpectJacobianMatchesFiniteDifferences(*model,
+                                                   model->DefaultParams());
 }
 
-INSTANTIATE_TEST_SUITE_P(Models, GeneratedModelTest, ::testing::ValuesIn(RegisteredModels()));
+INSTANTIATE_TEST_SUITE_P(Models, GeneratedModelTest,
+                         ::testing::ValuesIn(RegisteredModels()));
 
 TEST(GeneratedAcceptanceTest, EveryCaseGivesTheExpectedJson) {
   const json cases = ReadJson(std::string(DAG_ACCEPTANCE_DIR) + "/cases.json");
@@ -108,11 +117,13 @@ TEST(GeneratedAcceptanceTest, EveryCaseGivesTheExpectedJson) {
     model = model.substr(model.rfind('/') + 1);
     model = model.substr(0, model.size() - 4);
     SCOPED_TRACE(c["expected"].get<std::string>());
-    const std::unique_ptr<dag::Model> generated = dag::ModelRegistry::Global().Create(model);
-    const std::vector<double> q =
-        dag::ParamsFromSettings(*generated, c["set"].get<std::vector<std::string>>());
+    const std::unique_ptr<dag::Model> generated =
+        dag::ModelRegistry::Global().Create(model);
+    const std::vector<double> q = dag::ParamsFromSettings(
+        *generated, c["set"].get<std::vector<std::string>>());
     const json got = json::parse(dag::EvalJson(*generated, q));
-    const json expected = ReadJson(std::string(DAG_ACCEPTANCE_DIR) + "/" + c["expected"].get<std::string>());
+    const json expected = ReadJson(std::string(DAG_ACCEPTANCE_DIR) + "/" +
+                                   c["expected"].get<std::string>());
     EXPECT_EQ(got["model"], expected["model"]);
     EXPECT_EQ(got["params"], expected["params"]);
     EXPECT_EQ(got["nodes"], expected["nodes"]);
@@ -120,7 +131,8 @@ TEST(GeneratedAcceptanceTest, EveryCaseGivesTheExpectedJson) {
       ASSERT_EQ(got[key].size(), expected[key].size());
       for (size_t r = 0; r < got[key].size(); ++r) {
         for (size_t k = 0; k < got[key][r].size(); ++k) {
-          EXPECT_TRUE(dag_test::Near(got[key][r][k].get<double>(), expected[key][r][k].get<double>(), 1e-9))
+          EXPECT_TRUE(dag_test::Near(got[key][r][k].get<double>(),
+                                     expected[key][r][k].get<double>(), 1e-9))
               << key << "[" << r << "][" << k << "]";
         }
       }

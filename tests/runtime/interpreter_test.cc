@@ -24,11 +24,13 @@ TEST(InterpreterTest, CubeMatchesTheClosedForm) {
   const std::vector<double> q = {2.5, 0.5, 1.75};
   const dag::Evaluation e = model->EvaluateAt(q);
   for (int i = 0; i < 8; ++i) {
-    const double s[3] = {2.0 * (i % 2) - 1, 2.0 * ((i / 2) % 2) - 1, 2.0 * (i / 4) - 1};
+    const double s[3] = {2.0 * (i % 2) - 1, 2.0 * ((i / 2) % 2) - 1,
+                         2.0 * (i / 4) - 1};
     for (int a = 0; a < 3; ++a) {
       EXPECT_DOUBLE_EQ(e.positions[3 * i + a], s[a] * q[a] / 2);
       for (int j = 0; j < 3; ++j) {
-        EXPECT_DOUBLE_EQ(e.jacobian[(3 * i + a) * 3 + j], a == j ? s[a] / 2 : 0.0);
+        EXPECT_DOUBLE_EQ(e.jacobian[(3 * i + a) * 3 + j],
+                         a == j ? s[a] / 2 : 0.0);
       }
     }
   }
@@ -37,14 +39,16 @@ TEST(InterpreterTest, CubeMatchesTheClosedForm) {
 TEST(InterpreterTest, EveryDependencyAndScalarFormMatchesFiniteDifferences) {
   const auto model = dag::LoadIr(dag_test::DataPath("all_kinds.json"));
   ASSERT_EQ(model->num_params(), 10);
-  dag_test::ExpectJacobianMatchesFiniteDifferences(*model, model->DefaultParams());
+  dag_test::ExpectJacobianMatchesFiniteDifferences(*model,
+                                                   model->DefaultParams());
   std::vector<double> q = model->DefaultParams();
   for (int j = 0; j < model->num_params(); ++j) q[j] += 0.05 * (j % 3) - 0.03;
   dag_test::ExpectJacobianMatchesFiniteDifferences(*model, q);
 }
 
 TEST(InterpreterTest, RotationFollowsRodrigues) {
-  // p = (1, 0, 0) rotated about z (axis (0, 0, 2), normalised) through (0, 1, 0) by a.
+  // p = (1, 0, 0) rotated about z (axis (0, 0, 2), normalised) through (0, 1,
+  // 0) by a.
   const std::string ir = R"({"format": "dagc-ir", "version": 1, "model": "spin",
     "params": [{"name": "a", "kind": "global", "default": 0.0, "lo": null, "hi": null}],
     "scalars": [["param", 0], ["const", 0.0], ["const", 1.0], ["const", 2.0]],
@@ -76,7 +80,8 @@ TEST(InterpreterTest, SubsetsLodsAndSparseAgreeWithTheFullEvaluation) {
     for (int a = 0; a < 3; ++a) {
       EXPECT_EQ(pos[3 * k + a], all.positions[3 * subset[k] + a]);
       for (int j = 0; j < P; ++j) {
-        EXPECT_EQ(jac[(3 * k + a) * P + j], all.jacobian[(3 * subset[k] + a) * P + j]);
+        EXPECT_EQ(jac[(3 * k + a) * P + j],
+                  all.jacobian[(3 * subset[k] + a) * P + j]);
       }
     }
   }
@@ -85,11 +90,13 @@ TEST(InterpreterTest, SubsetsLodsAndSparseAgreeWithTheFullEvaluation) {
   model->EvaluateLod(lod, q.data(), pos.data(), nullptr);
   EXPECT_EQ(pos[0], all.positions[3 * 6]);
   EXPECT_EQ(pos[3], all.positions[3 * 1]);
-  model->EvaluateNodes({}, q.data(), nullptr, nullptr);  // empty subset: nothing to do
+  model->EvaluateNodes({}, q.data(), nullptr,
+                       nullptr);  // empty subset: nothing to do
 
   const dag::JacobianPattern& pattern = model->jacobian_pattern();
   ASSERT_EQ(pattern.row_start.size(), 3u * model->num_nodes() + 1);
-  std::vector<double> sparse_pos(3 * model->num_nodes()), values(pattern.nonzeros());
+  std::vector<double> sparse_pos(3 * model->num_nodes()),
+      values(pattern.nonzeros());
   model->EvaluateSparse(q.data(), sparse_pos.data(), values.data());
   EXPECT_EQ(sparse_pos, all.positions);
   std::vector<double> dense(all.jacobian.size(), 0.0);
@@ -99,17 +106,19 @@ TEST(InterpreterTest, SubsetsLodsAndSparseAgreeWithTheFullEvaluation) {
     }
   }
   EXPECT_EQ(dense, all.jacobian);  // no non-zero outside the pattern
-  EXPECT_LT(pattern.nonzeros(), 3 * model->num_nodes() * P);  // and it is sparse
+  EXPECT_LT(pattern.nonzeros(),
+            3 * model->num_nodes() * P);  // and it is sparse
 }
 
 TEST(InterpreterTest, EvaluationWithoutJacobianGivesTheSamePositions) {
   const auto model = dag::LoadIr(dag_test::DataPath("all_kinds.json"));
   const std::vector<double> q = model->DefaultParams();
-  EXPECT_EQ(model->EvaluateAt(q, false).positions, model->EvaluateAt(q, true).positions);
+  EXPECT_EQ(model->EvaluateAt(q, false).positions,
+            model->EvaluateAt(q, true).positions);
 }
 
-// A chain of 100000 layered nodes: deep enough to overflow the stack of a naively
-// recursive evaluator.
+// A chain of 100000 layered nodes: deep enough to overflow the stack of a
+// naively recursive evaluator.
 TEST(InterpreterTest, DeepChainsDoNotRecurse) {
   const int depth = 100000;
   std::ostringstream ir;
@@ -118,11 +127,13 @@ TEST(InterpreterTest, DeepChainsDoNotRecurse) {
     "scalars": [["param", 0]], "nodes": [
       {"name": "n0", "normal": false, "dep": {"kind": "fixed", "c": [0, 0, 0]}})";
   for (int i = 1; i <= depth; ++i) {
-    ir << ",\n{\"name\": \"n" << i << "\", \"normal\": " << (i == depth ? "true" : "false")
+    ir << ",\n{\"name\": \"n" << i
+       << "\", \"normal\": " << (i == depth ? "true" : "false")
        << R"(, "dep": {"kind": "add_vector", "terms": [[1.0, )" << i - 1
        << R"(]], "c": [0, 0, 0], "vectors": [[0, [0, 0, 0.001]]]}})";
   }
-  ir << "], \"outputs\": [" << depth << "], \"triangles\": [], \"landmarks\": [], \"lods\": []}";
+  ir << "], \"outputs\": [" << depth
+     << "], \"triangles\": [], \"landmarks\": [], \"lods\": []}";
   const auto model = dag::InterpretedModel::FromJson(ir.str(), "chain.json");
   const dag::Evaluation e = model->EvaluateAt({2.0});
   EXPECT_NEAR(e.positions[2], depth * 0.002, 1e-6);
@@ -130,7 +141,8 @@ TEST(InterpreterTest, DeepChainsDoNotRecurse) {
 }
 
 TEST(InterpreterTest, ZeroRotationAxisLeavesThePointInPlace) {
-  const std::string ir = R"({"format": "dagc-ir", "version": 1, "model": "degenerate",
+  const std::string ir =
+      R"({"format": "dagc-ir", "version": 1, "model": "degenerate",
     "params": [{"name": "a", "kind": "global", "default": 0.5, "lo": null, "hi": null}],
     "scalars": [["param", 0], ["const", 0.0]],
     "nodes": [
@@ -151,7 +163,8 @@ TEST(InterpreterTest, ZeroQuaternionIsReportedNotFinite) {
   std::vector<double> q = model->DefaultParams();
   for (int j = 1; j <= 4; ++j) q[j] = 0.0;
   const dag::Evaluation e = model->EvaluateAt(q);
-  EXPECT_FALSE(dag::AllFinite(e.positions.data(), static_cast<int>(e.positions.size())));
+  EXPECT_FALSE(
+      dag::AllFinite(e.positions.data(), static_cast<int>(e.positions.size())));
   // Nodes before the pose stay finite.
   EXPECT_TRUE(dag::AllFinite(e.positions.data(), 6));
 }
@@ -160,7 +173,7 @@ struct MalformedCase {
   const char* name;
   const char* edit_from;  // replaced in the valid IR below
   const char* edit_to;
-  const char* message;    // expected in the error
+  const char* message;  // expected in the error
 };
 
 const char kValidIr[] = R"({"format": "dagc-ir", "version": 1, "model": "m",
@@ -200,22 +213,31 @@ INSTANTIATE_TEST_SUITE_P(
         MalformedCase{"version", "\"version\": 1", "\"version\": 7", "version"},
         MalformedCase{"json", "\"outputs\"", "outputs", "not valid JSON"},
         MalformedCase{"kind", "\"global\"", "\"dynamic\"", "params[0].kind"},
-        MalformedCase{"default", "\"default\": 0.0", "\"default\": \"x\"", "params[0].default"},
+        MalformedCase{"default", "\"default\": 0.0", "\"default\": \"x\"",
+                      "params[0].default"},
         MalformedCase{"op", "\"mul\"", "\"frob\"", "scalars[2][0]"},
-        MalformedCase{"forward", "[\"mul\", 0, 1]", "[\"mul\", 0, 2]", "scalars[2][2]"},
-        MalformedCase{"param", "[\"param\", 0]", "[\"param\", 3]", "scalars[0][1]"},
+        MalformedCase{"forward", "[\"mul\", 0, 1]", "[\"mul\", 0, 2]",
+                      "scalars[2][2]"},
+        MalformedCase{"param", "[\"param\", 0]", "[\"param\", 3]",
+                      "scalars[0][1]"},
         MalformedCase{"arity", "[\"const\", 2.0]", "[\"const\"]", "scalars[1]"},
         MalformedCase{"dep", "\"scale\"", "\"shear\"", "nodes[1].dep.kind"},
         MalformedCase{"p", "\"p\": 0", "\"p\": 9", "nodes[1].dep.p"},
         MalformedCase{"missing", "\"s\": 2, ", "", "nodes[1].dep.s: missing"},
-        MalformedCase{"center", "\"center\": [1, 1, 1]", "\"center\": [1, 1]", "nodes[1].dep.center"},
-        MalformedCase{"term", "[[0.5, 1]]", "[[0.5, -1]]", "nodes[2].dep.terms[0][1]"},
+        MalformedCase{"center", "\"center\": [1, 1, 1]", "\"center\": [1, 1]",
+                      "nodes[1].dep.center"},
+        MalformedCase{"term", "[[0.5, 1]]", "[[0.5, -1]]",
+                      "nodes[2].dep.terms[0][1]"},
         MalformedCase{"cycle", "[[0.5, 1]]", "[[0.5, 2]]", "cycle"},
         MalformedCase{"ghost output", "[1, 2]", "[0, 2]", "outputs[0]"},
-        MalformedCase{"missing output", "[1, 2]", "[1]", "missing from outputs"},
-        MalformedCase{"triangle", "[[0, 1, 1]]", "[[0, 1, 5]]", "triangles[0][2]"},
-        MalformedCase{"landmark", "\"node\": 1}", "\"node\": 2}", "landmarks[0].node"},
-        MalformedCase{"lod", "\"nodes\": [0]", "\"nodes\": [0, 4]", "lods[0].nodes[1]"}),
+        MalformedCase{"missing output", "[1, 2]", "[1]",
+                      "missing from outputs"},
+        MalformedCase{"triangle", "[[0, 1, 1]]", "[[0, 1, 5]]",
+                      "triangles[0][2]"},
+        MalformedCase{"landmark", "\"node\": 1}", "\"node\": 2}",
+                      "landmarks[0].node"},
+        MalformedCase{"lod", "\"nodes\": [0]", "\"nodes\": [0, 4]",
+                      "lods[0].nodes[1]"}),
     [](const ::testing::TestParamInfo<MalformedCase>& info) {
       std::string name = info.param.name;
       for (char& ch : name) {

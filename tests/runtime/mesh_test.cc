@@ -1,11 +1,11 @@
 // OBJ reading and writing, vertex normals.
+#include "dag/mesh.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
-
-#include "dag/mesh.h"
 
 namespace {
 
@@ -25,7 +25,8 @@ TEST(ObjTest, ReadsEveryFaceForm) {
       "f 1/1 3/3 4/4\n"
       "f 1/1/1 2/2/1 5/4/1\n"
       "f 2//1 3//1 5//1\n"
-      "f -5 -4 -3 -2\n");  // a quad, relative indices: fanned into two triangles
+      "f -5 -4 -3 -2\n");  // a quad, relative indices: fanned into two
+                           // triangles
   ASSERT_EQ(mesh.vertices.size(), 5u);
   EXPECT_EQ(mesh.vertices[4], Eigen::Vector3d(0, 0, 1));
   ASSERT_EQ(mesh.triangles.size(), 6u);
@@ -39,9 +40,10 @@ TEST(ObjTest, ReadsEveryFaceForm) {
 }
 
 TEST(ObjTest, MalformedInputNamesTheLine) {
-  for (const char* bad : {"v 0 0\n", "v 0 0 x\n", "v 0 0 0\nf 1 2\n", "v 0 0 0\nf 1 1 2\n",
-                          "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "v 0 0 0\nf -2 1 1\n",
-                          "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/4 2 3\n", "v 0 0 0\nf 1a 1 1\n"}) {
+  for (const char* bad :
+       {"v 0 0\n", "v 0 0 x\n", "v 0 0 0\nf 1 2\n", "v 0 0 0\nf 1 1 2\n",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", "v 0 0 0\nf -2 1 1\n",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/4 2 3\n", "v 0 0 0\nf 1a 1 1\n"}) {
     try {
       Parse(bad);
       ADD_FAILURE() << "no error for: " << bad;
@@ -64,13 +66,16 @@ TEST(ObjTest, WriteThenReadGivesTheSameMesh) {
   EXPECT_EQ(back.triangles, mesh.triangles);
   EXPECT_EQ(back.uvs, mesh.uvs);
   std::remove(path.c_str());
-  EXPECT_THROW(dag::WriteObj("/nonexistent/dir/out.obj", mesh), std::runtime_error);
+  EXPECT_THROW(dag::WriteObj("/nonexistent/dir/out.obj", mesh),
+               std::runtime_error);
 }
 
 TEST(MeshTest, VertexNormalsFollowTheWinding) {
-  const dag::Mesh mesh = Parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\n");
+  const dag::Mesh mesh =
+      Parse("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\n");
   const std::vector<Eigen::Vector3d> normals = dag::VertexNormals(mesh);
-  for (int v = 0; v < 4; ++v) EXPECT_TRUE(normals[v].isApprox(Eigen::Vector3d::UnitZ()));
+  for (int v = 0; v < 4; ++v)
+    EXPECT_TRUE(normals[v].isApprox(Eigen::Vector3d::UnitZ()));
   EXPECT_EQ(normals[4], Eigen::Vector3d::Zero());  // in no triangle
 }
 

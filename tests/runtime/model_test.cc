@@ -50,8 +50,9 @@ TEST(GeneratedModelTest, MinimalStructGetsDefaults) {
   EXPECT_TRUE(model.triangles().empty());
   EXPECT_TRUE(model.landmarks().empty());
   EXPECT_TRUE(model.lods().empty());
-  EXPECT_THROW(model.EvaluateLod(0, model.DefaultParams().data(), nullptr, nullptr),
-               std::out_of_range);
+  EXPECT_THROW(
+      model.EvaluateLod(0, model.DefaultParams().data(), nullptr, nullptr),
+      std::out_of_range);
   const dag::Evaluation e = model.EvaluateAt({2.0});
   EXPECT_EQ(e.positions, (std::vector<double>{2.0, 0.0, 0.0}));
 }
@@ -75,15 +76,19 @@ TEST(GeneratedModelTest, SubsetsAndLodsMatchTheFullEvaluation) {
   for (int a = 0; a < 3; ++a) {
     EXPECT_EQ(pos[a], all.positions[6 + a]);
     EXPECT_EQ(pos[3 + a], all.positions[3 + a]);
-    for (int j = 0; j < 3; ++j) EXPECT_EQ(jac[a * 3 + j], all.jacobian[(6 + a) * 3 + j]);
+    for (int j = 0; j < 3; ++j)
+      EXPECT_EQ(jac[a * 3 + j], all.jacobian[(6 + a) * 3 + j]);
   }
   model.EvaluateLod(0, q.data(), pos.data(), jac.data());
   EXPECT_EQ(pos[3 + 2], all.positions[8]);
   // An empty subset is valid and writes nothing.
   model.EvaluateNodes({}, q.data(), nullptr, nullptr);
-  EXPECT_THROW(model.EvaluateNodes({3}, q.data(), pos.data(), nullptr), std::out_of_range);
-  EXPECT_THROW(model.EvaluateNodes({-1}, q.data(), pos.data(), nullptr), std::out_of_range);
-  EXPECT_THROW(model.EvaluateLod(1, q.data(), pos.data(), nullptr), std::out_of_range);
+  EXPECT_THROW(model.EvaluateNodes({3}, q.data(), pos.data(), nullptr),
+               std::out_of_range);
+  EXPECT_THROW(model.EvaluateNodes({-1}, q.data(), pos.data(), nullptr),
+               std::out_of_range);
+  EXPECT_THROW(model.EvaluateLod(1, q.data(), pos.data(), nullptr),
+               std::out_of_range);
 }
 
 TEST(GeneratedModelTest, SparseValuesFollowThePattern) {
@@ -116,16 +121,20 @@ TEST(ModelRegistryTest, UnknownNamesAndDuplicatesAreClearErrors) {
     dag::LoadModel("no_such_model");
     FAIL() << "expected an error";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("fixture_arm"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("fixture_arm"), std::string::npos)
+        << e.what();
   }
-  EXPECT_THROW(dag::RegisterGeneratedModel<FixtureArm>("fixture_arm"), std::invalid_argument);
+  EXPECT_THROW(dag::RegisterGeneratedModel<FixtureArm>("fixture_arm"),
+               std::invalid_argument);
   dag::ModelRegistry local;
-  EXPECT_THROW(local.Register("", [] { return nullptr; }), std::invalid_argument);
+  EXPECT_THROW(local.Register("", [] { return nullptr; }),
+               std::invalid_argument);
   EXPECT_FALSE(local.Contains("fixture_arm"));
 }
 
 TEST(ModelRegistryTest, JsonPathsLoadTheInterpreter) {
-  const std::unique_ptr<dag::Model> model = dag::LoadModel(dag_test::DataPath("cube_simple.json"));
+  const std::unique_ptr<dag::Model> model =
+      dag::LoadModel(dag_test::DataPath("cube_simple.json"));
   EXPECT_EQ(model->name(), "cube_simple");
   EXPECT_NE(dynamic_cast<dag::InterpretedModel*>(model.get()), nullptr);
   EXPECT_THROW(dag::LoadModel("/nonexistent/model.json"), std::runtime_error);

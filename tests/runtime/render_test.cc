@@ -1,15 +1,17 @@
 // The software renderer: coverage, z-buffer, shading, textures, overlays.
+#include "dag/render.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
-#include "dag/render.h"
-
 namespace {
 
 // A camera at the origin looking down +z (identity pose), 100x80 pixels.
-dag::PinholeCamera Camera() { return dag::PinholeCamera(100.0, 100.0, 49.5, 39.5, 100, 80); }
+dag::PinholeCamera Camera() {
+  return dag::PinholeCamera(100.0, 100.0, 49.5, 39.5, 100, 80);
+}
 
 // A square of half-size h at depth z, counter-clockwise as the camera sees it
 // (image y points down, so that is clockwise in x-y with y up).
@@ -70,7 +72,8 @@ TEST(RenderTest, FlatAndGouraudAgreeOnAPlaneAndLightMatters) {
   dag::Renderer c(Camera()), d(Camera());
   c.DrawMesh(Square(0.2, 1.0), head_on);
   d.DrawMesh(Square(0.2, 1.0), grazing);
-  EXPECT_GT(c.image().at<cv::Vec3b>(40, 50)[0], d.image().at<cv::Vec3b>(40, 50)[0]);
+  EXPECT_GT(c.image().at<cv::Vec3b>(40, 50)[0],
+            d.image().at<cv::Vec3b>(40, 50)[0]);
 }
 
 TEST(RenderTest, BackFacesAreCulledOnRequest) {
@@ -105,9 +108,10 @@ TEST(RenderTest, TexturesFollowTheUvs) {
 TEST(RenderTest, DegenerateGeometryIsSkippedNotDrawn) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   dag::Mesh mesh;
-  mesh.vertices = {{0, 0, -1}, {1, 0, 1}, {0, 1, 1},     // one corner behind the camera
-                   {nan, 0, 1}, {0.1, 0, 1}, {0, 0.1, 1},  // not finite
-                   {0, 0, 1}, {0.1, 0, 1}, {0.2, 0, 1}};   // zero area
+  mesh.vertices = {
+      {0, 0, -1},  {1, 0, 1},   {0, 1, 1},     // one corner behind the camera
+      {nan, 0, 1}, {0.1, 0, 1}, {0, 0.1, 1},   // not finite
+      {0, 0, 1},   {0.1, 0, 1}, {0.2, 0, 1}};  // zero area
   mesh.triangles = {{0, 1, 2}, {3, 4, 5}, {6, 7, 8}};
   dag::Renderer r(Camera());
   EXPECT_EQ(r.DrawMesh(mesh), 0);
@@ -127,7 +131,8 @@ TEST(RenderTest, WireframeAndPointsRespectTheDepthTest) {
   r.DrawPoints({Eigen::Vector3d(0, 0, 2.0)}, cv::Vec3b(0, 255, 0), 1, true);
   EXPECT_EQ(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(10, 10, 10));
   r.DrawWireframe(Square(0.1, 0.5), cv::Vec3b(255, 255, 255));
-  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 30), cv::Vec3b(255, 255, 255));  // left edge x = -0.1/0.5
+  EXPECT_EQ(r.image().at<cv::Vec3b>(40, 30),
+            cv::Vec3b(255, 255, 255));  // left edge x = -0.1/0.5
   r.DrawPoints({Eigen::Vector3d(0, 0, 0.9)}, cv::Vec3b(0, 255, 0), 1, true);
   EXPECT_EQ(r.image().at<cv::Vec3b>(40, 50), cv::Vec3b(0, 255, 0));
 }
@@ -137,7 +142,8 @@ TEST(RenderTest, DrawsOverABackground) {
   dag::Renderer r(Camera(), frame);
   EXPECT_EQ(r.image().type(), CV_8UC3);
   EXPECT_EQ(r.image().at<cv::Vec3b>(0, 0), cv::Vec3b(77, 77, 77));
-  EXPECT_THROW(dag::Renderer(Camera(), cv::Mat(10, 10, CV_8UC3)), std::invalid_argument);
+  EXPECT_THROW(dag::Renderer(Camera(), cv::Mat(10, 10, CV_8UC3)),
+               std::invalid_argument);
 }
 
 }  // namespace

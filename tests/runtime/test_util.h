@@ -17,7 +17,8 @@ inline std::string DataPath(const std::string& name) {
   return std::string(DAG_TEST_DATA_DIR) + "/" + name;
 }
 
-// |a - b| <= tol * max(1, |a|, |b|): relative for large values, absolute near zero.
+// |a - b| <= tol * max(1, |a|, |b|): relative for large values, absolute near
+// zero.
 inline bool Near(double a, double b, double tol) {
   return std::fabs(a - b) <= tol * std::max({1.0, std::fabs(a), std::fabs(b)});
 }
@@ -40,9 +41,9 @@ inline void ExpectJacobianMatchesFiniteDifferences(const dag::Model& model,
     for (int r = 0; r < n; ++r) {
       const double numeric = (ep.positions[r] - em.positions[r]) / (2 * h);
       EXPECT_TRUE(Near(at.jacobian[r * p + j], numeric, tol))
-          << model.name() << ": d(" << model.node_names()[r / 3] << "." << "xyz"[r % 3]
-          << ")/d(" << model.param(j).name << ") analytic " << at.jacobian[r * p + j]
-          << " numeric " << numeric;
+          << model.name() << ": d(" << model.node_names()[r / 3] << "."
+          << "xyz"[r % 3] << ")/d(" << model.param(j).name << ") analytic "
+          << at.jacobian[r * p + j] << " numeric " << numeric;
     }
   }
 }

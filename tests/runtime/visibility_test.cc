@@ -1,7 +1,7 @@
 // Per-frame visibility of normal nodes: back faces and occlusion.
-#include <gtest/gtest.h>
-
 #include "dag/visibility.h"
+
+#include <gtest/gtest.h>
 
 namespace {
 
@@ -9,7 +9,8 @@ namespace {
 dag::Mesh Cube() {
   dag::Mesh mesh;
   for (int i = 0; i < 8; ++i) {
-    mesh.vertices.emplace_back(i % 2 ? 0.5 : -0.5, (i / 2) % 2 ? 0.5 : -0.5, i / 4 ? 0.5 : -0.5);
+    mesh.vertices.emplace_back(i % 2 ? 0.5 : -0.5, (i / 2) % 2 ? 0.5 : -0.5,
+                               i / 4 ? 0.5 : -0.5);
   }
   const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
                            {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
@@ -21,26 +22,31 @@ dag::Mesh Cube() {
 }
 
 dag::PinholeCamera FrontCamera() {
-  dag::PinholeCamera camera = dag::PinholeCamera::FromFieldOfView(320, 240, 40.0);
-  camera.LookAt(Eigen::Vector3d(0.0, 0.0, 5.0), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
+  dag::PinholeCamera camera =
+      dag::PinholeCamera::FromFieldOfView(320, 240, 40.0);
+  camera.LookAt(Eigen::Vector3d(0.0, 0.0, 5.0), Eigen::Vector3d::Zero(),
+                Eigen::Vector3d::UnitY());
   return camera;
 }
 
 TEST(VisibilityTest, TheFrontOfACubeIsVisibleItsBackIsNot) {
   const std::vector<int> visible = dag::VisibleNodes(FrontCamera(), Cube());
-  EXPECT_EQ(visible, (std::vector<int>{4, 5, 6, 7}));  // z = +0.5, facing the camera
+  EXPECT_EQ(visible,
+            (std::vector<int>{4, 5, 6, 7}));  // z = +0.5, facing the camera
 }
 
 TEST(VisibilityTest, TheDepthTestAloneHidesTheBack) {
   dag::VisibilityOptions options;
   options.back_face_test = false;
-  const std::vector<int> visible = dag::VisibleNodes(FrontCamera(), Cube(), options);
+  const std::vector<int> visible =
+      dag::VisibleNodes(FrontCamera(), Cube(), options);
   EXPECT_EQ(visible, (std::vector<int>{4, 5, 6, 7}));
 }
 
 TEST(VisibilityTest, ATurnedCubeShowsItsSide) {
   dag::PinholeCamera camera = FrontCamera();
-  camera.LookAt(Eigen::Vector3d(4.0, 1.0, 3.0), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
+  camera.LookAt(Eigen::Vector3d(4.0, 1.0, 3.0), Eigen::Vector3d::Zero(),
+                Eigen::Vector3d::UnitY());
   const std::vector<bool> visible = dag::ComputeVisibility(camera, Cube());
   EXPECT_TRUE(visible[7]);   // (+, +, +) is nearest
   EXPECT_FALSE(visible[0]);  // (-, -, -) is farthest
@@ -48,9 +54,9 @@ TEST(VisibilityTest, ATurnedCubeShowsItsSide) {
 
 TEST(VisibilityTest, LoosePointsOnlyNeedTheDepthTest) {
   dag::Mesh mesh = Cube();
-  mesh.vertices.emplace_back(0.0, 0.0, 0.0);  // inside the cube: hidden
-  mesh.vertices.emplace_back(0.0, 0.0, 1.0);  // in front of it
-  mesh.vertices.emplace_back(0.0, 0.0, 6.0);  // behind the camera
+  mesh.vertices.emplace_back(0.0, 0.0, 0.0);   // inside the cube: hidden
+  mesh.vertices.emplace_back(0.0, 0.0, 1.0);   // in front of it
+  mesh.vertices.emplace_back(0.0, 0.0, 6.0);   // behind the camera
   mesh.vertices.emplace_back(30.0, 0.0, 0.0);  // outside the image
   const std::vector<bool> visible = dag::ComputeVisibility(FrontCamera(), mesh);
   EXPECT_FALSE(visible[8]);

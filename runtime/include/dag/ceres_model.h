@@ -2,11 +2,12 @@
 // dag::Model.
 //
 // The parameter vector q is split into one Ceres parameter block per kind
-// (static, global, local; kinds without parameters get no block), so a tracker can
-// hold the static shape constant while it solves pose and expression. A
+// (static, global, local; kinds without parameters get no block), so a tracker
+// can hold the static shape constant while it solves pose and expression. A
 // ModelEvaluationCache owns the blocks and evaluates the model once per solver
-// evaluation point (it is the problem's ceres::EvaluationCallback); the per-point
-// residual blocks only read their node's position and Jacobian from it.
+// evaluation point (it is the problem's ceres::EvaluationCallback); the
+// per-point residual blocks only read their node's position and Jacobian from
+// it.
 //
 //   dag::ModelEvaluationCache cache(model, q, visible_nodes);
 //   ceres::Problem::Options problem_options;
@@ -14,7 +15,8 @@
 //   ceres::Problem problem(problem_options);
 //   cache.AddParameterBlocks(&problem);
 //   cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
-//   for (...) problem.AddResidualBlock(new dag::ProjectionResidual(&cache, node, camera, uv),
+//   for (...) problem.AddResidualBlock(new dag::ProjectionResidual(&cache,
+//   node, camera, uv),
 //                                      nullptr, cache.blocks());
 //   dag::SetBoundsFromModel(&problem, cache);
 //   ceres::Solve(options, &problem, &summary);
@@ -36,8 +38,8 @@ namespace dag {
 
 class ModelEvaluationCache : public ceres::EvaluationCallback {
  public:
-  // Evaluates `nodes` (normal-node indices; the residuals may read only these) of
-  // `model`, starting from q. The model must outlive the cache. Throws
+  // Evaluates `nodes` (normal-node indices; the residuals may read only these)
+  // of `model`, starting from q. The model must outlive the cache. Throws
   // std::invalid_argument for a q of the wrong size or a node out of range.
   ModelEvaluationCache(const Model& model, const std::vector<double>& q,
                        std::vector<int> nodes);
@@ -52,7 +54,8 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   const std::vector<double*>& blocks() const { return block_pointers_; }
   const std::vector<int>& block_sizes() const { return block_sizes_; }
   int num_blocks() const { return static_cast<int>(block_pointers_.size()); }
-  // The block of one kind, or nullptr when the model has no parameter of that kind.
+  // The block of one kind, or nullptr when the model has no parameter of that
+  // kind.
   double* block(ParamKind kind);
   ParamKind block_kind(int block) const { return block_kinds_[block]; }
   // Where parameter j of q lives: block index and offset in it.
@@ -63,37 +66,42 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   std::vector<double> Params() const;
   void SetParams(const std::vector<double>& q);
 
-  // The evaluated nodes, and the slot of a normal node among them (-1 if absent).
+  // The evaluated nodes, and the slot of a normal node among them (-1 if
+  // absent).
   const std::vector<int>& nodes() const { return nodes_; }
   int SlotOfNode(int node) const;
   // Changes the evaluated subset (e.g. the visible nodes of a new frame).
   void SetNodes(std::vector<int> nodes);
 
-  // ceres::EvaluationCallback: evaluates the model at the blocks' values once per
-  // new point (positions only unless Ceres asks for Jacobians).
-  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override;
+  // ceres::EvaluationCallback: evaluates the model at the blocks' values once
+  // per new point (positions only unless Ceres asks for Jacobians).
+  void PrepareForEvaluation(bool evaluate_jacobians,
+                            bool new_evaluation_point) override;
 
-  // Adds the blocks to the problem (so that constancy, manifolds and bounds can be
-  // set before any residual exists).
+  // Adds the blocks to the problem (so that constancy, manifolds and bounds can
+  // be set before any residual exists).
   void AddParameterBlocks(ceres::Problem* problem);
-  // Holds every parameter of one kind constant (e.g. the static shape in tracking).
+  // Holds every parameter of one kind constant (e.g. the static shape in
+  // tracking).
   void HoldKindConstant(ceres::Problem* problem, ParamKind kind);
   // Holds individual parameters constant (a ceres::SubsetManifold on their
-  // blocks; a block whose parameters are all held becomes constant). Replaces any
-  // manifold set on those blocks before.
-  void HoldParamsConstant(ceres::Problem* problem, const std::vector<int>& params);
+  // blocks; a block whose parameters are all held becomes constant). Replaces
+  // any manifold set on those blocks before.
+  void HoldParamsConstant(ceres::Problem* problem,
+                          const std::vector<int>& params);
 
-  // For cost functions: the position (3) and Jacobian (3 x P, row-major, q's column
-  // order; may be null) of a normal node at the parameter values in `parameters`
-  // (one pointer per block, as Ceres passes them). Uses the cached evaluation when
-  // the values are those it was made at, evaluates otherwise (so GradientChecker
-  // and Problem::Evaluate without the callback also get the right answer).
-  // Returns false when the node's position or Jacobian is not finite.
-  // Thread-safe.
+  // For cost functions: the position (3) and Jacobian (3 x P, row-major, q's
+  // column order; may be null) of a normal node at the parameter values in
+  // `parameters` (one pointer per block, as Ceres passes them). Uses the cached
+  // evaluation when the values are those it was made at, evaluates otherwise
+  // (so GradientChecker and Problem::Evaluate without the callback also get the
+  // right answer). Returns false when the node's position or Jacobian is not
+  // finite. Thread-safe.
   bool NodeAt(double const* const* parameters, int node, double* position,
               double* jacobian);
 
-  // How many times the model was evaluated (to check that it is once per point).
+  // How many times the model was evaluated (to check that it is once per
+  // point).
   int evaluations() const { return evaluations_; }
 
  private:
@@ -110,8 +118,8 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   std::vector<int> param_offset_;
 
   std::mutex mutex_;
-  bool valid_ = false;          // positions_ belong to cached_q_
-  bool has_jacobian_ = false;   // and so does jacobian_
+  bool valid_ = false;         // positions_ belong to cached_q_
+  bool has_jacobian_ = false;  // and so does jacobian_
   std::vector<double> cached_q_;
   std::vector<double> positions_;  // 3 per evaluated node
   std::vector<double> jacobian_;   // 3 x P per evaluated node
@@ -123,8 +131,8 @@ class PointResidual3D : public ceres::CostFunction {
  public:
   // Throws std::invalid_argument when `node` is not among the cache's nodes or
   // anything is non-finite.
-  PointResidual3D(ModelEvaluationCache* cache, int node, const Eigen::Vector3d& target,
-                  double weight = 1.0);
+  PointResidual3D(ModelEvaluationCache* cache, int node,
+                  const Eigen::Vector3d& target, double weight = 1.0);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -135,13 +143,14 @@ class PointResidual3D : public ceres::CostFunction {
   double weight_;
 };
 
-// r = weight * (project(camera, p_node) - observed): a 2-D reprojection residual,
-// the Jacobian by the chain rule through the projection. A node that is behind
-// the camera makes Evaluate return false (Ceres then rejects the step), never an
-// infinite residual.
+// r = weight * (project(camera, p_node) - observed): a 2-D reprojection
+// residual, the Jacobian by the chain rule through the projection. A node that
+// is behind the camera makes Evaluate return false (Ceres then rejects the
+// step), never an infinite residual.
 class ProjectionResidual : public ceres::CostFunction {
  public:
-  ProjectionResidual(ModelEvaluationCache* cache, int node, const PinholeCamera& camera,
+  ProjectionResidual(ModelEvaluationCache* cache, int node,
+                     const PinholeCamera& camera,
                      const Eigen::Vector2d& observed, double weight = 1.0);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -154,12 +163,12 @@ class ProjectionResidual : public ceres::CostFunction {
   double weight_;
 };
 
-// r_k = (q[params[k]] - means[k]) / sigmas[k]: a Gaussian prior on parameters. Its
-// parameter blocks are the cache's blocks (like the point residuals).
+// r_k = (q[params[k]] - means[k]) / sigmas[k]: a Gaussian prior on parameters.
+// Its parameter blocks are the cache's blocks (like the point residuals).
 class ParameterPrior : public ceres::CostFunction {
  public:
-  // Throws std::invalid_argument for mismatched sizes, an unknown parameter or a
-  // sigma that is not positive and finite.
+  // Throws std::invalid_argument for mismatched sizes, an unknown parameter or
+  // a sigma that is not positive and finite.
   ParameterPrior(const ModelEvaluationCache& cache, std::vector<int> params,
                  std::vector<double> means, std::vector<double> sigmas);
   bool Evaluate(double const* const* parameters, double* residuals,
@@ -173,15 +182,17 @@ class ParameterPrior : public ceres::CostFunction {
   std::vector<double> sigmas_;
 };
 
-// A prior from the model's declarations: for every parameter of `kind` with both
-// bounds declared, mean = its default, sigma = relative_sigma * (upper - lower).
-// Returns the residual block, or nullptr when no parameter qualifies.
-ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem, ModelEvaluationCache* cache,
+// A prior from the model's declarations: for every parameter of `kind` with
+// both bounds declared, mean = its default, sigma = relative_sigma * (upper -
+// lower). Returns the residual block, or nullptr when no parameter qualifies.
+ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem,
+                                         ModelEvaluationCache* cache,
                                          ParamKind kind, double relative_sigma);
 
 // The model's declared bounds as Ceres bounds on the cache's blocks (parameters
 // without bounds stay unbounded). The blocks must be in the problem.
-void SetBoundsFromModel(ceres::Problem* problem, const ModelEvaluationCache& cache);
+void SetBoundsFromModel(ceres::Problem* problem,
+                        const ModelEvaluationCache& cache);
 
 }  // namespace dag
 

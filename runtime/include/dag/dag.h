@@ -1,4 +1,5 @@
-// The dag runtime: one include for everything (like Eigen/Dense or ceres/ceres.h).
+// The dag runtime: one include for everything (like Eigen/Dense or
+// ceres/ceres.h).
 #ifndef DAG_DAG_H_
 #define DAG_DAG_H_
 

@@ -1,14 +1,15 @@
-// dag::GeneratedModel<T>: the thin adapter from a model compiled by `dagc compile`
-// (a struct of static members, see design/interfaces.md) to dag::Model.
+// dag::GeneratedModel<T>: the thin adapter from a model compiled by `dagc
+// compile` (a struct of static members, see design/interfaces.md) to
+// dag::Model.
 //
 // Required members of T: kNumParams, kNumNodes, kNumTriangles, kParamNames,
 // kNodeNames, kDefaultParams, kTriangles, kNumLandmarks, kLandmarkNames,
-// kLandmarkNodes, Evaluate, kJacobianNonZeros, kJacobianRowStart, kJacobianCols,
-// EvaluateSparse.
-// Optional members (used when present): kParamKinds ("static"/"global"/"local";
-// without it every parameter is global), kParamLower / kParamUpper (+-HUGE_VAL when
-// unbounded), kNumLods / kLodNames / kLodSizes / kLodNodes / EvaluateLod, and
-// kModelName. Arrays of a zero count are never read, so a generator may omit them.
+// kLandmarkNodes, Evaluate, kJacobianNonZeros, kJacobianRowStart,
+// kJacobianCols, EvaluateSparse. Optional members (used when present):
+// kParamKinds ("static"/"global"/"local"; without it every parameter is
+// global), kParamLower / kParamUpper (+-HUGE_VAL when unbounded), kNumLods /
+// kLodNames / kLodSizes / kLodNodes / EvaluateLod, and kModelName. Arrays of a
+// zero count are never read, so a generator may omit them.
 #ifndef DAG_GENERATED_MODEL_H_
 #define DAG_GENERATED_MODEL_H_
 
@@ -24,19 +25,22 @@ namespace internal {
 template <typename T, typename = void>
 struct HasParamKinds : std::false_type {};
 template <typename T>
-struct HasParamKinds<T, std::void_t<decltype(T::kParamKinds[0])>> : std::true_type {};
+struct HasParamKinds<T, std::void_t<decltype(T::kParamKinds[0])>>
+    : std::true_type {};
 
 template <typename T, typename = void>
 struct HasParamBounds : std::false_type {};
 template <typename T>
-struct HasParamBounds<T, std::void_t<decltype(T::kParamLower[0]),
-                                     decltype(T::kParamUpper[0])>> : std::true_type {};
+struct HasParamBounds<
+    T, std::void_t<decltype(T::kParamLower[0]), decltype(T::kParamUpper[0])>>
+    : std::true_type {};
 
 template <typename T, typename = void>
 struct HasLods : std::false_type {};
 template <typename T>
-struct HasLods<T, std::void_t<decltype(T::kNumLods),
-                              decltype(T::EvaluateLod(0, nullptr, nullptr, nullptr))>>
+struct HasLods<
+    T, std::void_t<decltype(T::kNumLods),
+                   decltype(T::EvaluateLod(0, nullptr, nullptr, nullptr))>>
     : std::true_type {};
 
 template <typename T, typename = void>
@@ -62,7 +66,8 @@ ModelDescription DescribeGeneratedModel(std::string name) {
       ParamInfo p;
       p.name = T::kParamNames[i];
       p.default_value = T::kDefaultParams[i];
-      if constexpr (HasParamKinds<T>::value) p.kind = ParseParamKind(T::kParamKinds[i]);
+      if constexpr (HasParamKinds<T>::value)
+        p.kind = ParseParamKind(T::kParamKinds[i]);
       if constexpr (HasParamBounds<T>::value) {
         p.lower = T::kParamLower[i];
         p.upper = T::kParamUpper[i];
@@ -71,11 +76,13 @@ ModelDescription DescribeGeneratedModel(std::string name) {
     }
   }
   if constexpr (T::kNumNodes > 0) {
-    for (int i = 0; i < T::kNumNodes; ++i) d.node_names.emplace_back(T::kNodeNames[i]);
+    for (int i = 0; i < T::kNumNodes; ++i)
+      d.node_names.emplace_back(T::kNodeNames[i]);
   }
   if constexpr (T::kNumTriangles > 0) {
     for (int i = 0; i < T::kNumTriangles; ++i) {
-      d.triangles.push_back({T::kTriangles[i][0], T::kTriangles[i][1], T::kTriangles[i][2]});
+      d.triangles.push_back(
+          {T::kTriangles[i][0], T::kTriangles[i][1], T::kTriangles[i][2]});
     }
   }
   if constexpr (T::kNumLandmarks > 0) {
@@ -105,7 +112,8 @@ JacobianPattern GeneratedJacobianPattern() {
                              T::kJacobianRowStart + 3 * T::kNumNodes + 1);
   }
   if constexpr (T::kJacobianNonZeros > 0) {
-    pattern.cols.assign(T::kJacobianCols, T::kJacobianCols + T::kJacobianNonZeros);
+    pattern.cols.assign(T::kJacobianCols,
+                        T::kJacobianCols + T::kJacobianNonZeros);
   }
   return pattern;
 }
@@ -121,7 +129,8 @@ class GeneratedModel final : public Model {
       : Model(internal::DescribeGeneratedModel<T>(std::move(name))),
         pattern_(internal::GeneratedJacobianPattern<T>()) {}
 
-  void Evaluate(const double* q, double* positions, double* jacobian) const override {
+  void Evaluate(const double* q, double* positions,
+                double* jacobian) const override {
     T::Evaluate(q, positions, jacobian);
   }
 

@@ -1,7 +1,7 @@
 // The one interface every deformable model implements: a compiled model through
-// dag::GeneratedModel<T>, an IR file through dag::InterpretedModel. Applications
-// talk only to dag::Model, so one model can be swapped for another without
-// changing the application (the paper's first advantage of the DAG).
+// dag::GeneratedModel<T>, an IR file through dag::InterpretedModel.
+// Applications talk only to dag::Model, so one model can be swapped for another
+// without changing the application (the paper's first advantage of the DAG).
 #ifndef DAG_MODEL_H_
 #define DAG_MODEL_H_
 
@@ -14,8 +14,8 @@
 namespace dag {
 
 // The paper's three kinds of parameters: static (fixed for one object, e.g. a
-// person's face shape), global (the whole model, e.g. pose) and local (a region,
-// e.g. jaw opening).
+// person's face shape), global (the whole model, e.g. pose) and local (a
+// region, e.g. jaw opening).
 enum class ParamKind { kStatic = 0, kGlobal = 1, kLocal = 2 };
 inline constexpr int kNumParamKinds = 3;
 
@@ -71,7 +71,8 @@ struct ModelDescription {
 // Positions and Jacobian of a set of nodes, owned (see Model::EvaluateAt).
 struct Evaluation {
   std::vector<double> positions;  // 3 per node
-  std::vector<double> jacobian;   // (3 * nodes) x num_params, row-major; may be empty
+  std::vector<double>
+      jacobian;  // (3 * nodes) x num_params, row-major; may be empty
 };
 
 class Model {
@@ -83,16 +84,24 @@ class Model {
   const std::string& name() const { return description_.name; }
   const ModelDescription& description() const { return description_; }
 
-  int num_params() const { return static_cast<int>(description_.params.size()); }
+  int num_params() const {
+    return static_cast<int>(description_.params.size());
+  }
   const std::vector<ParamInfo>& params() const { return description_.params; }
   const ParamInfo& param(int i) const { return description_.params.at(i); }
 
-  int num_nodes() const { return static_cast<int>(description_.node_names.size()); }
+  int num_nodes() const {
+    return static_cast<int>(description_.node_names.size());
+  }
   const std::vector<std::string>& node_names() const {
     return description_.node_names;
   }
-  const std::vector<Triangle>& triangles() const { return description_.triangles; }
-  const std::vector<Landmark>& landmarks() const { return description_.landmarks; }
+  const std::vector<Triangle>& triangles() const {
+    return description_.triangles;
+  }
+  const std::vector<Landmark>& landmarks() const {
+    return description_.landmarks;
+  }
   const std::vector<Lod>& lods() const { return description_.lods; }
 
   // Index lookups; -1 when there is no such name.
@@ -106,21 +115,22 @@ class Model {
   std::vector<int> ParamsOfKind(ParamKind kind) const;
 
   // Positions of all normal nodes (3 * num_nodes(), x y z per node) and, unless
-  // `jacobian` is null, the Jacobian: (3 * num_nodes()) x num_params(), row-major,
-  // row 3 * node + axis. Non-finite results (e.g. a zero pose quaternion) are not
-  // hidden: check with AllFinite before handing them on.
+  // `jacobian` is null, the Jacobian: (3 * num_nodes()) x num_params(),
+  // row-major, row 3 * node + axis. Non-finite results (e.g. a zero pose
+  // quaternion) are not hidden: check with AllFinite before handing them on.
   virtual void Evaluate(const double* q, double* positions,
                         double* jacobian) const = 0;
 
-  // The same for the nodes of level of detail `lod` only; row 3 * k + axis is the
-  // k-th node of lods()[lod]. Throws std::out_of_range for a bad lod.
+  // The same for the nodes of level of detail `lod` only; row 3 * k + axis is
+  // the k-th node of lods()[lod]. Throws std::out_of_range for a bad lod.
   virtual void EvaluateLod(int lod, const double* q, double* positions,
                            double* jacobian) const;
 
-  // The same for any subset of normal nodes (e.g. the visible ones), rows in the
-  // order of `nodes`. An empty subset writes nothing. Throws std::out_of_range for
-  // a node index outside [0, num_nodes()). The base version evaluates the whole
-  // model and gathers; implementations that can cull the DAG override it.
+  // The same for any subset of normal nodes (e.g. the visible ones), rows in
+  // the order of `nodes`. An empty subset writes nothing. Throws
+  // std::out_of_range for a node index outside [0, num_nodes()). The base
+  // version evaluates the whole model and gathers; implementations that can
+  // cull the DAG override it.
   virtual void EvaluateNodes(const std::vector<int>& nodes, const double* q,
                              double* positions, double* jacobian) const;
 

@@ -1,6 +1,7 @@
-// Models by name: compiled-in models register themselves, applications pick one at
-// run time (`--model face`), and LoadModel also accepts an IR file
-// (`--model path/to/model.json`) that the interpreted DAG loads without a rebuild.
+// Models by name: compiled-in models register themselves, applications pick one
+// at run time (`--model face`), and LoadModel also accepts an IR file
+// (`--model path/to/model.json`) that the interpreted DAG loads without a
+// rebuild.
 #ifndef DAG_REGISTRY_H_
 #define DAG_REGISTRY_H_
 
@@ -26,7 +27,8 @@ class ModelRegistry {
   // Throws std::invalid_argument when `name` is empty or already registered.
   void Register(const std::string& name, Factory factory);
   bool Contains(std::string_view name) const;
-  // Throws std::runtime_error naming the registered models when `name` is unknown.
+  // Throws std::runtime_error naming the registered models when `name` is
+  // unknown.
   std::unique_ptr<Model> Create(std::string_view name) const;
   // Sorted.
   std::vector<std::string> Names() const;
@@ -42,8 +44,8 @@ void RegisterGeneratedModel(const std::string& name) {
       name, [name] { return std::make_unique<GeneratedModel<T>>(name); });
 }
 
-// A registered model for a name, or the interpreted DAG of an IR file for a path
-// ending in ".json". Throws std::runtime_error with the reason otherwise.
+// A registered model for a name, or the interpreted DAG of an IR file for a
+// path ending in ".json". Throws std::runtime_error with the reason otherwise.
 std::unique_ptr<Model> LoadModel(const std::string& name_or_path);
 
 namespace internal {
@@ -58,15 +60,16 @@ struct ModelRegistrar {
 }  // namespace dag
 
 // DAG_REGISTER_MODEL(face, dag_models::Face); at namespace scope in a .cc file
-// registers the generated model under the name "face" during static initialisation.
-// A static library's object that nothing references is dropped by the linker, so
-// link the file into the program directly, through an OBJECT library, or with
+// registers the generated model under the name "face" during static
+// initialisation. A static library's object that nothing references is dropped
+// by the linker, so link the file into the program directly, through an OBJECT
+// library, or with
 // $<LINK_LIBRARY:WHOLE_ARCHIVE,...>.
-#define DAG_REGISTER_MODEL(name, Type)                                      \
+#define DAG_REGISTER_MODEL(name, Type)                                     \
   static const ::dag::internal::ModelRegistrar dag_model_registrar_##name( \
-      #name, [] {                                                           \
-        return std::unique_ptr<::dag::Model>(                               \
-            std::make_unique<::dag::GeneratedModel<Type>>(#name));          \
+      #name, [] {                                                          \
+        return std::unique_ptr<::dag::Model>(                              \
+            std::make_unique<::dag::GeneratedModel<Type>>(#name));         \
       })
 
 #endif  // DAG_REGISTRY_H_

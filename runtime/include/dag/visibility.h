@@ -11,21 +11,24 @@
 namespace dag {
 
 struct VisibilityOptions {
-  // A node is hidden when its depth exceeds the z-buffer of the mesh's own triangles
-  // at its pixel by more than this fraction of its depth.
+  // A node is hidden when its depth exceeds the z-buffer of the mesh's own
+  // triangles at its pixel by more than this fraction of its depth.
   double depth_tolerance = 0.01;
-  // A node of triangles must belong to at least one front-facing (counter-clockwise
-  // as seen by the camera) triangle. Nodes of no triangle skip this test.
+  // A node of triangles must belong to at least one front-facing
+  // (counter-clockwise as seen by the camera) triangle. Nodes of no triangle
+  // skip this test.
   bool back_face_test = true;
 };
 
-// Per vertex: projectable (in front of the camera), inside the image, passing the
-// back-face test and not occluded. An empty mesh gives an empty result.
-std::vector<bool> ComputeVisibility(const PinholeCamera& camera, const Mesh& mesh,
-                                    const VisibilityOptions& options = VisibilityOptions());
+// Per vertex: projectable (in front of the camera), inside the image, passing
+// the back-face test and not occluded. An empty mesh gives an empty result.
+std::vector<bool> ComputeVisibility(
+    const PinholeCamera& camera, const Mesh& mesh,
+    const VisibilityOptions& options = VisibilityOptions());
 // The indices of the visible vertices, ascending.
-std::vector<int> VisibleNodes(const PinholeCamera& camera, const Mesh& mesh,
-                              const VisibilityOptions& options = VisibilityOptions());
+std::vector<int> VisibleNodes(
+    const PinholeCamera& camera, const Mesh& mesh,
+    const VisibilityOptions& options = VisibilityOptions());
 
 }  // namespace dag
 
