@@ -447,6 +447,10 @@ class Elaborator:
 
     def declare(self, name: str, sym: Symbol):
         prev = self.symbols.get(name)
+        if prev is not None and prev.loc == sym.loc:
+            raise self.err(sym.loc, f"'{name}' is declared inside a loop, so every iteration "
+                                    f"declares it again; declare an array before the loop "
+                                    f"('{sym.kind} {name}[N];') and assign '{name}[i]'")
         if prev is not None:
             raise self.err(sym.loc, f"'{name}' is already defined",
                            Note(prev.loc, f"'{name}' was first defined here"))

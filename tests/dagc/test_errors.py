@@ -92,6 +92,7 @@ BAD_SNIPPETS = [
     ("model m;\nnode a = fixed(0, 0, 0);\ntriangle a, a, a;\n", 3, 13, ["twice"]),
     ('model m;\nimport "m.dag";\nnode a = fixed(0,0,0);\n', 2, 8, ["import cycle"]),
     ('model m;\nweights w = csv("none.csv", column: "x");\n', 2, 17, ["none.csv"]),
+    ("model m;\nfor i in 0..2 {\n  node n = fixed(i, 0, 0);\n}\n", 3, 8, ["inside a loop", "array"]),
     ("model m;\nlet a = b;\nlet b = a;\nnode n = fixed(a, 0, 0);\n", None, None, ["itself"]),
 ]
 
