@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <tuple>
 
 #include "ir_dag.h"
 
@@ -25,37 +26,97 @@ DagEvaluator::DagEvaluator(const IrDag& dag)
       num_params_(dag.num_params),
       num_scalars_(static_cast<int>(dag.scalars.size())),
       traversal_(dag) {
-  // Structural pass over every node: which parameters each item can depend on
-  // (one bit set per item). It visits the whole DAG, so it also proves it
-  // acyclic.
-  const int num_items = num_scalars_ + static_cast<int>(dag.nodes.size());
-  const size_t words = (static_cast<size_t>(num_params_) + 63) / 64;
-  std::vector<std::uint64_t> bits(static_cast<size_t>(num_items) * words, 0);
-  traversal_.NewPass();
-  for (int n = 0; n < static_cast<int>(dag.nodes.size()); ++n) {
-    traversal_.Demand(num_scalars_ + n, [&](int item) {
-      std::uint64_t* mine = &bits[item * words];
-      if (item < num_scalars_ && dag.scalars[item].op == ScalarOp::kParam) {
-        const int j = dag.scalars[item].a;
-        mine[j / 64] |= std::uint64_t{1} << (j % 64);
-      }
-      ForEachOperand(dag, item, [&](int operand) {
-        const std::uint64_t* theirs = &bits[operand * words];
-        for (size_t w = 0; w < words; ++w) mine[w] |= theirs[w];
-      });
-    });
-  }
-  column_start_.assign(num_items + 1, 0);
-  for (int item = 0; item < num_items; ++item) {
-    for (int j = 0; j < num_params_; ++j) {
-      if (bits[item * words + j / 64] >> (j % 64) & 1) columns_.push_back(j);
-    }
-    column_start_[item + 1] = static_cast<int>(columns_.size());
-  }
+  FindColumns();
   scalar_value_.assign(dag.scalars.size(), 0.0);
   scalar_gradient_.assign(dag.scalars.size() * num_params_, 0.0);
   node_position_.assign(3 * dag.nodes.size(), 0.0);
   node_jacobian_.assign(3 * dag.nodes.size() * num_params_, 0.0);
+}
+
+// A structural pass over every node: which parameters each scalar and node
+// coordinate can depend on. It visits the whole DAG, so it also proves it
+// acyclic.
+void DagEvaluator::FindColumns() {
+  const IrDag& dag = dag_;
+  const int num_slots = num_scalars_ + 3 * static_cast<int>(dag.nodes.size());
+  const size_t words = (static_cast<size_t>(num_params_) + 63) / 64;
+  std::vector<std::uint64_t> bits(static_cast<size_t>(num_slots) * words, 0);
+  const auto merge = [&](int into, int from) {
+    std::uint64_t* a = &bits[into * words];
+    const std::uint64_t* b = &bits[from * words];
+    for (size_t w = 0; w < words; ++w) a[w] |= b[w];
+  };
+  const auto is_zero = [&](int scalar) {
+    return dag.scalars[scalar].op == ScalarOp::kConst &&
+           dag.scalars[scalar].value == 0.0;
+  };
+  traversal_.NewPass();
+  for (int n = 0; n < static_cast<int>(dag.nodes.size()); ++n) {
+    traversal_.Demand(num_scalars_ + n, [&](int item) {
+      if (item < num_scalars_) {
+        const ScalarDef& def = dag.scalars[item];
+        if (def.op == ScalarOp::kParam) {
+          bits[item * words + def.a / 64] |= std::uint64_t{1} << (def.a % 64);
+        } else if (def.op == ScalarOp::kComp) {
+          merge(item, NodeSlot(def.a, def.b));
+        } else {
+          ForEachOperand(dag, item, [&](int operand) { merge(item, operand); });
+        }
+        return;
+      }
+      const int node = item - num_scalars_;
+      const NodeDef& def = dag.nodes[node];
+      for (int a = 0; a < 3; ++a) {
+        const int slot = NodeSlot(node, a);
+        switch (def.kind) {
+          case DepKind::kFixed:
+            break;
+          case DepKind::kLinear:
+          case DepKind::kAddVector:
+            for (const auto& term : def.terms)
+              merge(slot, NodeSlot(term.second, a));
+            for (const auto& vec : def.vectors) {
+              if (vec.second[a] != 0.0) merge(slot, vec.first);
+            }
+            break;
+          case DepKind::kTransform:
+          case DepKind::kAffine:
+            // Row a of M p + t.
+            for (int b = 0; b < 3; ++b) {
+              merge(slot, def.m[3 * a + b]);
+              if (!is_zero(def.m[3 * a + b])) merge(slot, NodeSlot(def.p, b));
+            }
+            merge(slot, def.t[a]);
+            break;
+          case DepKind::kScale:
+            merge(slot, def.s);
+            merge(slot, def.center[a]);
+            merge(slot, NodeSlot(def.p, a));
+            break;
+          case DepKind::kExpr:
+            merge(slot, def.v[a]);
+            break;
+          case DepKind::kRotate:
+            // Every coordinate mixes all of them (ComputeNode relies on the
+            // three sets being equal).
+            for (int b = 0; b < 3; ++b) {
+              merge(slot, NodeSlot(def.p, b));
+              merge(slot, def.axis[b]);
+              merge(slot, def.center[b]);
+            }
+            merge(slot, def.angle);
+            break;
+        }
+      }
+    });
+  }
+  column_start_.assign(num_slots + 1, 0);
+  for (int slot = 0; slot < num_slots; ++slot) {
+    for (int j = 0; j < num_params_; ++j) {
+      if (bits[slot * words + j / 64] >> (j % 64) & 1) columns_.push_back(j);
+    }
+    column_start_[slot + 1] = static_cast<int>(columns_.size());
+  }
 }
 
 void DagEvaluator::Evaluate(const double* q, const std::vector<int>& nodes,
@@ -193,8 +254,7 @@ void DagEvaluator::ComputeScalar(int s) {
   scalar_value_[s] = value;
   if (!with_jacobian_) return;
 
-  const int* cols = columns_.data() + column_start_[s];
-  const int count = column_start_[s + 1] - column_start_[s];
+  const auto [cols, count] = Columns(s);
   double* g = &scalar_gradient_[static_cast<size_t>(s) * num_params_];
   switch (def.op) {
     case ScalarOp::kConst:
@@ -247,9 +307,12 @@ inline double Dot(const double* a, const double* b) {
 
 void DagEvaluator::ComputeNode(int n) {
   const NodeDef& node = dag_.nodes[n];
-  const int item = num_scalars_ + n;
-  const int* cols = columns_.data() + column_start_[item];
-  const int count = column_start_[item + 1] - column_start_[item];
+  // Each coordinate's structural columns.
+  const int* axis_cols[3];
+  int axis_count[3];
+  for (int a = 0; a < 3; ++a) {
+    std::tie(axis_cols[a], axis_count[a]) = Columns(NodeSlot(n, a));
+  }
   const size_t P = static_cast<size_t>(num_params_);
   double* pos = &node_position_[3 * n];
   double* jac = &node_jacobian_[3 * n * P];  // rows x, y, z
@@ -267,7 +330,8 @@ void DagEvaluator::ComputeNode(int n) {
       for (int a = 0; a < 3; ++a) pos[a] = node.c[a];
       if (jacobian) {
         for (int a = 0; a < 3; ++a) {
-          for (int k = 0; k < count; ++k) jac[a * P + cols[k]] = 0.0;
+          for (int k = 0; k < axis_count[a]; ++k)
+            jac[a * P + axis_cols[a][k]] = 0.0;
         }
       }
       for (const auto& [w, other] : node.terms) {
@@ -277,7 +341,9 @@ void DagEvaluator::ComputeNode(int n) {
         for (int a = 0; a < 3; ++a) {
           const double* src = jacobian_row(other, a);
           double* dst = jac + a * P;
-          for (int k = 0; k < count; ++k) dst[cols[k]] += w * src[cols[k]];
+          const int* cols = axis_cols[a];
+          for (int k = 0; k < axis_count[a]; ++k)
+            dst[cols[k]] += w * src[cols[k]];
         }
       }
       for (const auto& [s, l] : node.vectors) {
@@ -288,7 +354,9 @@ void DagEvaluator::ComputeNode(int n) {
         for (int a = 0; a < 3; ++a) {
           if (l[a] == 0.0) continue;
           double* dst = jac + a * P;
-          for (int k = 0; k < count; ++k) dst[cols[k]] += l[a] * gs[cols[k]];
+          const int* cols = axis_cols[a];
+          for (int k = 0; k < axis_count[a]; ++k)
+            dst[cols[k]] += l[a] * gs[cols[k]];
         }
       }
       break;
@@ -312,7 +380,9 @@ void DagEvaluator::ComputeNode(int n) {
         if (jacobian) {
           for (int a = 0; a < 3; ++a) {
             const double* src = jacobian_row(node.p, a);
-            for (int j = 0; j < count; ++j) jac[a * P + cols[j]] = src[cols[j]];
+            const int* cols = axis_cols[a];
+            for (int j = 0; j < axis_count[a]; ++j)
+              jac[a * P + cols[j]] = src[cols[j]];
           }
         }
         break;
@@ -334,8 +404,9 @@ void DagEvaluator::ComputeNode(int n) {
       const double* gangle = grad(node.angle);
       const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
                              jacobian_row(node.p, 2)};
-      for (int idx = 0; idx < count; ++idx) {
-        const int j = cols[idx];
+      // The three coordinates share one column set (FindColumns).
+      for (int idx = 0; idx < axis_count[0]; ++idx) {
+        const int j = axis_cols[0][idx];
         const double daxis[3] = {gaxis[0][j], gaxis[1][j], gaxis[2][j]};
         const double dc[3] = {gc[0][j], gc[1][j], gc[2][j]};
         const double dangle = gangle[j];
@@ -379,8 +450,8 @@ void DagEvaluator::ComputeNode(int n) {
       for (int a = 0; a < 3; ++a) {
         const double* gt = grad(node.t[a]);
         double* dst = jac + a * P;
-        for (int idx = 0; idx < count; ++idx) {
-          const int j = cols[idx];
+        for (int idx = 0; idx < axis_count[a]; ++idx) {
+          const int j = axis_cols[a][idx];
           double d = gt[j];
           for (int b = 0; b < 3; ++b)
             d += gm[3 * a + b][j] * p[b] + m[3 * a + b] * jp[b][j];
@@ -405,8 +476,8 @@ void DagEvaluator::ComputeNode(int n) {
         const double* gc = grad(node.center[a]);
         const double* jp = jacobian_row(node.p, a);
         double* dst = jac + a * P;
-        for (int idx = 0; idx < count; ++idx) {
-          const int j = cols[idx];
+        for (int idx = 0; idx < axis_count[a]; ++idx) {
+          const int j = axis_cols[a][idx];
           dst[j] = gc[j] + gs[j] * (p[a] - c[a]) + s * (jp[j] - gc[j]);
         }
       }
@@ -419,7 +490,9 @@ void DagEvaluator::ComputeNode(int n) {
         if (!jacobian) continue;
         const double* gv = grad(node.v[a]);
         double* dst = jac + a * P;
-        for (int idx = 0; idx < count; ++idx) dst[cols[idx]] = gv[cols[idx]];
+        const int* cols = axis_cols[a];
+        for (int idx = 0; idx < axis_count[a]; ++idx)
+          dst[cols[idx]] = gv[cols[idx]];
       }
       break;
   }

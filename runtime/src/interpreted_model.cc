@@ -32,8 +32,8 @@ InterpretedModel::InterpretedModel(ModelDescription description,
       evaluator_(std::make_unique<internal::DagEvaluator>(*dag_)) {
   pattern_.row_start.push_back(0);
   for (int output : dag_->outputs) {
-    const auto [cols, count] = evaluator_->node_columns(output);
     for (int axis = 0; axis < 3; ++axis) {
+      const auto [cols, count] = evaluator_->node_columns(output, axis);
       pattern_.cols.insert(pattern_.cols.end(), cols, cols + count);
       pattern_.row_start.push_back(static_cast<int>(pattern_.cols.size()));
     }
@@ -90,8 +90,8 @@ void InterpretedModel::EvaluateSparse(const double* q, double* positions,
   size_t v = 0;
   for (size_t k = 0; k < all.size(); ++k) {
     const double* p = evaluator_->position(all[k]);
-    const auto [cols, count] = evaluator_->node_columns(all[k]);
     for (int axis = 0; axis < 3; ++axis) {
+      const auto [cols, count] = evaluator_->node_columns(all[k], axis);
       positions[3 * k + axis] = p[axis];
       const double* row = evaluator_->jacobian_row(all[k], axis);
       for (int c = 0; c < count; ++c) jacobian_values[v++] = row[cols[c]];

@@ -215,16 +215,26 @@ class DagEvaluator {
     return &node_jacobian_[(3 * static_cast<size_t>(node) + axis) *
                            num_params_];
   }
-  // The parameter columns the node structurally depends on (sorted).
-  std::pair<const int*, int> node_columns(int node) const {
-    const int item = num_scalars_ + node;
-    return {columns_.data() + column_start_[item],
-            column_start_[item + 1] - column_start_[item]};
+  // The parameter columns coordinate `axis` of the node structurally depends on
+  // (sorted): the row's possible non-zeros.
+  std::pair<const int*, int> node_columns(int node, int axis) const {
+    return Columns(NodeSlot(node, axis));
   }
 
  private:
   void ComputeScalar(int s);
   void ComputeNode(int n);
+  void FindColumns();
+
+  // Column sets are kept per slot: one per scalar (slot s), one per node
+  // coordinate (slot num_scalars + 3 n + axis).
+  int NodeSlot(int node, int axis) const {
+    return num_scalars_ + 3 * node + axis;
+  }
+  std::pair<const int*, int> Columns(int slot) const {
+    return {columns_.data() + column_start_[slot],
+            column_start_[slot + 1] - column_start_[slot]};
+  }
 
   const IrDag& dag_;
   const int num_params_;
@@ -232,7 +242,7 @@ class DagEvaluator {
   Traversal traversal_;
   const double* q_ = nullptr;
   bool with_jacobian_ = false;
-  std::vector<int> column_start_;  // per item, into columns_
+  std::vector<int> column_start_;  // per slot, into columns_
   std::vector<int> columns_;
   std::vector<double> scalar_value_;
   std::vector<double> scalar_gradient_;  // num_scalars x P

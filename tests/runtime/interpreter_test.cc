@@ -21,6 +21,8 @@ TEST(InterpreterTest, CubeMatchesTheClosedForm) {
   EXPECT_DOUBLE_EQ(model->param(0).lower, 0.01);
   EXPECT_EQ(model->triangles().size(), 12u);
   EXPECT_EQ(model->source(), "cube_simple.dag");
+  // Each coordinate depends on one edge length: the pattern is per coordinate.
+  EXPECT_EQ(model->jacobian_pattern().nonzeros(), 24);
   const std::vector<double> q = {2.5, 0.5, 1.75};
   const dag::Evaluation e = model->EvaluateAt(q);
   for (int i = 0; i < 8; ++i) {
