@@ -64,7 +64,15 @@ def read_obj(path: str, at: Location) -> Mesh:
         if parts[0] == "v":
             if len(parts) < 4:
                 raise _bad(path, lineno, "a vertex needs three coordinates ('v x y z')", at)
-            vertices.append(tuple(_number(p, path, lineno, "coordinate", at) for p in parts[1:4]))
+            try:
+                x, y, z = float(parts[1]), float(parts[2]), float(parts[3])
+                ok = math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+            except ValueError:
+                ok = False
+            if not ok:       # the slow path finds the culprit for the message
+                for p in parts[1:4]:
+                    _number(p, path, lineno, "coordinate", at)
+            vertices.append((x, y, z))
         elif parts[0] == "f":
             pending.append((lineno, parts[1:]))
     if not vertices:

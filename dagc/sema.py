@@ -1473,6 +1473,7 @@ class Finisher:
         self.name = name
         self.table = el.table
         self.scalar_refs: dict[int, tuple] = {}
+        self.items_refs: dict = {}
 
     def refs_of_scalar(self, sid: int) -> tuple:
         """Node refs read by a scalar, directly or through its operands (memoised)."""
@@ -1508,6 +1509,18 @@ class Finisher:
                 stack.pop()
         return memo[sid]
 
+    def refs_of_items(self, items) -> tuple:
+        """Node refs read by a tuple of scalar items; shared tuples are looked at once."""
+        got = self.items_refs.get(id(items))
+        if got is None or got[0] is not items:
+            acc = []
+            for it in items:
+                if isinstance(it, Sc):
+                    acc.extend(self.refs_of_scalar(it.sid))
+            got = (items, tuple(acc))
+            self.items_refs[id(items)] = got
+        return got[1]
+
     def dep_refs(self, var: NodeVar) -> list:
         kind, f = var.dep
         out = []
@@ -1516,9 +1529,9 @@ class Finisher:
         if "p" in f:
             out.append(f["p"])
         for key in ("axis", "center", "R", "M", "t", "v"):
-            for it in f.get(key, ()):
-                if isinstance(it, Sc):
-                    out.extend(self.refs_of_scalar(it.sid))
+            items = f.get(key)
+            if items:
+                out.extend(self.refs_of_items(items))
         for key in ("angle", "s"):
             it = f.get(key)
             if isinstance(it, Sc):
