@@ -367,6 +367,8 @@ def _syntax_error(path: str, text: str, exc: UnexpectedInput, chain: tuple) -> D
         msg = f"expected ';' before {found}"
     elif "RBRACE" in expected and found == "end of file":
         msg = "expected '}' before end of file: a '{' is never closed"
+    elif {"NAME", "NUMBER", "LPAR"} <= set(expected):
+        msg = f"expected an expression before {found}"
     elif "RPAR" in expected and len(expected) <= 3:
         msg = f"expected ')' before {found}"
     elif names:

@@ -73,6 +73,8 @@ def test_cycle_lists_the_whole_path():
 BAD_SNIPPETS = [
     # (source, line, col, words)
     ("model m;\nnode a = fixed(0, 0, 0)\n", 2, 24, ["expected ';'", "end of file"]),
+    ("model m;\nnode a = 1 + ;\n", 2, 14, ["expected an expression", "';'"]),
+    ("model m;\nparam s : dynamic = 0;\n", 2, 11, ["'dynamic'", "'global'", "'local'", "'static'"]),
     ("model m;\nlayer x {\n", 2, None, ["'}'", "never closed"]),
     ("model m;\n/* never closed\n", 2, 1, ["comment"]),
     ('model m;\nmesh f = obj("a.obj);\n', 2, 14, ["string"]),
