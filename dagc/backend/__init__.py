@@ -20,8 +20,9 @@ import sys
 
 from .. import ir
 from .emit import EmitError, Generated, generate
+from .program import Options
 
-__all__ = ["compile_model", "optimisation_stats", "generate", "EmitError"]
+__all__ = ["compile_model", "optimisation_stats", "generate", "EmitError", "Options"]
 
 # Scalar expressions can nest deeply (long sums); lowering recurses over their shape.
 if sys.getrecursionlimit() < 20000:
@@ -29,10 +30,10 @@ if sys.getrecursionlimit() < 20000:
 
 
 def compile_model(model: ir.Model, out_dir: str, namespace: str = "dag_models",
-                  verbose: bool = False, log=print) -> list:
+                  verbose: bool = False, log=print, options: Options = Options()) -> list:
     """Writes the generated C++ of `model` into `out_dir`; returns the paths written.
     Files whose content is unchanged are not rewritten (so builds stay incremental)."""
-    gen = generate(model, namespace)
+    gen = generate(model, namespace, options)
     if verbose:
         for name, summary in gen.reports:
             log(f"dagc: {name}: {summary}")

@@ -17,7 +17,7 @@ from .. import ir
 from .kernels import Kernel, KernelBuilder, KernelSpec, SourceText, Staging, Table
 from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
                     sanitize, valid_namespace)
-from .program import LoopUnit, Program, build_program
+from .program import LoopUnit, Options, Program, build_program
 
 TEMPLATE_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                             "templates")
@@ -174,7 +174,8 @@ def signature(prefix: str, args: str, suffix: str = " {") -> str:
 
 
 class Emitter:
-    def __init__(self, model: ir.Model, namespace: str = "dag_models"):
+    def __init__(self, model: ir.Model, namespace: str = "dag_models",
+                 options: Options = Options()):
         if not valid_namespace(namespace):
             raise EmitError(f"namespace {namespace!r} is not a C++ namespace name")
         if not is_identifier(model.name) or model.name != sanitize(model.name, 1000):
@@ -182,7 +183,7 @@ class Emitter:
         self.model = model
         self.namespace = namespace
         self.struct = camel_case(model.name)
-        self.prog: Program = build_program(model)
+        self.prog: Program = build_program(model, options)
         self.tables: dict = {}
         self.staging = Staging()
         self.source = SourceText(model)
@@ -329,8 +330,10 @@ class Emitter:
         }
 
 
-def generate(model: ir.Model, namespace: str = "dag_models") -> Generated:
-    em = Emitter(model, namespace)
+def generate(model: ir.Model, namespace: str = "dag_models",
+             options: Options = Options()) -> Generated:
+    """The generated files of `model` ({name: text}), with the passes' reports."""
+    em = Emitter(model, namespace, options)
     em.build()
     ctx = em.context()
     env = _env()

@@ -50,7 +50,7 @@ def expression(op: str, a: list) -> str:
     if op in _INFIX:
         return f"{a[0]} {_INFIX[op]} {a[1]}"
     if op == "neg":
-        return f"-{a[0]}"
+        return f"-({a[0]})" if a[0].startswith("-") else f"-{a[0]}"
     if op in _CALL:
         return f"{_CALL[op]}({', '.join(a)})"
     if op == "sign":
@@ -119,8 +119,7 @@ class Kernel:
     preamble: list
     items: list
     ops: int
-    values_kept: int = 0
-    values_total: int = 0
+    roots: set = field(default_factory=set)     # roots this kernel computes
 
 
 class Staging:
@@ -196,6 +195,7 @@ class KernelBuilder:
         self.uses_scratch = False
         self.uses_q = False
         self.uses_prep = False
+        self.roots: set = set()
         self.params = prog.model.num_params
         model = prog.model
         if spec.lod is None:
@@ -339,11 +339,15 @@ class KernelBuilder:
             for v in self.staging.flat_first.get(ui, []):
                 stores.append((v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]"))
                 self.uses_prep = True
+        if self.mode != "prepare":
+            # Computed here, or by its readers when nothing is stored for it.
+            self.roots.add(root)
         if not stores:
             return
-        lines = self.flat_defs([v for v, _ in stores], ui)
+        lines = self.flat_defs(self._order([v for v, _ in stores]), ui)
         lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
         self.items.append(Item(self._comments([root]), lines))
+        self.roots.add(root)
 
     def _comments(self, roots: list, count: int = 0) -> list:
         prog = self.prog
@@ -444,7 +448,7 @@ class KernelBuilder:
         boundary: list = []
         seen: set = set()
         uses_tab = False
-        for r in [v for v, _ in stores]:
+        for r in self._order([v for v, _ in stores]):
             stack = [(r, False)]
             while stack:
                 v, expanded = stack.pop()
@@ -516,7 +520,7 @@ class KernelBuilder:
                                            "rows of the output set")
                 head.append(f"const int n = {rname}[{var}];")
             head.append("double* const pos = positions + 3 * n;")
-            if spec.jac:
+            if any(t.startswith("jac[") for _, t in stores):
                 P3 = 3 * self.params
                 if spec.sparse:
                     head.append(f"double* const jac = jacobian + (kSparse ? "
@@ -539,6 +543,11 @@ class KernelBuilder:
             head.append(f"double* const pb = prep + kPrepLoop{X} + {self._stride(X)} * i;")
         self.items.append(Item(self._comments(body.members, len(part)), lines, loop=True,
                                count=count, var=var, head=head))
+        self.roots.update(body.members[m] for m in part)
+
+    def _order(self, values: list) -> list:
+        opts = self.prog.options
+        return values[::-1] if opts is not None and opts.schedule == "reverse" else values
 
     def _stride(self, X: int) -> str:
         return f"kPrepLoop{X}Stride"
@@ -608,4 +617,4 @@ class KernelBuilder:
             args = f"const double* {q}, double* positions"
         if spec.jac and self.mode != "prepare":
             args += ", double* jacobian"
-        return Kernel(spec, args, pre, self.items, self.ops)
+        return Kernel(spec, args, pre, self.items, self.ops, self.roots)

@@ -252,7 +252,7 @@ class BodyLowering:
         self.model = flat.model
         self.members = members
         fg = flat.g
-        self.g = Graph(fg.param_stage, rows=len(members))
+        self.g = Graph(fg.param_stage, fold=fg.fold, cse=fg.cse, rows=len(members))
         self.scalar_memo: dict = {}
         self.node_memo: dict = {}
         self.inv_memo: dict = {}

@@ -43,15 +43,27 @@ class Program:
     unit_of: dict                 # root -> index in units
     row_cols: list                # per output row (3 * node + axis): its parameters
     reports: list = field(default_factory=list)   # (pass name, summary)
+    options: "Options" = None
 
     @property
     def loops(self) -> list:
         return [u for u in self.units if isinstance(u, LoopUnit)]
 
 
-def build_program(model: ir.Model, loop_min: int = LOOP_MIN) -> Program:
+@dataclass(frozen=True)
+class Options:
+    """Switches for testing the passes against each other (defaults: all on)."""
+    fold: bool = True            # constant folding and algebraic simplification
+    cse: bool = True             # hash-consing
+    loop_min: int = LOOP_MIN     # smallest group emitted as a loop (0: never loop)
+    schedule: str = "dfs"        # "dfs": stores in order; "reverse": stores reversed
+
+
+def build_program(model: ir.Model, options: Options = Options()) -> Program:
+    loop_min = options.loop_min if options.loop_min > 0 else 1 << 62
     plan = make_plan(model, loop_min)
-    g = Graph([STAGE_OF_KIND[p.kind] for p in model.params])
+    g = Graph([STAGE_OF_KIND[p.kind] for p in model.params], fold=options.fold,
+              cse=options.cse)
     flat = FlatLowering(plan, g, Names())
     units: list = []
     for u in plan.units:
@@ -99,7 +111,7 @@ def build_program(model: ir.Model, loop_min: int = LOOP_MIN) -> Program:
         row_cols.extend(rows)
 
     prog = Program(model, plan, g, flat, units, flat.layouts, materialized, scratch_off,
-                   size, unit_of, row_cols)
+                   size, unit_of, row_cols, options=options)
     rep = plan.report
     prog.reports.append(("plan", (
         f"{rep['roots']} roots in {rep['signatures']} shapes; "

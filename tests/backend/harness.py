@@ -15,15 +15,18 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 CXX = os.environ.get("CXX", "g++")
 
 
-def build(model: ir.Model, work: str, opt: str = "-O1", extra=()) -> str:
+def build(model: ir.Model, work: str, opt: str = "-O1", extra=(), options=None) -> str:
     """Generates and compiles `model` with driver.cc; returns the executable."""
-    paths = compile_model(model, work)
+    from dagc.backend import Options
+    paths = compile_model(model, work, options=options or Options())
     cc = [p for p in paths if p.endswith(".cc")][0]
     exe = os.path.join(work, model.name + "_driver")
     cmd = [CXX, "-std=c++17", opt, "-Wall", "-Wextra", "-Werror", "-I", work,
            f'-DMODEL_HEADER="{model.name}.h"', f"-DMODEL_TYPE=dag_models::{camel_case(model.name)}",
            os.path.join(HERE, "driver.cc"), cc, "-o", exe, *extra]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise AssertionError(f"C++ compile failed: {' '.join(cmd)}\n{r.stderr[:4000]}")
     return exe
 
 

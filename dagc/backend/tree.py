@@ -1,0 +1,94 @@
+"""The checked-in generated code: `generated/` mirrors `models/`.
+
+Every model file under models/ (a .dag with a `model` line; imported parts have none)
+has its generated code in generated/<same directory>/<model>.h and .cc, default
+namespace. `tools/update-generated` rewrites the tree; the freshness test
+(tests/backend/test_generated_fresh.py) regenerates it in memory and fails with the diff.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import re
+
+from .emit import generate
+
+_MODEL_LINE = re.compile(r"^[ \t]*model[ \t]+[A-Za-z_][A-Za-z0-9_]*[ \t]*;", re.M)
+# Files in generated/ that are not generated code.
+KEEP = {"README.md", ".gitattributes"}
+
+
+def model_files(models_dir: str) -> list:
+    """Every main model file under `models_dir`, sorted."""
+    out = []
+    for dirpath, dirnames, filenames in os.walk(models_dir):
+        dirnames.sort()
+        for f in sorted(filenames):
+            if f.endswith(".dag"):
+                path = os.path.join(dirpath, f)
+                with open(path, encoding="utf-8", errors="replace") as fh:
+                    if _MODEL_LINE.search(fh.read()):
+                        out.append(path)
+    return out
+
+
+def expected_tree(models_dir: str) -> dict:
+    """{path relative to generated/: text} for every model."""
+    from ..frontend import load_model
+    out = {}
+    for path in model_files(models_dir):
+        rel = os.path.relpath(os.path.dirname(path), models_dir)
+        gen = generate(load_model(path))
+        for name, text in gen.files.items():
+            out[os.path.normpath(os.path.join(rel, name))] = text
+    return out
+
+
+def actual_tree(generated_dir: str) -> dict:
+    out = {}
+    if not os.path.isdir(generated_dir):
+        return out
+    for dirpath, dirnames, filenames in os.walk(generated_dir):
+        for f in filenames:
+            rel = os.path.relpath(os.path.join(dirpath, f), generated_dir)
+            if rel in KEEP:
+                continue
+            with open(os.path.join(dirpath, f), encoding="utf-8", errors="replace") as fh:
+                out[os.path.normpath(rel)] = fh.read()
+    return out
+
+
+def diff(expected: dict, actual: dict) -> str:
+    """A unified diff from what generated/ holds to what it should hold ('' if fresh)."""
+    chunks = []
+    for rel in sorted(set(expected) | set(actual)):
+        a = actual.get(rel)
+        e = expected.get(rel)
+        if a == e:
+            continue
+        chunks.extend(difflib.unified_diff(
+            (a or "").splitlines(keepends=True), (e or "").splitlines(keepends=True),
+            fromfile=f"generated/{rel}" if a is not None else "/dev/null",
+            tofile=f"generated/{rel} (regenerated)" if e is not None else "/dev/null"))
+    return "".join(chunks)
+
+
+def update(models_dir: str, generated_dir: str) -> list:
+    """Rewrites generated/ (stale files removed); returns the paths that changed."""
+    expected = expected_tree(models_dir)
+    actual = actual_tree(generated_dir)
+    changed = []
+    for rel, text in expected.items():
+        if actual.get(rel) != text:
+            path = os.path.join(generated_dir, rel)
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            with open(path, "w", encoding="utf-8", newline="\n") as f:
+                f.write(text)
+            changed.append(path)
+    for rel in actual:
+        if rel not in expected:
+            path = os.path.join(generated_dir, rel)
+            os.remove(path)
+            changed.append(path)
+    return changed

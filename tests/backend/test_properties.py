@@ -1,0 +1,194 @@
+"""Property tests of the back end on random models (tests/backend/randmodel.py).
+
+- the generated C++ equals the reference evaluator on every entry point;
+- the passes never change results: CSE off, folding off, no loops, another schedule;
+- every SSA value is defined before its use and used after its definition;
+- culling keeps exactly the roots that each output set reaches.
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+import harness
+from dagc.backend import Options
+from dagc.backend.emit import Emitter
+from dagc.backend.plan import node_inputs, scalar_refs
+from dagc.evaluate import evaluate
+from randmodel import random_model
+
+SEEDS = list(range(8))
+needs_cxx = pytest.mark.skipif(shutil.which(harness.CXX) is None, reason="no C++ compiler")
+
+
+def random_qs(model, count: int, seed: int) -> list:
+    rng = random.Random(seed)
+    out = [[p.default for p in model.params]]
+    for _ in range(count):
+        out.append([p.default + rng.uniform(-0.4, 0.4) for p in model.params])
+    return out
+
+
+def check_against_reference(model, results, qs, tol=1e-9):
+    N, P = len(model.outputs), model.num_params
+    for q, r in zip(qs, results):
+        pos, J = evaluate(model, q)
+        pos, J = pos.ravel(), J
+        assert harness.close(r["P0"][0], pos, tol), "Evaluate without Jacobian"
+        assert harness.close(r["P"][0], pos, tol), "Evaluate positions"
+        assert harness.close(r["J"][0].reshape(3 * N, P), J, tol), "Evaluate Jacobian"
+        dense = harness.dense_from_sparse(3 * N, P, *r["pattern"], r["S"][0])
+        assert harness.close(dense, J, tol), "EvaluateSparse"
+        assert harness.close(r["RP0"][0], pos, tol), "EvaluatePrepared without Jacobian"
+        assert harness.close(r["RP"][0], pos, tol), "EvaluatePrepared positions"
+        assert harness.close(r["RJ"][0].reshape(3 * N, P), J, tol), "EvaluatePrepared Jacobian"
+        for li, lod in enumerate(model.lods):
+            lp, lj = evaluate(model, q, lod.name)
+            assert harness.close(r["LP0"][li], lp.ravel(), tol), f"lod {lod.name} positions"
+            assert harness.close(r["LP"][li], lp.ravel(), tol), f"lod {lod.name}"
+            assert harness.close(r["LJ"][li].reshape(lj.shape), lj, tol), f"lod {lod.name} J"
+
+
+@needs_cxx
+@pytest.mark.parametrize("seed", SEEDS)
+def test_generated_code_matches_reference(seed, tmp_path):
+    model = random_model(seed)
+    exe = harness.build(model, str(tmp_path), opt="-O0")
+    qs = random_qs(model, 3, seed)
+    check_against_reference(model, harness.run(exe, qs), qs)
+
+
+VARIANTS = {
+    "no-cse": Options(cse=False),
+    "no-fold": Options(fold=False),
+    "no-loops": Options(loop_min=0),
+    "reverse-schedule": Options(schedule="reverse"),
+}
+
+
+@needs_cxx
+@pytest.mark.parametrize("seed", SEEDS[:3])
+def test_passes_never_change_results(seed, tmp_path):
+    model = random_model(seed)
+    qs = random_qs(model, 2, seed + 100)
+    base = harness.run(harness.build(model, str(tmp_path / "base"), opt="-O0"), qs)
+    for name, opts in VARIANTS.items():
+        exe = harness.build(model, str(tmp_path / name), opt="-O0", options=opts)
+        other = harness.run(exe, qs)
+        for a, b in zip(base, other):
+            for key in ("P0", "P", "J", "RP", "RJ"):
+                # Identical arithmetic, only shared, folded or reordered: equal to rounding.
+                assert harness.close(a[key][0], b[key][0], 1e-13), f"{name}: {key}"
+        check_against_reference(model, other, qs)
+
+
+# -- static checks of the kernels ------------------------------------------------------
+_DEF = re.compile(r"^(?:const )?(?:double|int)(?:\*)? ?(?:const )?([A-Za-z_]\w*)"
+                  r"(?:\[\d+\])? = (.*);$")
+_STORE = re.compile(r"^(.+?) = (.*);$")
+_NUMBER = re.compile(r"\b\d+(?:\.\d*)?(?:e[+-]?\d+)?\b")
+_ALLOWED = {"kSparse", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i", "j"}
+
+
+def _tokens(expr: str) -> list:
+    expr = re.sub(r"(std|[A-Z]\w*)::\w+", "", expr)     # std:: and the struct's members
+    expr = _NUMBER.sub("", expr)
+    return re.findall(r"[A-Za-z_]\w*", expr)
+
+
+def _check_kernel(k):
+    """Defined before use, used after definition (SSA values), per scope."""
+    defined = set(_ALLOWED)
+    uses: dict = {}
+    ssa_defs = []
+
+    def visit(lines, scope):
+        for line in lines:
+            if line.startswith(("if constexpr", "std::fill_n", "std::copy_n")) or \
+                    line.startswith("std::unique_ptr"):
+                continue
+            m = _DEF.match(line)
+            target = None
+            if m:
+                name, rhs = m.group(1), m.group(2)
+            else:
+                s = _STORE.match(line)
+                assert s, f"{k.spec.name}: unexpected line {line!r}"
+                target, rhs = s.group(1), s.group(2)
+                name = None
+            for t in _tokens(rhs) + (_tokens(target) if target else []):
+                if t.startswith("k") and t[1:2].isupper():
+                    continue      # tables and constants of the file
+                assert t in scope, f"{k.spec.name}: {t!r} used before its definition: {line}"
+                uses[t] = uses.get(t, 0) + 1
+            if name:
+                scope.add(name)
+                if line.startswith("const double "):
+                    ssa_defs.append(name)
+
+    if k.preamble:
+        for line in k.preamble:
+            m = re.match(r"^double (\w+)\[\d+\];$", line) or \
+                re.match(r"^double\* const (\w+) = ", line)
+            if m:
+                defined.add(m.group(1))
+    for item in k.items:
+        if item.loop:
+            inner = set(defined) | {"i", "j"}
+            visit(item.head + item.lines, inner)
+        else:
+            visit(item.lines, defined)
+    unused = [n for n in ssa_defs if uses.get(n, 0) == 0]
+    assert not unused, f"{k.spec.name}: values defined but never used: {unused[:5]}"
+
+
+def reachable_roots(model, plan, output_nodes) -> set:
+    """Roots an output set needs, computed independently of the back end's culling."""
+    refs = scalar_refs(model)
+    inputs = node_inputs(model, refs)
+    seen = set(output_nodes)
+    stack = list(output_nodes)
+    while stack:
+        n = stack.pop()
+        for m in inputs[n]:
+            if m not in seen:
+                seen.add(m)
+                stack.append(m)
+    return {n for n in seen if n in plan.clusters}
+
+
+@pytest.mark.parametrize("seed", SEEDS + [100, 101, 102])
+def test_ssa_defined_before_use_and_culling_exact(seed):
+    model = random_model(seed, mesh=10 + seed % 7)
+    em = Emitter(model)
+    em.build()
+    plan = em.prog.plan
+    for name, k in em.kernels.items():
+        _check_kernel(k)
+        if k.spec.mode == "prepare":
+            continue
+        if k.spec.lod is None:
+            outs = list(model.outputs)
+        else:
+            outs = [model.outputs[i] for i in model.lods[k.spec.lod].nodes]
+        expected = reachable_roots(model, plan, outs)
+        if k.spec.mode == "all":
+            assert k.roots == expected, name
+        else:   # EvaluatePrepared skips what Prepare computed entirely
+            assert k.roots <= expected, name
+
+
+def test_face_size_kernels_are_well_formed():
+    """The same static checks on a model with loops, scratch storage and staging."""
+    from randmodel import Builder  # noqa: F401
+    model = random_model(7, mesh=60)
+    em = Emitter(model)
+    em.build()
+    assert em.prog.loops, "expected loops"
+    for k in em.kernels.values():
+        _check_kernel(k)
