@@ -83,8 +83,27 @@ ModelEvaluationCache::ModelEvaluationCache(const Model& model,
 }
 
 double* ModelEvaluationCache::block(ParamKind kind) {
-  std::vector<double>& s = storage_[static_cast<int>(kind)];
-  return s.empty() ? nullptr : s.data();
+  for (int b = 0; b < num_blocks(); ++b) {
+    if (block_kinds_[b] == kind) return block_pointers_[b];
+  }
+  return nullptr;
+}
+
+void ModelEvaluationCache::ShareBlock(ParamKind kind, double* storage) {
+  if (storage == nullptr) {
+    throw std::invalid_argument("ModelEvaluationCache::ShareBlock: no storage");
+  }
+  for (int b = 0; b < num_blocks(); ++b) {
+    if (block_kinds_[b] != kind) continue;
+    std::lock_guard<std::mutex> lock(mutex_);
+    block_pointers_[b] = storage;
+    valid_ = false;
+    has_jacobian_ = false;
+    return;
+  }
+  throw std::invalid_argument("ModelEvaluationCache::ShareBlock: model '" +
+                              model_.name() + "' has no " +
+                              ParamKindName(kind) + " parameter");
 }
 
 std::vector<double> ModelEvaluationCache::Params() const {
@@ -127,6 +146,11 @@ void ModelEvaluationCache::SetNodes(std::vector<int> nodes) {
     slot_of_node_[node] = static_cast<int>(k);
   }
   nodes_ = std::move(nodes);
+  lod_ = -1;
+  for (size_t l = 0; l < model_.lods().size(); ++l) {
+    if (!nodes_.empty() && model_.lods()[l].nodes == nodes_)
+      lod_ = static_cast<int>(l);
+  }
   valid_ = false;
   has_jacobian_ = false;
 }
@@ -136,9 +160,11 @@ void ModelEvaluationCache::EvaluateLocked(const std::vector<double>& q,
   const size_t P = static_cast<size_t>(model_.num_params());
   positions_.resize(3 * nodes_.size());
   jacobian_.resize(with_jacobian ? 3 * nodes_.size() * P : 0);
-  if (!nodes_.empty()) {
-    model_.EvaluateNodes(nodes_, q.data(), positions_.data(),
-                         with_jacobian ? jacobian_.data() : nullptr);
+  double* jacobian = with_jacobian ? jacobian_.data() : nullptr;
+  if (lod_ >= 0) {
+    model_.EvaluateLod(lod_, q.data(), positions_.data(), jacobian);
+  } else if (!nodes_.empty()) {
+    model_.EvaluateNodes(nodes_, q.data(), positions_.data(), jacobian);
   }
   cached_q_ = q;
   valid_ = true;
@@ -187,13 +213,20 @@ void ModelEvaluationCache::AddParameterBlocks(ceres::Problem* problem) {
 
 void ModelEvaluationCache::HoldKindConstant(ceres::Problem* problem,
                                             ParamKind kind) {
-  double* b = block(kind);
-  if (b == nullptr) return;
-  if (!problem->HasParameterBlock(b)) {
-    problem->AddParameterBlock(
-        b, static_cast<int>(storage_[static_cast<int>(kind)].size()));
+  for (int b = 0; b < num_blocks(); ++b) {
+    if (block_kinds_[b] != kind) continue;
+    if (!problem->HasParameterBlock(block_pointers_[b])) {
+      problem->AddParameterBlock(block_pointers_[b], block_sizes_[b]);
+    }
+    problem->SetParameterBlockConstant(block_pointers_[b]);
   }
-  problem->SetParameterBlockConstant(b);
+}
+
+void EvaluationCallbacks::PrepareForEvaluation(bool evaluate_jacobians,
+                                               bool new_evaluation_point) {
+  for (ceres::EvaluationCallback* callback : callbacks_) {
+    callback->PrepareForEvaluation(evaluate_jacobians, new_evaluation_point);
+  }
 }
 
 void ModelEvaluationCache::HoldParamsConstant(ceres::Problem* problem,
@@ -246,6 +279,45 @@ bool PointResidual3D::Evaluate(double const* const* parameters,
   for (int a = 0; a < 3; ++a)
     residuals[a] = weight_ * (position[a] - target_[a]);
   SplitIntoBlocks(*cache_, jq.data(), 3, weight_, jacobians);
+  return true;
+}
+
+NodePairResidual::NodePairResidual(ModelEvaluationCache* cache, int node_a,
+                                   int node_b, const Eigen::Vector3d& offset,
+                                   double weight)
+    : cache_(cache),
+      node_a_(node_a),
+      node_b_(node_b),
+      offset_(offset),
+      weight_(weight) {
+  CheckNodeInCache(*cache, node_a, "NodePairResidual");
+  CheckNodeInCache(*cache, node_b, "NodePairResidual");
+  if (!offset.allFinite() || !std::isfinite(weight)) {
+    throw std::invalid_argument(
+        "NodePairResidual: the offset and weight must be finite");
+  }
+  set_num_residuals(3);
+  *mutable_parameter_block_sizes() = cache->block_sizes();
+}
+
+bool NodePairResidual::Evaluate(double const* const* parameters,
+                                double* residuals, double** jacobians) const {
+  const int P = cache_->model().num_params();
+  double a[3], b[3];
+  std::vector<double> ja(jacobians != nullptr ? 3 * P : 0);
+  std::vector<double> jb(ja.size());
+  if (!cache_->NodeAt(parameters, node_a_, a,
+                      jacobians ? ja.data() : nullptr) ||
+      !cache_->NodeAt(parameters, node_b_, b,
+                      jacobians ? jb.data() : nullptr)) {
+    return false;
+  }
+  for (int k = 0; k < 3; ++k) {
+    residuals[k] = weight_ * (a[k] - b[k] - offset_[k]);
+  }
+  if (jacobians == nullptr) return true;
+  for (size_t k = 0; k < ja.size(); ++k) ja[k] -= jb[k];
+  SplitIntoBlocks(*cache_, ja.data(), 3, weight_, jacobians);
   return true;
 }
 

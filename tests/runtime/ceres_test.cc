@@ -334,3 +334,79 @@ TEST(CeresModelTest, AnEmptyNodeSubsetIsValid) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CeresModelTest, NodePairResidualPassesTheGradientChecker) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  const dag::NodePairResidual cost(&cache, 5, 2,
+                                   Eigen::Vector3d(0.1, 0.0, -0.2), 3.0);
+  ExpectGradientCheckPasses(cost, cache);
+  double residuals[3];
+  ASSERT_TRUE(cost.Evaluate(cache.blocks().data(), residuals, nullptr));
+  const dag::Evaluation e = model->EvaluateAt(model->DefaultParams(), false);
+  EXPECT_NEAR(residuals[2],
+              3.0 * (e.positions[3 * 5 + 2] - e.positions[3 * 2 + 2] + 0.2),
+              1e-12);
+  dag::ModelEvaluationCache subset(*model, model->DefaultParams(), {5});
+  EXPECT_THROW(dag::NodePairResidual(&subset, 5, 2), std::invalid_argument);
+}
+
+// Calibration over several samples: each sample (known global pose) has a cache
+// of its own, all share one static block, one callback forwards to all caches.
+TEST(CeresModelTest, SamplesShareAStaticBlock) {
+  const dag::GeneratedModel<dag_test_fixtures::FixtureArm> model("arm");
+  const double true_length = 2.3;
+  double length = 1.0;  // the shared static block (one parameter)
+  std::vector<std::unique_ptr<dag::ModelEvaluationCache>> caches;
+  dag::EvaluationCallbacks callbacks;
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &callbacks;
+  ceres::Problem problem(problem_options);
+  for (double angle : {0.1, 0.7, 1.3, 2.0}) {
+    caches.push_back(std::make_unique<dag::ModelEvaluationCache>(
+        model, std::vector<double>{length, angle, 0.0}));
+    dag::ModelEvaluationCache& cache = *caches.back();
+    cache.ShareBlock(dag::ParamKind::kStatic, &length);
+    EXPECT_EQ(cache.block(dag::ParamKind::kStatic), &length);
+    callbacks.Add(&cache);
+    cache.AddParameterBlocks(&problem);
+    cache.HoldKindConstant(&problem, dag::ParamKind::kGlobal);
+    cache.HoldKindConstant(&problem, dag::ParamKind::kLocal);
+    const Eigen::Vector3d tip(true_length * std::cos(angle),
+                              true_length * std::sin(angle), 0.0);
+    problem.AddResidualBlock(new dag::PointResidual3D(&cache, 1, tip), nullptr,
+                             cache.blocks());
+  }
+  EXPECT_EQ(problem.NumParameterBlocks(), 1 + 2 * 4);
+  dag::SetBoundsFromModel(&problem, *caches[0]);
+  ceres::Solver::Options options;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  EXPECT_NEAR(length, true_length, 1e-8);
+  for (const auto& cache : caches) EXPECT_EQ(cache->Params()[0], length);
+  EXPECT_THROW(caches[0]->ShareBlock(dag::ParamKind::kStatic, nullptr),
+               std::invalid_argument);
+  const dag::GeneratedModel<dag_test_fixtures::FixturePoint> point("point");
+  dag::ModelEvaluationCache no_static(point, {0.5});
+  EXPECT_THROW(no_static.ShareBlock(dag::ParamKind::kStatic, &length),
+               std::invalid_argument);
+}
+
+TEST(CeresModelTest, ALevelOfDetailIsEvaluatedThroughEvaluateLod) {
+  using dag_test_fixtures::FixtureArm;
+  const dag::GeneratedModel<FixtureArm> model("arm");
+  dag::ModelEvaluationCache cache(model, {1.5, 0.3, 0.2},
+                                  model.lods()[0].nodes);
+  const int before = FixtureArm::lod_evaluations;
+  double position[3];
+  ASSERT_TRUE(cache.NodeAt(cache.blocks().data(), 2, position, nullptr));
+  EXPECT_EQ(FixtureArm::lod_evaluations, before + 1);
+  EXPECT_DOUBLE_EQ(position[2], 0.2);
+  const dag::PointResidual3D cost(&cache, 2, Eigen::Vector3d(1.0, 1.0, 0.0));
+  ExpectGradientCheckPasses(cost, cache);
+}
+
+}  // namespace

@@ -49,8 +49,11 @@ struct FixtureArm {
     jacobian[8 * 3 + 2] = 1.0;  // dz(lifted)/dbend
   }
 
+  static inline int lod_evaluations =
+      0;  // to see that adapters use EvaluateLod
   static void EvaluateLod(int lod, const double* q, double* positions,
                           double* jacobian) {
+    ++lod_evaluations;
     (void)lod;  // the only lod: nodes 0 and 2
     double all_p[9];
     double all_j[27];

@@ -54,6 +54,13 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   const std::vector<double*>& blocks() const { return block_pointers_; }
   const std::vector<int>& block_sizes() const { return block_sizes_; }
   int num_blocks() const { return static_cast<int>(block_pointers_.size()); }
+  // Makes the block of `kind` live at `storage` (as many doubles as the model
+  // has parameters of that kind; its values are kept), so that the caches of
+  // several samples share it in one problem -- e.g. the calibration
+  // coefficients fitted over many glove poses, each pose a cache of its own.
+  // Call before the blocks go into a problem. Throws std::invalid_argument when
+  // the model has no parameter of that kind.
+  void ShareBlock(ParamKind kind, double* storage);
   // The block of one kind, or nullptr when the model has no parameter of that
   // kind.
   double* block(ParamKind kind);
@@ -67,7 +74,8 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   void SetParams(const std::vector<double>& q);
 
   // The evaluated nodes, and the slot of a normal node among them (-1 if
-  // absent).
+  // absent). When the nodes are exactly a level of detail of the model, the
+  // cache evaluates through Model::EvaluateLod.
   const std::vector<int>& nodes() const { return nodes_; }
   int SlotOfNode(int node) const;
   // Changes the evaluated subset (e.g. the visible nodes of a new frame).
@@ -109,6 +117,7 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
 
   const Model& model_;
   std::vector<int> nodes_;
+  int lod_ = -1;                   // the level of detail nodes_ is, or -1
   std::vector<int> slot_of_node_;  // per normal node
   std::array<std::vector<double>, kNumParamKinds> storage_;
   std::vector<double*> block_pointers_;
@@ -126,6 +135,20 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   int evaluations_ = 0;
 };
 
+// Ceres takes one evaluation callback per problem; this one forwards to several
+// (one cache per sample). It does not own them.
+class EvaluationCallbacks : public ceres::EvaluationCallback {
+ public:
+  void Add(ceres::EvaluationCallback* callback) {
+    callbacks_.push_back(callback);
+  }
+  void PrepareForEvaluation(bool evaluate_jacobians,
+                            bool new_evaluation_point) override;
+
+ private:
+  std::vector<ceres::EvaluationCallback*> callbacks_;
+};
+
 // r = weight * (p_node - target): a 3-D point residual.
 class PointResidual3D : public ceres::CostFunction {
  public:
@@ -140,6 +163,26 @@ class PointResidual3D : public ceres::CostFunction {
   ModelEvaluationCache* cache_;
   int node_;
   Eigen::Vector3d target_;
+  double weight_;
+};
+
+// r = weight * ((p_a - p_b) - offset): two nodes of one model a given vector
+// apart, e.g. fingertips touching (offset zero) in a calibration pose.
+class NodePairResidual : public ceres::CostFunction {
+ public:
+  // Throws std::invalid_argument when a node is not among the cache's nodes or
+  // anything is non-finite.
+  NodePairResidual(ModelEvaluationCache* cache, int node_a, int node_b,
+                   const Eigen::Vector3d& offset = Eigen::Vector3d::Zero(),
+                   double weight = 1.0);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  ModelEvaluationCache* cache_;
+  int node_a_;
+  int node_b_;
+  Eigen::Vector3d offset_;
   double weight_;
 };
 
