@@ -3,6 +3,8 @@
 //   dag-render --model NAME|FILE.json [--set name=value ...] --output OUT.png
 //              [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] [--nodes]
 //              [--landmarks]
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
@@ -119,7 +121,12 @@ int main(int argc, char** argv) {
     const int marker = std::max(2, std::min(o.width, o.height) / 160);
     // A model without triangles is a point cloud: its nodes are all there is.
     if (o.nodes || mesh.triangles.empty()) {
-      renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), marker,
+      // Dots small enough for dense meshes to stay readable.
+      const double spacing =
+          std::sqrt(static_cast<double>(o.width) * o.height /
+                    std::max<size_t>(1, mesh.vertices.size()));
+      const int dot = std::clamp(static_cast<int>(spacing / 12.0), 1, marker);
+      renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), dot,
                           /*depth_test=*/true);
     }
     if (o.landmarks) {
