@@ -33,7 +33,21 @@ endif()
 if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
   set(DAG_ACCEPTANCE_IR_DIR ${CMAKE_CURRENT_BINARY_DIR}/acceptance_ir)
   file(GLOB acceptance_models CONFIGURE_DEPENDS ${DAG_ACCEPTANCE_DIR}/models/*.dag)
-  foreach(model_file IN LISTS acceptance_models)
+  # The project's own models (apps/ registers them as dag_project_models) get
+  # their IR written too, so the generated tests compare them with the interpreter.
+  file(GLOB_RECURSE project_model_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/models/*.dag)
+  set(project_models)
+  set(project_model_names)
+  foreach(model_file IN LISTS project_model_files)
+    file(STRINGS ${model_file} model_line REGEX "^[ \t]*model[ \t]+[A-Za-z_][A-Za-z0-9_]*")
+    if(model_line)  # imported parts have no `model` line
+      list(GET model_line 0 model_line)
+      string(REGEX REPLACE "^[ \t]*model[ \t]+([A-Za-z_][A-Za-z0-9_]*).*$" "\\1" name "${model_line}")
+      list(APPEND project_models ${model_file})
+      list(APPEND project_model_names ${name})
+    endif()
+  endforeach()
+  foreach(model_file IN LISTS acceptance_models project_models)
     get_filename_component(model ${model_file} NAME_WE)
     add_test(NAME runtime.acceptance.ir.${model}
       COMMAND ${DAG_DAGC} ir ${model_file} -o ${DAG_ACCEPTANCE_IR_DIR}/${model}.json)
@@ -71,6 +85,9 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
     set(registrations "// Written by tests/runtime/CMakeLists.txt: the acceptance models, by name.\n")
     foreach(model_file IN LISTS acceptance_models)
       get_filename_component(model ${model_file} NAME_WE)
+      if(model IN_LIST project_model_names)
+        continue()  # registered by dag_project_models already
+      endif()
       dagc_add_model(dag_runtime_test_model_${model} MODEL ${model_file})
       list(APPEND generated_libs dag_runtime_test_model_${model})
       # snake_case model name -> the generated CamelCase struct
@@ -88,7 +105,9 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
     file(CONFIGURE OUTPUT ${generated_dir}/acceptance_models.cc
          CONTENT "#include \"dag/registry.h\"\n${registrations}")
     add_executable(dag_generated_tests generated_test.cc ${generated_dir}/acceptance_models.cc)
+    # The project's models too (apps/CMakeLists.txt), when there are any.
     target_link_libraries(dag_generated_tests PRIVATE ${generated_libs}
+      $<TARGET_NAME_IF_EXISTS:dag_project_models>
       dag_runtime nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
     target_compile_options(dag_generated_tests PRIVATE -Wall -Wextra)
     target_compile_definitions(dag_generated_tests PRIVATE

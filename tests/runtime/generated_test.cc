@@ -107,7 +107,10 @@ TEST_P(GeneratedModelTest, JacobianMatchesFiniteDifferences) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, GeneratedModelTest,
-                         ::testing::ValuesIn(RegisteredModels()));
+                         ::testing::ValuesIn(RegisteredModels()),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
 
 TEST(GeneratedAcceptanceTest, EveryCaseGivesTheExpectedJson) {
   const json cases = ReadJson(std::string(DAG_ACCEPTANCE_DIR) + "/cases.json");
