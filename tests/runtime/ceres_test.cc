@@ -270,6 +270,7 @@ TEST(CeresModelTest, SolvesPoseFromProjectionsOfVisibleNodes) {
   }
   dag::SetBoundsFromModel(&problem, cache);
   ceres::Solver::Options options;
+  options.num_threads = 2;  // the residuals read the cache concurrently
   options.max_num_iterations = 100;
   options.function_tolerance = 1e-16;
   options.gradient_tolerance = 1e-16;
