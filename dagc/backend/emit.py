@@ -118,6 +118,7 @@ def _env() -> jinja2.Environment:
         autoescape=False,
     )
     env.filters["wrap"] = wrap
+    env.filters["comment"] = cpp_comment   # a second guard: comments stay comments
     env.globals["signature"] = signature
     return env
 
@@ -212,9 +213,9 @@ class Emitter:
                                        "parameters."))
         for i, lod in enumerate(m.lods):
             self.kernel(KernelSpec(f"EvaluateLod{i}Positions", "all", False, lod=i,
-                                   comment=f"lod {lod.name}: positions only."))
+                                   comment=cpp_comment(f"lod {lod.name}: positions only.", 75)))
             self.kernel(KernelSpec(f"EvaluateLod{i}Jacobian", "all", True, lod=i,
-                                   comment=f"lod {lod.name}: positions and Jacobian."))
+                                   comment=cpp_comment(f"lod {lod.name}: positions and Jacobian.", 75)))
         self._layout_prepared()
         full = self.kernels["EvaluateJacobian"]
         pos = self.kernels["EvaluatePositions"]
@@ -311,7 +312,7 @@ class Emitter:
                 f"{cpp_double(p.hi) if p.hi is not None else 'inf'}]"
             desc = f"  {p.description}" if p.description else ""
             params.append(cpp_comment(f"q[{i}] {p.name}: {p.kind} = "
-                                      f"{cpp_double(p.default)}{bounds}{desc}", 76))
+                                      f"{cpp_double(p.default)}{bounds}{desc}", 75))
         normal = len(m.outputs)
         ghosts = len(m.nodes) - normal
         guard = (self.namespace.replace("::", "_") + "_" + m.name + "_h_").upper()

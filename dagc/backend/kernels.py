@@ -174,7 +174,7 @@ class SourceText:
         if 0 < line <= len(src):
             text = " ".join(src[line - 1].split())
         head = f"{name}:{line}"
-        return cpp_comment(f"{head}  {text}" if text else head, 100)
+        return cpp_comment(f"{head}  {text}" if text else head, 75)
 
 
 class KernelBuilder:
@@ -363,9 +363,9 @@ class KernelBuilder:
         if count:
             shown = ", ".join(names[:3]) + (", ..., " + names[-1] if len(names) > 4 else
                                              "".join(", " + x for x in names[3:]))
-            out.append(cpp_comment(f"{count} x {strip_indices(names[0])}: {shown}", 100))
+            out.append(cpp_comment(f"{count} x {strip_indices(names[0])}: {shown}", 75))
         else:
-            out.append(cpp_comment(names[0], 100))
+            out.append(cpp_comment(names[0], 75))
         return out
 
     # -- loops -------------------------------------------------------------------

@@ -145,6 +145,30 @@ def _hint_node(g: Graph, val: list, base: str, params: list) -> None:
             g.set_hint(d, f"{base}_{AXES[a]}_d_{params[p]}")
 
 
+def _hint_dep(g: Graph, kind: str, sc: list, params: list, outer: Graph = None) -> None:
+    """Names for a dependency's scalars: the pose matrix r00..r22, rotation angles..."""
+    names = []
+    if kind in ("transform", "affine"):
+        m = "r" if kind == "transform" else "m"
+        names = [f"{m}{i}{j}" for i in range(3) for j in range(3)] + \
+            [f"shift_{a}" for a in AXES]
+    elif kind == "rotate":
+        names = [f"axis_{a}" for a in AXES] + ["angle"] + [f"center_{a}" for a in AXES]
+    elif kind == "scale":
+        names = ["factor"] + [f"center_{a}" for a in AXES]
+    elif kind == "add_vector":
+        names = ["amount"] * len(sc)
+    def hint(v, name):
+        if outer is not None and g.ops[v] == "inv":
+            outer.set_hint(g.args[v][0], name)     # a loop invariant: named outside
+        else:
+            g.set_hint(v, name)
+    for d, name in zip(sc, names):
+        hint(d.v, name)
+        for p, x in d.d.items():
+            hint(x, f"{name}_d_{params[p]}")
+
+
 class FlatLowering:
     """Lowers straight-line clusters and loop invariants into one flat graph."""
 
@@ -215,6 +239,7 @@ class FlatLowering:
             ins = [self.node(m) for m in dep.node_inputs()]
             sc = [self.scalar(s) for s in dep.scalar_inputs()]
             k = [Dual(g.const(x)) for x in dep_consts(dep)]
+            _hint_dep(g, dep.kind, sc, self.param_names)
             val = lower_dep(g, dep.kind, ins, sc, k)
             _hint_node(g, val, self.names.node_ident(nodes[n].name), self.param_names)
             self.node_memo[n] = val
@@ -353,6 +378,7 @@ class BodyLowering:
                 k = [Dual(g.table(table[:, j])) for j in range(len(consts))]
             else:
                 k = []
+            _hint_dep(g, d0.kind, sc, self.flat.param_names, self.flat.g)
             val = lower_dep(g, d0.kind, ins, sc, k)
             _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
                        self.flat.param_names)

@@ -270,6 +270,8 @@ class Graph:
                 return self.op("add", x, self.const(-args[y][0]))
             if ops[y] == "neg":
                 return self.op("add", x, args[y][0])
+            if ops[x] == "neg":
+                return self.neg(self.op("add", args[x][0], y))
         elif name == "mul":
             for u, w in ((x, y), (y, x)):
                 if c(u, 1.0):
@@ -283,7 +285,16 @@ class Graph:
             for u, w in ((x, y), (y, x)):
                 if ops[u] == "neg" and ops[w] == "const":
                     return self.op("mul", args[u][0], self.const(-args[w][0]))
+            # (-a) * b is exactly -(a * b): the sign moves outwards, where a sum, a
+            # difference or another negation absorbs it.
+            for u, w in ((x, y), (y, x)):
+                if ops[u] == "neg":
+                    return self.neg(self.op("mul", args[u][0], w))
         elif name == "div":
+            if ops[x] == "neg":
+                return self.neg(self.op("div", args[x][0], y))
+            if ops[y] == "neg":
+                return self.neg(self.op("div", x, args[y][0]))
             if c(y, 1.0):
                 return x
             if c(y, -1.0):

@@ -1,0 +1,128 @@
+"""Emission: determinism, escaping of everything from the model, valid C++ in the
+corner cases, clang-format cleanliness."""
+
+import os
+import shutil
+import subprocess
+
+import pytest
+
+import harness
+from dagc import ir
+from dagc.backend import EmitError, compile_model, generate, optimisation_stats
+from randmodel import Builder, random_model
+
+ACCEPTANCE = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..",
+                                           "shared", "acceptance", "models"))
+needs_cxx = pytest.mark.skipif(shutil.which(harness.CXX) is None, reason="no C++ compiler")
+
+
+def acceptance_models():
+    from dagc.frontend import load_model
+    if not os.path.isdir(ACCEPTANCE):
+        return []
+    return [load_model(os.path.join(ACCEPTANCE, f)) for f in sorted(os.listdir(ACCEPTANCE))
+            if f.endswith(".dag")]
+
+
+def test_output_is_deterministic():
+    for m in acceptance_models() + [random_model(5)]:
+        a = generate(m).files
+        b = generate(m).files
+        assert a == b
+        for text in a.values():
+            assert "/work/" not in text and "/tmp/" not in text   # no absolute paths
+
+
+def evil_model() -> ir.Model:
+    b = Builder("evil")
+    p = b.param('we"ird\\ */ name\n#include <x>', "local", 0.5)
+    b.m.params[-1].description = "ends a comment */ then code; \n int x = 1; \\"
+    g = b.node("g */ \\", ir.Dep("fixed", c=(1.0, 2.0, 3.0)))
+    b.node('n"ode */\nstd::abort();', ir.Dep("add_vector", terms=((1.0, g),),
+                                              vectors=((p, (1.0, 0.0, 0.0)),)), normal=True)
+    b.node("if", ir.Dep("scale", p=g, s=p, center=(b.c(0.0), b.c(0.0), b.c(0.0))),
+           normal=True)
+    b.node("q", ir.Dep("linear", terms=((2.0, g),)), normal=True)
+    m = b.finish()
+    m.landmarks = [ir.Landmark('l"m\\', 0)]
+    m.lods = [ir.Lod("sparse", [1]), ir.Lod("x\n*/", [0, 2])]
+    return m
+
+
+@needs_cxx
+def test_model_strings_cannot_inject_code(tmp_path):
+    m = evil_model()
+    exe = harness.build(m, str(tmp_path))
+    out = harness.run(exe, [[0.25]])[0]
+    import numpy as np
+    assert np.allclose(out["P"][0], [1.25, 2, 3, 0.25, 0.5, 0.75, 2, 4, 6])
+    # The names come back intact through the string tables.
+    probe = tmp_path / "probe.cc"
+    probe.write_text('#include <cstdio>\n#include "evil.h"\nint main() {\n'
+                     '  std::printf("%s|%s|%s|%s|%s", dag_models::Evil::kParamNames[0],\n'
+                     '    dag_models::Evil::kNodeNames[0], dag_models::Evil::kLandmarkNames[0],\n'
+                     '    dag_models::Evil::kLodNames[0], dag_models::Evil::kLodNames[1]);\n}\n')
+    pexe = str(tmp_path / "probe")
+    subprocess.run([harness.CXX, "-std=c++17", "-I", str(tmp_path), str(probe),
+                    str(tmp_path / "evil.cc"), "-o", pexe], check=True)
+    text = subprocess.run([pexe], capture_output=True).stdout.decode()
+    assert text == '|'.join([m.params[0].name, m.nodes[1].name, 'l"m\\', "sparse", "x\n*/"])
+
+
+def test_bad_namespace_and_model_name_are_rejected():
+    m = random_model(1)
+    with pytest.raises(EmitError):
+        generate(m, namespace="a; int x")
+    with pytest.raises(EmitError):
+        generate(m, namespace="class")
+    m.name = "bad name"
+    with pytest.raises(EmitError):
+        generate(m)
+
+
+@needs_cxx
+def test_empty_arrays_compile_standalone(tmp_path):
+    """No params, no triangles, landmarks or lods: still valid C++17 on its own."""
+    b = Builder("bare")
+    b.node("a", ir.Dep("fixed", c=(1.0, 0.0, 0.0)), normal=True)
+    m = b.finish()
+    paths = compile_model(m, str(tmp_path), namespace="my::ns")
+    cc = [p for p in paths if p.endswith(".cc")][0]
+    subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                    "-c", cc, "-o", str(tmp_path / "bare.o")], check=True)
+
+
+@needs_cxx
+def test_acceptance_models_compile_standalone(tmp_path):
+    for m in acceptance_models():
+        paths = compile_model(m, str(tmp_path))
+        cc = [p for p in paths if p.endswith(".cc")][0]
+        subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-c", cc,
+                        "-o", str(tmp_path / (m.name + ".o"))], check=True)
+
+
+@pytest.mark.skipif(shutil.which("clang-format") is None, reason="no clang-format")
+def test_generated_code_is_clang_format_clean(tmp_path):
+    models = acceptance_models() + [random_model(2), random_model(4)]
+    for m in models:
+        for name, text in generate(m).files.items():
+            p = tmp_path / name
+            p.write_text(text)
+            r = subprocess.run(["clang-format", "--style=Google", str(p)], capture_output=True,
+                               text=True, check=True)
+            assert r.stdout == text, f"{m.name}/{name} is not clang-format clean"
+
+
+def test_stats_report_optimisation():
+    for m in acceptance_models():
+        st = optimisation_stats(m)
+        assert st["ops_after"] < st["ops_before"]
+        assert st["jacobian_nonzeros"] <= 3 * len(m.outputs) * m.num_params
+
+
+def test_every_block_names_its_source_line():
+    models = acceptance_models()
+    for m in models:
+        text = generate(m).files[f"{m.name}.cc"]
+        assert f"{m.name}.dag:" in text
