@@ -1,0 +1,571 @@
+#!/usr/bin/env python3
+"""The benchmark: dagc's generated code against the interpreted DAG, Ceres AutoDiff,
+SymForce, CasADi, hand-written C++ and the store bound, on the same models and the
+same parameter vectors. Run it through tests/bench/run (which prepares the venv); see
+tests/bench/README.md.
+
+Per model: dagc ir + dagc compile, the external generators, every C++ compile (one at a
+time, each under an address-space cap and a time cap), then one harness process that
+checks every evaluator against dagc's dense Evaluate and times it. Writes
+OUT/results.json, OUT/results.md and OUT/time_per_node.png.
+"""
+import argparse
+import datetime
+import json
+import math
+import os
+import platform
+import random
+import re
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+CPP = os.path.join(HERE, "cpp")
+DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
+PYTHON_PROJECT = os.path.join(ROOT, ".venv", "bin", "python")
+
+ALL_TOOLS = ["dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
+             "store_bound"]
+SMOKE_TOOLS = ["dagc", "interpreted", "hand", "store_bound"]
+EXTERNAL = ("symforce", "casadi")
+DEFAULT_SIZES = [1000, 10000, 100000, 1000000]
+MAX_REL_DIFF = 1e-9
+
+CXX = os.environ.get("CXX", "g++")
+CC = os.environ.get("CC", "gcc")
+
+
+def log(msg):
+    print(f"[bench {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+# ---------------------------------------------------------------------------------
+# Running one capped step
+# ---------------------------------------------------------------------------------
+
+def run_capped(cmd, time_cap, mem_cap_bytes, cwd=None, stdout_path=None, env=None):
+    """Runs cmd (a list) alone in its own process group under RLIMIT_AS and a wall-clock
+    cap. Returns {"status": ok|timeout|memory|error, "wall_s", "cpu_s", "maxrss_mb",
+    "rc", "stderr"}; stdout goes to stdout_path when given."""
+    def limit():
+        os.setsid()
+        if mem_cap_bytes:
+            resource.setrlimit(resource.RLIMIT_AS, (mem_cap_bytes, mem_cap_bytes))
+
+    out = open(stdout_path, "w") if stdout_path else subprocess.DEVNULL
+    err_path = (stdout_path or os.path.join(cwd or ".", "step")) + ".stderr"
+    err = open(err_path, "w")
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=out, stderr=err, preexec_fn=limit,
+                            env=env)
+    status = None
+    rusage = None
+    rc = None
+    while True:
+        pid, wstatus, ru = os.wait4(proc.pid, os.WNOHANG)
+        if pid == proc.pid:
+            rc = os.waitstatus_to_exitcode(wstatus)
+            rusage = ru
+            break
+        if time.monotonic() - t0 > time_cap:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            _, wstatus, rusage = os.wait4(proc.pid, 0)
+            rc = os.waitstatus_to_exitcode(wstatus)
+            status = "timeout"
+            break
+        time.sleep(0.05)
+    proc.returncode = rc
+    wall = time.monotonic() - t0
+    if stdout_path:
+        out.close()
+    err.close()
+    with open(err_path, errors="replace") as f:
+        stderr = f.read()
+    if status is None:
+        if rc == 0:
+            status = "ok"
+        elif re.search(r"memory exhausted|Cannot allocate memory|MemoryError|bad_alloc|"
+                       r"out of memory|std::length_error", stderr):
+            status = "memory"
+        else:
+            status = "error"
+    return {"status": status, "wall_s": wall,
+            "cpu_s": rusage.ru_utime + rusage.ru_stime if rusage else None,
+            "maxrss_mb": rusage.ru_maxrss / 1024.0 if rusage else None,
+            "rc": rc, "stderr": stderr[-3000:]}
+
+
+def count_lines(paths):
+    total = 0
+    for p in paths:
+        with open(p, "rb") as f:
+            total += sum(1 for _ in f)
+    return total
+
+
+# ---------------------------------------------------------------------------------
+# Inputs
+# ---------------------------------------------------------------------------------
+
+def make_params(ir, count, seed):
+    """`count` parameter vectors drawn within the bounds (fixed seed). The static
+    parameters are drawn once and shared by all vectors: the tracking case, in which
+    one person's shape is fixed and the pose and expressions move."""
+    rng = random.Random(seed)
+    params = ir["params"]
+
+    def draw(p):
+        lo, hi, d = p["lo"], p["hi"], p["default"]
+        if lo is not None and hi is not None:
+            return rng.uniform(lo, hi)
+        return d + rng.uniform(-0.5, 0.5) * max(1.0, abs(d))
+
+    statics = {i: draw(p) for i, p in enumerate(params) if p["kind"] == "static"}
+    quats = [i for i, p in enumerate(params) if p["name"].startswith("rot[")]
+    vectors = []
+    while len(vectors) < count:
+        q = [statics[i] if i in statics else draw(p) for i, p in enumerate(params)]
+        if quats and math.sqrt(sum(q[i] ** 2 for i in quats)) < 0.3:
+            continue  # a near-zero quaternion is no pose
+        vectors.append(q)
+    return vectors
+
+
+def read_obj_vertices(path):
+    rest = []
+    with open(path) as f:
+        for line in f:
+            if line.startswith("v "):
+                rest.append([float(x) for x in line.split()[1:4]])
+    return rest
+
+
+def read_weight_columns(path, columns, n):
+    table = [[0.0] * len(columns) for _ in range(n)]
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+        idx = [header.index(c) for c in columns]
+        for line in f:
+            cells = line.rstrip("\n").split(",")
+            i = int(cells[0])
+            for k, c in enumerate(idx):
+                if cells[c].strip():
+                    table[i][k] = float(cells[c])
+    return table
+
+
+def write_hand_data(path, rest, weights):
+    with open(path, "w") as f:
+        f.write("// Written by tests/bench/bench.py from the model's OBJ and CSV files.\n")
+        f.write('#include "hand_data.h"\nnamespace hand_data {\n')
+        f.write(f"extern const int kNumNodes = {len(rest)};\n")
+        f.write(f"extern const int kNumWeights = {len(weights[0])};\n")
+        f.write("extern const double kRest[] = {\n")
+        for p in rest:
+            f.write(",".join(repr(x) for x in p) + ",\n")
+        f.write("};\nextern const double kWeights[] = {\n")
+        for w in weights:
+            f.write(",".join(repr(x) for x in w) + ",\n")
+        f.write("};\n}  // namespace hand_data\n")
+
+
+# ---------------------------------------------------------------------------------
+# One model
+# ---------------------------------------------------------------------------------
+
+class Bench:
+    def __init__(self, args):
+        self.args = args
+        self.out = os.path.abspath(args.out)
+        self.runs = []
+        self.failed_at = {}  # tool -> size at which it exceeded a cap
+        self.opt = args.opt.split()
+        self.mem = int(args.mem_cap_gb * (1 << 30))
+        self.venv_python = args.venv_python
+
+    def row(self, model, nodes, tool, variant, **kw):
+        r = {"model": model, "nodes": nodes, "tool": tool, "variant": variant,
+             "generate_s": None, "lines": None, "compile_s": None,
+             "eval_us_median": None, "eval_us_min": None, "eval_us_max": None,
+             "max_rel_diff": None, "status": "ok"}
+        r.update(kw)
+        self.runs.append(r)
+        return r
+
+    def compile(self, src, obj, defines=(), includes=(), opt=None, c=False):
+        cmd = [CC if c else CXX] + ([] if c else ["-std=c++17"]) + (opt or self.opt)
+        cmd += [f"-D{d}" for d in defines] + [f"-I{i}" for i in includes]
+        cmd += ["-c", src, "-o", obj]
+        return run_capped(cmd, self.args.time_cap, self.mem, cwd=os.path.dirname(obj))
+
+    def run_model(self, model, dag_path, nodes_hint, kind):
+        """kind: "face", "grid" or "other" (no hand-written code or Ceres functor)."""
+        a = self.args
+        tools = [t for t in a.tools if kind != "other" or t not in ("hand", "ceres_autodiff")]
+        work = os.path.join(self.out, "work", model)
+        shutil.rmtree(work, ignore_errors=True)
+        os.makedirs(work)
+        log(f"{model}: dagc ir")
+        ir_path = os.path.join(work, model + ".json")
+        ir_step = run_capped([DAGC, "ir", dag_path, "-o", ir_path], a.time_cap, self.mem,
+                             cwd=work)
+        if ir_step["status"] != "ok":
+            self.row(model, nodes_hint, "dagc", "dense", status=ir_step["status"],
+                     note="dagc ir: " + ir_step["stderr"][-400:])
+            return
+        with open(ir_path) as f:
+            ir = json.load(f)
+        nodes = len(ir["outputs"])
+        P = len(ir["params"])
+        qs = make_params(ir, a.vectors, a.seed)
+        params_path = os.path.join(work, "params.txt")
+        with open(params_path, "w") as f:
+            for q in qs:
+                f.write(" ".join(repr(x) for x in q) + "\n")
+
+        log(f"{model}: {nodes} nodes, {P} params; dagc compile")
+        gen_dir = os.path.join(work, "dagc")
+        step = run_capped([DAGC, "compile", dag_path, "-o", gen_dir], a.time_cap, self.mem,
+                          cwd=work)
+        if step["status"] != "ok":
+            self.row(model, nodes, "dagc", "dense", status=step["status"],
+                     generate_s=step["wall_s"], note="dagc compile: " + step["stderr"][-400:])
+            return
+        header = os.path.join(gen_dir, model + ".h")
+        sources = sorted(os.path.join(gen_dir, f) for f in os.listdir(gen_dir)
+                         if f.endswith((".h", ".cc")))
+        with open(header) as f:
+            htext = f.read()
+        cls = re.search(r"^struct (\w+) \{", htext, re.M).group(1)
+        ns = re.search(r"^namespace (\w+) \{", htext, re.M).group(1)
+        staged = "EvaluatePrepared" in htext and "Prepare(" in htext
+        info = {"dagc": {"generate_s": step["wall_s"], "generate_cpu_s": step["cpu_s"],
+                         "lines": count_lines(sources)}}
+        objs = []
+        cc_files = [s for s in sources if s.endswith(".cc")]
+        compile_s = compile_cpu = 0.0
+        for src in cc_files:
+            log(f"{model}: compile {os.path.basename(src)}")
+            c = self.compile(src, os.path.join(work, os.path.basename(src) + ".o"),
+                             includes=[gen_dir])
+            if c["status"] != "ok":
+                self.row(model, nodes, "dagc", "dense", status=c["status"],
+                         compile_s=c["wall_s"], note="compile: " + c["stderr"][-400:],
+                         **info["dagc"])
+                return
+            compile_s += c["wall_s"]
+            compile_cpu += c["cpu_s"]
+            objs.append(os.path.join(work, os.path.basename(src) + ".o"))
+        info["dagc"].update(compile_s=compile_s, compile_cpu_s=compile_cpu)
+        defines = [f'DAGC_HEADER="{model}.h"', f"DAGC_CLASS={ns}::{cls}"]
+        if staged:
+            defines.append("DAGC_STAGED")
+        # The harness and the adapters (not timed as tools' compiles).
+        support = [("harness.cc", []), ("dagc_adapter.cc", defines)]
+        if "interpreted" in tools:
+            support.append(("interpreted_adapter.cc", []))
+            info["interpreted"] = {"generate_s": None, "note": "IR loaded at run time"}
+        if "store_bound" in tools:
+            support.append(("store_bound.cc", []))
+            info["store_bound"] = {}
+        for src, defs in support:
+            c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
+                             defines=defs, includes=[CPP, gen_dir,
+                                                     os.path.join(ROOT, "runtime", "include")])
+            if c["status"] != "ok":
+                raise RuntimeError(f"{src}: {c['stderr']}")
+            objs.append(os.path.join(work, src + ".o"))
+
+        # Hand-written code and the Ceres functor share the data tables.
+        if kind in ("face", "grid") and ("hand" in tools or "ceres_autodiff" in tools):
+            mdir = os.path.dirname(dag_path)
+            if kind == "face":
+                rest = read_obj_vertices(os.path.join(mdir, "face.obj"))
+                weights = read_weight_columns(
+                    os.path.join(mdir, "face_regions.csv"),
+                    ["face_width", "face_height", "jaw_width", "eyes", "nose", "brow",
+                     "mouth_left", "mouth_right", "jaw"], len(rest))
+            else:
+                rest = read_obj_vertices(os.path.join(mdir, model + ".obj"))
+                weights = read_weight_columns(os.path.join(mdir, model + "_regions.csv"),
+                                              ["brow", "left", "right", "jaw"], len(rest))
+            data_src = os.path.join(work, "hand_data.cc")
+            write_hand_data(data_src, rest, weights)
+            c = self.compile(data_src, data_src + ".o", includes=[CPP])
+            if c["status"] != "ok":
+                raise RuntimeError(f"hand_data.cc: {c['stderr']}")
+            objs.append(data_src + ".o")
+            data_s, data_cpu = c["wall_s"], c["cpu_s"]
+            for tool, src in (("hand", f"hand_{kind}.cc"), ("ceres_autodiff", f"ceres_{kind}.cc")):
+                if tool not in tools:
+                    continue
+                log(f"{model}: compile {src}")
+                c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
+                                 includes=[CPP, "/usr/include/eigen3"])
+                if c["status"] != "ok":
+                    self.row(model, nodes, tool, "dense", status=c["status"],
+                             compile_s=c["wall_s"], note=c["stderr"][-400:])
+                    continue
+                objs.append(os.path.join(work, src + ".o"))
+                info[tool] = {"generate_s": None, "lines": count_lines([os.path.join(CPP, src)]),
+                              "compile_s": c["wall_s"] + data_s,
+                              "compile_cpu_s": c["cpu_s"] + data_cpu,
+                              "note": "hand-written; compile_s includes the data tables"}
+
+        for tool in EXTERNAL:
+            if tool not in tools:
+                continue
+            if kind == "grid" and nodes >= a.external_max_nodes:
+                self.row(model, nodes, tool, "dense", status="skipped",
+                         note=f"external generators are not run at {nodes} nodes")
+                continue
+            if tool in self.failed_at and kind == "grid":
+                self.row(model, nodes, tool, "dense", status="skipped",
+                         note=f"exceeded a cap at {self.failed_at[tool]} nodes")
+                continue
+            got = self.external(tool, model, nodes, P, ir_path, work, kind)
+            if got:
+                objs.append(got[0])
+                info[tool] = got[1]
+
+        log(f"{model}: link and run the harness")
+        exe = os.path.join(work, "bench_harness")
+        runtime_lib = os.path.join(ROOT, "build", "lib", "libdag_runtime.a")
+        link = [CXX] + self.opt + ["-o", exe] + objs + [runtime_lib, "-lceres", "-lglog",
+                                                       "-lpthread"]
+        lk = run_capped(link, a.time_cap, self.mem, cwd=work)
+        if lk["status"] != "ok":
+            raise RuntimeError("link: " + lk["stderr"])
+        hcmd = [exe, "--ir", ir_path, "--params", params_path, "--seconds", str(a.seconds),
+                "--check-vectors", str(a.vectors if nodes < 100000 else 3)]
+        out_json = os.path.join(work, "harness.json")
+        h = run_capped(hcmd, a.harness_cap, int(a.harness_mem_gb * (1 << 30)), cwd=work,
+                       stdout_path=out_json)
+        if h["status"] != "ok":
+            for tool in info:
+                self.row(model, nodes, tool, "dense", status="error",
+                         note="harness: " + h["status"] + " " + h["stderr"][-400:], **info[tool])
+            return
+        with open(out_json) as f:
+            res = json.load(f)
+        for r in res["results"]:
+            tool, variant = r["tool"], r["variant"]
+            extra = dict(info.get(tool, {}))
+            if "variant" in extra:
+                variant = extra.pop("variant")
+            extra.pop("variant", None)
+            row = self.row(model, nodes, tool, variant, **extra)
+            if "error" in r:
+                row.update(status="error", note=r["error"])
+                continue
+            row.update(eval_us_median=r["eval_us_median"], eval_us_min=r["eval_us_min"],
+                       eval_us_max=r["eval_us_max"], max_rel_diff=r["max_rel_diff"],
+                       calls=r["calls"], checked_vectors=r["checked_vectors"])
+            if r["init_s"]:
+                row["init_s"] = r["init_s"]
+            if tool == "store_bound":
+                row.update(max_rel_diff=None, note="writes the bytes, not the values")
+            elif r["max_rel_diff"] is None or r["max_rel_diff"] > MAX_REL_DIFF:
+                row["status"] = "mismatch"
+        self.save()
+
+    def external(self, tool, model, nodes, P, ir_path, work, kind):
+        """Generation and compile of one external tool; returns (object, info) or None.
+        Records failure rows itself."""
+        a = self.args
+        name = f"{model}_{tool}"
+        gdir = os.path.join(work, tool)
+        log(f"{model}: {tool} generate")
+        g = run_capped([self.venv_python, os.path.join(HERE, "external_gen.py"), tool, ir_path,
+                        gdir, name], a.time_cap, self.mem, cwd=work)
+        if g["status"] != "ok":
+            self.row(model, nodes, tool, "dense", status=g["status"], generate_s=g["wall_s"],
+                     note=f"generation: {g['status']} (caps {a.time_cap:.0f} s, "
+                          f"{a.mem_cap_gb:g} GB) " + g["stderr"][-300:])
+            if g["status"] in ("timeout", "memory") and kind == "grid":
+                self.failed_at.setdefault(tool, nodes)
+            return None
+        files = [os.path.join(gdir, f) for f in sorted(os.listdir(gdir))
+                 if f.endswith((".c", ".h", ".cc"))]
+        info = {"generate_s": g["wall_s"], "generate_cpu_s": g["cpu_s"],
+                "generate_maxrss_mb": g["maxrss_mb"], "lines": count_lines(files)}
+        if tool == "casadi":
+            src = os.path.join(gdir, name + ".c")
+            defines = [f'CASADI_HEADER="{name}.h"', f"CASADI_NAME={name}"]
+            adapter = "casadi_adapter.cc"
+        else:
+            func = "".join(part.capitalize() for part in name.split("_"))
+            src = None
+            defines = [f'SYMFORCE_HEADER="{name}.h"', f"SYMFORCE_FUNC=sym::{func}",
+                       f"BENCH_P={P}", f"BENCH_R={3 * nodes}"]
+            adapter = "symforce_adapter.cc"
+        variants = [("dense", self.opt)]
+        if a.o0_fallback:
+            variants.append(("dense_O0", ["-O0"]))
+        for variant, opt in variants:
+            log(f"{model}: {tool} compile {' '.join(opt)}")
+            if tool == "casadi":
+                obj = os.path.join(work, f"{name}{'_O0' if variant != 'dense' else ''}.o")
+                c = self.compile(src, obj, opt=opt, c=True)
+                if c["status"] == "ok":
+                    ad = self.compile(os.path.join(CPP, adapter), obj + ".adapter.o",
+                                      defines=defines, includes=[CPP, gdir])
+                    if ad["status"] != "ok":
+                        raise RuntimeError(ad["stderr"])
+                    # one object: the generated code and its adapter
+                    merged = obj + ".all.o"
+                    subprocess.run(["ld", "-r", "-o", merged, obj, obj + ".adapter.o"],
+                                   check=True)
+                    obj = merged
+            else:
+                # header-only: the adapter's compile is the generated code's compile
+                obj = os.path.join(work, f"{name}{'_O0' if variant != 'dense' else ''}.o")
+                c = self.compile(os.path.join(CPP, adapter), obj, defines=defines,
+                                 includes=[CPP, gdir, "/usr/include/eigen3"], opt=opt)
+            if c["status"] == "ok":
+                info.update(compile_s=c["wall_s"], compile_cpu_s=c["cpu_s"],
+                            compile_maxrss_mb=c["maxrss_mb"])
+                if variant != "dense":
+                    info["variant"] = variant
+                    info["note"] = (f"{' '.join(self.opt)} build exceeded a cap; "
+                                    "this is an -O0 build")
+                return obj, info
+            self.row(model, nodes, tool, variant, status=c["status"], compile_s=c["wall_s"],
+                     compile_maxrss_mb=c["maxrss_mb"],
+                     note=f"compile {' '.join(opt)}: {c['status']} (caps {a.time_cap:.0f} s, "
+                          f"{a.mem_cap_gb:g} GB) " + c["stderr"][-300:],
+                     **{k: v for k, v in info.items() if k != "compile_s"})
+            if c["status"] not in ("timeout", "memory"):
+                return None
+            if kind == "grid":
+                self.failed_at.setdefault(tool, nodes)
+        return None
+
+    def machine(self):
+        cpu = platform.processor()
+        try:
+            with open("/proc/cpuinfo") as f:
+                m = re.search(r"model name\s*:\s*(.*)", f.read())
+                cpu = m.group(1) if m else cpu
+        except OSError:
+            pass
+        cxx = subprocess.run([CXX, "--version"], capture_output=True, text=True).stdout
+        mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / (1 << 30)
+        return {"cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem, 1),
+                "os": platform.platform(), "compiler": cxx.splitlines()[0],
+                "flags": " ".join(["-std=c++17"] + self.opt),
+                "time_cap_s": self.args.time_cap, "mem_cap_gb": self.args.mem_cap_gb,
+                "load_average_at_start": os.getloadavg(),
+                "date": datetime.datetime.now().isoformat(timespec="seconds"),
+                "timing": f"median/min/max of single calls over >= {self.args.seconds} s "
+                          "per evaluator after warm-up; generate_s and compile_s are wall "
+                          "seconds (the *_cpu_s keys CPU seconds)"}
+
+    def save(self):
+        os.makedirs(self.out, exist_ok=True)
+        with open(os.path.join(self.out, "results.json"), "w") as f:
+            json.dump({"machine": self.machine_info, "runs": self.runs}, f, indent=1)
+
+    def main(self):
+        a = self.args
+        self.machine_info = self.machine()
+        os.makedirs(self.out, exist_ok=True)
+        ensure_runtime()
+        models = []
+        if "face" in a.models:
+            models.append(("face", os.path.join(ROOT, "models", "face", "face.dag"), 0, "face"))
+        if "grid" in a.models:
+            gdir = os.path.join(self.out, "models")
+            for n in a.sizes:
+                path = os.path.join(gdir, f"grid_{n}.dag")
+                subprocess.run([PYTHON_PROJECT, os.path.join(HERE, "grid_model.py"), str(n), gdir],
+                               check=True, stdout=subprocess.DEVNULL)
+                models.append((f"grid_{n}", path, n, "grid"))
+        if "others" in a.models:
+            for d in sorted(os.listdir(os.path.join(ROOT, "models"))):
+                path = os.path.join(ROOT, "models", d, d + ".dag")
+                if d != "face" and os.path.exists(path):
+                    models.append((d, path, 0, "other"))
+        for model, path, n, kind in models:
+            t0 = time.monotonic()
+            try:
+                self.run_model(model, path, n, kind)
+            except Exception as e:  # a broken step of one model should not lose the rest
+                self.row(model, n, "dagc", "dense", status="error", note=str(e)[-600:])
+            log(f"{model}: done in {time.monotonic() - t0:.0f} s")
+            self.save()
+        self.save()
+        import report
+        report.write_report(self.out)
+        bad = [r for r in self.runs if r["status"] in ("mismatch", "error")]
+        for r in bad:
+            log(f"FAILED {r['model']} {r['tool']} {r['variant']}: {r['status']} "
+                f"{r.get('note', '')[:200]} max_rel_diff={r['max_rel_diff']}")
+        return 1 if bad else 0
+
+
+def ensure_runtime():
+    lib = os.path.join(ROOT, "build", "lib", "libdag_runtime.a")
+    if not os.path.exists(lib):
+        log("building the runtime library (build/lib/libdag_runtime.a)")
+        if not os.path.exists(os.path.join(ROOT, "build", "build.ninja")):
+            subprocess.run(["cmake", "-S", ROOT, "-B", os.path.join(ROOT, "build"), "-G",
+                            "Ninja", "-DCMAKE_BUILD_TYPE=Release", f"-DDAGC={DAGC}"],
+                           check=True)
+        subprocess.run(["cmake", "--build", os.path.join(ROOT, "build"), "--target",
+                        "dag_runtime"], check=True)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--smoke", action="store_true",
+                   help="seconds: face and grid_1000, dagc/interpreted/hand/store_bound")
+    p.add_argument("--sizes", default=None, help="grid sizes, e.g. 1000,10000")
+    p.add_argument("--tools", default=None, help="comma list of " + ",".join(ALL_TOOLS))
+    p.add_argument("--models", default=None, help="comma list of face,grid,others")
+    p.add_argument("--out", default=os.path.join(ROOT, "build", "bench"))
+    p.add_argument("--opt", default="-O2 -march=native", help="flags of every compile")
+    p.add_argument("--time-cap", type=float, default=900.0,
+                   help="wall seconds per generation or compile step")
+    p.add_argument("--mem-cap-gb", type=float, default=7.5,
+                   help="address-space cap per generation or compile step")
+    p.add_argument("--harness-cap", type=float, default=1800.0)
+    p.add_argument("--harness-mem-gb", type=float, default=12.0)
+    p.add_argument("--seconds", type=float, default=1.0, help="timing per evaluator")
+    p.add_argument("--vectors", type=int, default=16)
+    p.add_argument("--seed", type=int, default=20240601)
+    p.add_argument("--external-max-nodes", type=int, default=1000000,
+                   help="grid sizes from this on skip SymForce and CasADi")
+    p.add_argument("--no-o0-fallback", dest="o0_fallback", action="store_false")
+    p.add_argument("--venv-python", default=os.path.join(ROOT, "build", "bench", "venv",
+                                                         "bin", "python"))
+    a = p.parse_args(argv)
+    if a.smoke:
+        a.sizes = a.sizes or "1000"
+        a.tools = a.tools or ",".join(SMOKE_TOOLS)
+        a.models = a.models or "face,grid"
+        a.seconds = min(a.seconds, 0.2)
+        a.vectors = min(a.vectors, 4)
+    a.sizes = [int(s) for s in (a.sizes or ",".join(map(str, DEFAULT_SIZES))).split(",")]
+    a.tools = (a.tools or ",".join(ALL_TOOLS)).split(",")
+    a.models = (a.models or "face,grid,others").split(",")
+    for t in a.tools:
+        if t not in ALL_TOOLS:
+            p.error(f"unknown tool {t!r}")
+    if "dagc" not in a.tools:
+        a.tools.insert(0, "dagc")  # the reference of every comparison
+    sys.path.insert(0, HERE)
+    return Bench(a).main()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

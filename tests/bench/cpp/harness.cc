@@ -1,0 +1,253 @@
+// One process per model: checks every registered evaluator against dagc's dense
+// Evaluate on the same parameter vectors, then times each (warm-up, then many calls;
+// median, min and max of single calls). Prints a JSON object on stdout.
+//
+//   bench_harness --ir MODEL.json --params PARAMS.txt [--seconds S] [--max-calls N]
+//                 [--check-vectors K]
+// PARAMS.txt: one parameter vector per line (P numbers).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bench.h"
+
+namespace bench {
+ModelInfo& Model() {
+  static ModelInfo info;
+  return info;
+}
+std::vector<Variant>& Registry() {
+  static std::vector<Variant> registry;
+  return registry;
+}
+}  // namespace bench
+
+namespace {
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// Relative difference of `a` to the reference `r` (n values, stride apart): each
+// difference is divided by the larger of |r_i| and 1e-6 of the largest |r| of the
+// array, so entries that are zero up to rounding do not count as relative errors.
+double MaxRelDiff(const double* a, const double* r, size_t n, size_t stride) {
+  double scale = 0.0;
+  for (size_t i = 0; i < n; ++i) scale = std::max(scale, std::fabs(r[i * stride]));
+  const double floor = std::max(1e-6 * scale, 1e-300);
+  double worst = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    const double x = a[i * stride], y = r[i * stride];
+    if (!std::isfinite(x) || !std::isfinite(y)) {
+      if (!(x == y)) return HUGE_VAL;
+      continue;
+    }
+    worst = std::max(worst, std::fabs(x - y) / std::max(std::fabs(y), floor));
+  }
+  return worst;
+}
+
+std::string JsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) {
+      out += ' ';
+      continue;
+    }
+    out += c;
+  }
+  return out + "\"";
+}
+
+struct Result {
+  double init_s = 0.0;
+  double max_rel_diff = 0.0;
+  std::vector<double> call_us;
+  double checked = 0;
+  std::string error;
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string params_path;
+  double seconds = 1.0;
+  long max_calls = 2000;
+  int check_vectors = 16;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "missing value after %s\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--ir") {
+      bench::Model().ir_path = next();
+    } else if (a == "--params") {
+      params_path = next();
+    } else if (a == "--seconds") {
+      seconds = std::atof(next().c_str());
+    } else if (a == "--max-calls") {
+      max_calls = std::atol(next().c_str());
+    } else if (a == "--check-vectors") {
+      check_vectors = std::atoi(next().c_str());
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  const auto& info = bench::Model();
+  const size_t P = info.num_params, N = info.num_nodes;
+  std::vector<std::vector<double>> qs;
+  {
+    std::ifstream in(params_path);
+    std::string line;
+    while (std::getline(in, line)) {
+      std::istringstream ls(line);
+      std::vector<double> q;
+      double x;
+      while (ls >> x) q.push_back(x);
+      if (q.empty()) continue;
+      if (q.size() != P) {
+        std::fprintf(stderr, "%s: %zu values on a line, the model has %zu parameters\n",
+                     params_path.c_str(), q.size(), P);
+        return 2;
+      }
+      qs.push_back(q);
+    }
+  }
+  if (qs.empty()) {
+    std::fprintf(stderr, "no parameter vectors in '%s'\n", params_path.c_str());
+    return 2;
+  }
+  bench::Model().first_q = qs[0];
+
+  auto& reg = bench::Registry();
+  const bench::Variant* ref = nullptr;
+  for (const auto& v : reg)
+    if (v.tool == "dagc" && v.variant == "dense") ref = &v;
+  if (ref == nullptr) {
+    std::fprintf(stderr, "no dagc dense evaluator linked\n");
+    return 2;
+  }
+  std::vector<Result> results(reg.size());
+  for (size_t t = 0; t < reg.size(); ++t) {
+    if (!reg[t].init) continue;
+    auto t0 = Clock::now();
+    try {
+      reg[t].init();
+    } catch (const std::exception& e) {
+      results[t].error = std::string("init: ") + e.what();
+    }
+    results[t].init_s = Seconds(t0, Clock::now());
+  }
+
+  const size_t np = 3 * N, nj = 3 * N * P;
+  std::vector<double> pos_ref(np), jac_ref(nj), pos(np), jac(nj);
+  // Agreement with dagc's dense Evaluate: positions, and each Jacobian column.
+  const int nk = std::min<int>(check_vectors, static_cast<int>(qs.size()));
+  for (int k = 0; k < nk; ++k) {
+    ref->eval(qs[k].data(), pos_ref.data(), jac_ref.data());
+    for (size_t t = 0; t < reg.size(); ++t) {
+      const auto& v = reg[t];
+      auto& r = results[t];
+      if (!r.error.empty()) continue;
+      std::fill(pos.begin(), pos.end(), NAN);
+      std::fill(jac.begin(), jac.end(), NAN);
+      std::vector<double> values;
+      try {
+        if (v.sparse) {
+          values.assign(v.nonzeros, NAN);
+          v.eval(qs[k].data(), pos.data(), values.data());
+          std::fill(jac.begin(), jac.end(), 0.0);
+          for (size_t row = 0; row < np; ++row)
+            for (int e = v.row_start[row]; e < v.row_start[row + 1]; ++e)
+              jac[row * P + v.cols[e]] = values[e];
+        } else {
+          v.eval(qs[k].data(), pos.data(), jac.data());
+        }
+      } catch (const std::exception& e) {
+        r.error = std::string("eval: ") + e.what();
+        continue;
+      }
+      double d = MaxRelDiff(pos.data(), pos_ref.data(), np, 1);
+      for (size_t c = 0; c < P; ++c)
+        d = std::max(d, MaxRelDiff(jac.data() + c, jac_ref.data() + c, np, P));
+      r.max_rel_diff = std::max(r.max_rel_diff, d);
+      r.checked += 1;
+    }
+  }
+  std::vector<double>().swap(pos_ref);
+  std::vector<double>().swap(jac_ref);
+
+  // Timing, one evaluator at a time, cycling through the vectors.
+  for (size_t t = 0; t < reg.size(); ++t) {
+    const auto& v = reg[t];
+    auto& r = results[t];
+    if (!r.error.empty()) continue;
+    std::vector<double> out_j(v.sparse ? static_cast<size_t>(v.nonzeros) : nj);
+    size_t k = 0;
+    auto call = [&] {
+      v.eval(qs[k].data(), pos.data(), out_j.data());
+      k = (k + 1) % qs.size();
+    };
+    auto w0 = Clock::now();
+    for (int i = 0; i < 3 || Seconds(w0, Clock::now()) < 0.1 * seconds; ++i) {
+      call();
+      if (i >= 1000) break;
+    }
+    auto s0 = Clock::now();
+    while (static_cast<long>(r.call_us.size()) < 5 ||
+           (static_cast<long>(r.call_us.size()) < max_calls &&
+            Seconds(s0, Clock::now()) < seconds)) {
+      auto c0 = Clock::now();
+      call();
+      auto c1 = Clock::now();
+      r.call_us.push_back(1e6 * Seconds(c0, c1));
+    }
+  }
+
+  std::printf("{\"num_params\": %zu, \"num_nodes\": %zu, \"vectors\": %zu, \"results\": [",
+              P, N, qs.size());
+  for (size_t t = 0; t < reg.size(); ++t) {
+    const auto& v = reg[t];
+    auto& r = results[t];
+    std::printf("%s\n {\"tool\": %s, \"variant\": %s, \"init_s\": %s", t ? "," : "",
+                JsonString(v.tool).c_str(), JsonString(v.variant).c_str(),
+                JsonNumber(r.init_s).c_str());
+    if (!r.error.empty()) {
+      std::printf(", \"error\": %s}", JsonString(r.error).c_str());
+      continue;
+    }
+    std::sort(r.call_us.begin(), r.call_us.end());
+    const size_t n = r.call_us.size();
+    const double median =
+        n % 2 ? r.call_us[n / 2] : 0.5 * (r.call_us[n / 2 - 1] + r.call_us[n / 2]);
+    std::printf(
+        ", \"calls\": %zu, \"eval_us_median\": %s, \"eval_us_min\": %s, \"eval_us_max\": "
+        "%s, \"checked_vectors\": %d, \"max_rel_diff\": %s}",
+        n, JsonNumber(median).c_str(), JsonNumber(r.call_us.front()).c_str(),
+        JsonNumber(r.call_us.back()).c_str(), static_cast<int>(r.checked),
+        r.max_rel_diff == HUGE_VAL ? "1e308" : JsonNumber(r.max_rel_diff).c_str());
+  }
+  std::printf("\n]}\n");
+  return 0;
+}

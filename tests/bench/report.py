@@ -1,0 +1,213 @@
+#!/usr/bin/env python3
+"""Writes OUT/results.md (the table and the goals) and OUT/time_per_node.png (time per
+node against model size, one line per tool) from OUT/results.json.
+
+    report.py [OUT]        (default build/bench)
+"""
+import json
+import os
+import sys
+
+TOOL_ORDER = ["dagc", "hand", "store_bound", "symforce", "casadi", "ceres_autodiff",
+              "interpreted"]
+
+
+def _fmt(v, digits=3):
+    if v is None:
+        return ""
+    if isinstance(v, int):
+        return f"{v:,}"
+    if v == 0:
+        return "0"
+    if abs(v) >= 100:
+        return f"{v:,.0f}"
+    return f"{v:.{digits}g}"
+
+
+def _model_key(model):
+    if model == "face":
+        return (0, 0, model)
+    if model.startswith("grid_"):
+        return (1, int(model[5:]), model)
+    return (2, 0, model)
+
+
+def _sort_key(r):
+    t = TOOL_ORDER.index(r["tool"]) if r["tool"] in TOOL_ORDER else len(TOOL_ORDER)
+    return (_model_key(r["model"]), t, r["variant"])
+
+
+def reference(runs, model):
+    for r in runs:
+        if (r["model"] == model and r["tool"] == "dagc" and r["variant"] == "dense"
+                and r["status"] == "ok"):
+            return r
+    return None
+
+
+def best(runs, model, tool, variant=None):
+    """The fastest ok row of a tool on a model (any variant unless given)."""
+    rows = [r for r in runs if r["model"] == model and r["tool"] == tool and r["status"] == "ok"
+            and r["eval_us_median"] is not None and (variant is None or r["variant"] == variant)]
+    return min(rows, key=lambda r: r["eval_us_median"]) if rows else None
+
+
+def goals(runs):
+    """The issue's goals on the face model (and flatness over the grid family)."""
+    out = []
+    ref = reference(runs, "face")
+    if ref is None:
+        return ["- face: no dagc figure, goals not evaluated"]
+    d = ref["eval_us_median"]
+
+    def speed(name, tool_rows, factor):
+        rows = [r for r in tool_rows if r is not None]
+        if not rows:
+            out.append(f"- {name}: no figure (see the table for why)")
+            return
+        r = min(rows, key=lambda r: r["eval_us_median"])
+        ratio = r["eval_us_median"] / d
+        label = f"{r['tool']} {r['variant']}"
+        ok = ratio >= factor
+        out.append(f"- dagc {'≥' if ok else '<'} {factor:g}× faster than {name}: "
+                   f"{ratio:.2f}× ({label} {r['eval_us_median']:.1f} µs vs dagc "
+                   f"{d:.1f} µs) — **{'met' if ok else 'missed'}**")
+
+    speed("the fastest of SymForce and CasADi",
+          [best(runs, "face", "symforce", "dense"), best(runs, "face", "casadi", "dense")], 1.5)
+    o0 = [best(runs, "face", t) for t in ("symforce", "casadi")]
+    if any(r is not None and r["variant"] != "dense" for r in o0) and not any(
+            best(runs, "face", t, "dense") for t in ("symforce", "casadi")):
+        speed("SymForce/CasADi (-O0 builds only)", o0, 1.5)
+    speed("Ceres AutoDiff", [best(runs, "face", "ceres_autodiff")], 3)
+    speed("the interpreted DAG", [best(runs, "face", "interpreted")], 10)
+    hand = best(runs, "face", "hand")
+    if hand:
+        ratio = d / hand["eval_us_median"]
+        ok = ratio <= 1.25
+        out.append(f"- dagc within 1.25× of hand-written: {ratio:.2f}× the hand-written time "
+                   f"({d:.1f} vs {hand['eval_us_median']:.1f} µs) — "
+                   f"**{'met' if ok else 'missed'}**")
+    sf = [r for r in runs if r["model"] == "face" and r["tool"] == "symforce"
+          and r.get("generate_s") is not None]
+    if sf and ref.get("generate_s"):
+        g = max(r["generate_s"] for r in sf)
+        done = any(r["status"] == "ok" or "compile" in r.get("note", "") for r in sf)
+        ratio = g / ref["generate_s"]
+        ok = ratio >= 20
+        out.append(f"- dagc generates ≥ 20× faster than SymForce: {ratio:.0f}×"
+                   f"{'' if done else ' (at least; SymForce did not finish)'} "
+                   f"({ref['generate_s']:.2f} s vs {g:.1f} s) — **{'met' if ok else 'missed'}**")
+    if ref.get("generate_s") is not None and ref.get("compile_s") is not None:
+        tot = ref["generate_s"] + ref["compile_s"]
+        cpu = (ref.get("generate_cpu_s") or 0) + (ref.get("compile_cpu_s") or 0)
+        ok = tot < 10
+        out.append(f"- dagc generation + compile < 10 s: {tot:.1f} s wall "
+                   f"({ref['generate_s']:.1f} + {ref['compile_s']:.1f}; {cpu:.1f} s CPU) — "
+                   f"**{'met' if ok else 'missed'}**")
+    grid = sorted((r for r in runs if r["model"].startswith("grid_") and r["tool"] == "dagc"
+                   and r["variant"] == "dense" and r["status"] == "ok"),
+                  key=lambda r: r["nodes"])
+    if len(grid) >= 2:
+        per = [r["eval_us_median"] / r["nodes"] * 1000 for r in grid]
+        spread = max(per) / min(per)
+        ok = spread <= 1.5
+        out.append("- evaluation time per node flat over the grid family: " +
+                   ", ".join(f"{r['nodes']:,}: {p:.1f} ns" for r, p in zip(grid, per)) +
+                   f" (max/min {spread:.2f}) — **{'met' if ok else 'missed'}** "
+                   f"(flat taken as within 1.5×)")
+    return out
+
+
+def table(runs):
+    lines = ["| model | nodes | tool | variant | generate s | lines | compile s | eval µs median "
+             "(min–max) | ns/node | × dagc | max rel diff | status |",
+             "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in sorted(runs, key=_sort_key):
+        ref = reference(runs, r["model"])
+        med = r["eval_us_median"]
+        if r["status"] == "mismatch":
+            ev = "FAIL (values differ)"
+            per = ratio = ""
+        elif med is not None:
+            ev = f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
+            per = _fmt(med / r["nodes"] * 1000) if r["nodes"] else ""
+            ratio = f"{med / ref['eval_us_median']:.2f}" if ref else ""
+        else:
+            ev = per = ratio = ""
+        status = r["status"]
+        if status != "ok" and r.get("note"):
+            note = r["note"].split("\n")[0][:90].replace("|", "/")
+            status = f"{status}: {note}"
+        diff = "" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
+        lines.append(f"| {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | {r['variant']} | "
+                     f"{_fmt(r['generate_s'])} | {_fmt(r['lines'])} | {_fmt(r['compile_s'])} | "
+                     f"{ev} | {per} | {ratio} | {diff} | {status} |")
+    return lines
+
+
+def plot(runs, path):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    series = {}
+    for r in runs:
+        if r["status"] != "ok" or r["eval_us_median"] is None or not r["nodes"]:
+            continue
+        if not r["model"].startswith("grid_"):
+            continue
+        series.setdefault((r["tool"], r["variant"]), []).append(
+            (r["nodes"], r["eval_us_median"] * 1000 / r["nodes"]))
+    keys = sorted(series, key=lambda k: (TOOL_ORDER.index(k[0]) if k[0] in TOOL_ORDER else 99,
+                                         k[1]))
+    for tool, variant in keys:
+        pts = sorted(series[(tool, variant)])
+        label = tool if variant == "dense" else f"{tool} ({variant})"
+        style = "--" if variant != "dense" else "-"
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], style, marker="o", label=label)
+    face = [r for r in runs if r["model"] == "face" and r["status"] == "ok"
+            and r["eval_us_median"] is not None]
+    if face:
+        ax.scatter([r["nodes"] for r in face],
+                   [r["eval_us_median"] * 1000 / r["nodes"] for r in face],
+                   marker="*", s=90, color="black", zorder=5, label="face model (all tools)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("normal nodes (grid family)")
+    ax.set_ylabel("evaluation with dense Jacobian, ns per node (median)")
+    ax.set_title("Positions + Jacobian: time per node against model size")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def write_report(out):
+    with open(os.path.join(out, "results.json")) as f:
+        data = json.load(f)
+    runs = data["runs"]
+    m = data["machine"]
+    md = [f"# Benchmark results ({m.get('date', '')})", "",
+          f"Machine: {m.get('cpu')}, {m.get('cores')} cores, {m.get('memory_gb')} GB; "
+          f"{m.get('compiler')}; flags `{m.get('flags')}`; caps {m.get('time_cap_s'):.0f} s "
+          f"and {m.get('mem_cap_gb')} GB address space per generation/compile step; "
+          f"load average at start {', '.join(f'{x:.1f}' for x in m.get('load_average_at_start', []))}.",
+          "", m.get("timing", ""), "", "## Goals (face model)", ""]
+    md += goals(runs)
+    md += ["", "## All runs", ""] + table(runs)
+    md += [""]
+    if plot(runs, os.path.join(out, "time_per_node.png")):
+        md += ["![time per node](time_per_node.png)", ""]
+    with open(os.path.join(out, "results.md"), "w") as f:
+        f.write("\n".join(md))
+
+
+if __name__ == "__main__":
+    write_report(sys.argv[1] if len(sys.argv) > 1 else os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "bench"))
