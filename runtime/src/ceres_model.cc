@@ -35,6 +35,21 @@ void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq,
   }
 }
 
+void CheckPointInCache(const ModelEvaluationCache& cache,
+                       const SurfacePoint& point, const char* who) {
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(point.weights[k])) {
+      throw std::invalid_argument(
+          std::string(who) + ": the surface point's weights must be finite");
+    }
+  }
+  if (!cache.Contains(point)) {
+    throw std::invalid_argument(std::string(who) +
+                                ": the point's nodes are not all among the "
+                                "nodes the cache evaluates");
+  }
+}
+
 void CheckNodeInCache(const ModelEvaluationCache& cache, int node,
                       const char* who) {
   if (cache.SlotOfNode(node) < 0) {
@@ -206,6 +221,34 @@ bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node,
   return true;
 }
 
+bool ModelEvaluationCache::Contains(const SurfacePoint& point) const {
+  for (int k = 0; k < 3; ++k) {
+    if (point.weights[k] != 0.0 && SlotOfNode(point.nodes[k]) < 0) return false;
+  }
+  return true;
+}
+
+bool ModelEvaluationCache::PointAt(double const* const* parameters,
+                                   const SurfacePoint& point, double* position,
+                                   double* jacobian) {
+  const int P = model_.num_params();
+  double p[3];
+  std::vector<double> j(jacobian != nullptr ? 3 * P : 0);
+  std::fill(position, position + 3, 0.0);
+  if (jacobian != nullptr) std::fill(jacobian, jacobian + 3 * P, 0.0);
+  for (int k = 0; k < 3; ++k) {
+    const double w = point.weights[k];
+    if (w == 0.0) continue;
+    if (!NodeAt(parameters, point.nodes[k], p, jacobian ? j.data() : nullptr)) {
+      return false;
+    }
+    for (int a = 0; a < 3; ++a) position[a] += w * p[a];
+    if (jacobian == nullptr) continue;
+    for (int e = 0; e < 3 * P; ++e) jacobian[e] += w * j[e];
+  }
+  return true;
+}
+
 void ModelEvaluationCache::AddParameterBlocks(ceres::Problem* problem) {
   for (int b = 0; b < num_blocks(); ++b)
     problem->AddParameterBlock(block_pointers_[b], block_sizes_[b]);
@@ -256,10 +299,11 @@ void ModelEvaluationCache::HoldParamsConstant(ceres::Problem* problem,
   }
 }
 
-PointResidual3D::PointResidual3D(ModelEvaluationCache* cache, int node,
+PointResidual3D::PointResidual3D(ModelEvaluationCache* cache,
+                                 const SurfacePoint& point,
                                  const Eigen::Vector3d& target, double weight)
-    : cache_(cache), node_(node), target_(target), weight_(weight) {
-  CheckNodeInCache(*cache, node, "PointResidual3D");
+    : cache_(cache), point_(point), target_(target), weight_(weight) {
+  CheckPointInCache(*cache, point, "PointResidual3D");
   if (!target.allFinite() || !std::isfinite(weight)) {
     throw std::invalid_argument(
         "PointResidual3D: the target and weight must be finite");
@@ -273,8 +317,8 @@ bool PointResidual3D::Evaluate(double const* const* parameters,
   const int P = cache_->model().num_params();
   double position[3];
   std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->NodeAt(parameters, node_, position,
-                      jacobians ? jq.data() : nullptr))
+  if (!cache_->PointAt(parameters, point_, position,
+                       jacobians ? jq.data() : nullptr))
     return false;
   for (int a = 0; a < 3; ++a)
     residuals[a] = weight_ * (position[a] - target_[a]);
@@ -321,16 +365,17 @@ bool NodePairResidual::Evaluate(double const* const* parameters,
   return true;
 }
 
-ProjectionResidual::ProjectionResidual(ModelEvaluationCache* cache, int node,
+ProjectionResidual::ProjectionResidual(ModelEvaluationCache* cache,
+                                       const SurfacePoint& point,
                                        const PinholeCamera& camera,
                                        const Eigen::Vector2d& observed,
                                        double weight)
     : cache_(cache),
-      node_(node),
+      point_(point),
       camera_(camera),
       observed_(observed),
       weight_(weight) {
-  CheckNodeInCache(*cache, node, "ProjectionResidual");
+  CheckPointInCache(*cache, point, "ProjectionResidual");
   if (!observed.allFinite() || !std::isfinite(weight)) {
     throw std::invalid_argument(
         "ProjectionResidual: the observation and weight must be finite");
@@ -344,8 +389,8 @@ bool ProjectionResidual::Evaluate(double const* const* parameters,
   const int P = cache_->model().num_params();
   double position[3];
   std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->NodeAt(parameters, node_, position,
-                      jacobians ? jq.data() : nullptr))
+  if (!cache_->PointAt(parameters, point_, position,
+                       jacobians ? jq.data() : nullptr))
     return false;
   Eigen::Vector2d pixel;
   Eigen::Matrix<double, 2, 3> d_pixel;

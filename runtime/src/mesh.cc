@@ -9,6 +9,14 @@
 
 namespace dag {
 
+Eigen::Vector3d SurfacePoint::At(const Mesh& mesh) const {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    if (weights[k] != 0.0) p += weights[k] * mesh.vertices.at(nodes[k]);
+  }
+  return p;
+}
+
 Mesh MeshFromPositions(const Model& model, const double* positions) {
   Mesh mesh;
   mesh.vertices.reserve(model.num_nodes());

@@ -50,12 +50,13 @@ Renderer::Renderer(const PinholeCamera& camera, cv::Vec3b background)
     : camera_(camera),
       image_(camera.height(), camera.width(), CV_8UC3,
              cv::Scalar(background[0], background[1], background[2])),
-      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {
-}
+      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)),
+      triangles_(camera.height(), camera.width(), CV_32SC1, cv::Scalar(-1)) {}
 
 Renderer::Renderer(const PinholeCamera& camera, const cv::Mat& background)
     : camera_(camera),
-      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)) {
+      depth_(camera.height(), camera.width(), CV_64FC1, cv::Scalar(kInfinity)),
+      triangles_(camera.height(), camera.width(), CV_32SC1, cv::Scalar(-1)) {
   if (background.cols != camera.width() || background.rows != camera.height()) {
     throw std::invalid_argument(
         "Renderer: the background is not the camera's image size");
@@ -75,7 +76,10 @@ void Renderer::Clear(cv::Vec3b background) {
   ClearDepth();
 }
 
-void Renderer::ClearDepth() { depth_.setTo(cv::Scalar(kInfinity)); }
+void Renderer::ClearDepth() {
+  depth_.setTo(cv::Scalar(kInfinity));
+  triangles_.setTo(cv::Scalar(-1));
+}
 
 // Projects each triangle, culls and rasterises it with a depth test at pixel
 // centres; fragment(triangle, x, y, barycentric) runs for every pixel that
@@ -141,6 +145,7 @@ int Renderer::Rasterize(const Mesh& mesh, bool cull_back_faces,
         const double z = 1.0 / sum;
         if (!(z < depth_row[x])) continue;
         depth_row[x] = z;
+        triangles_.at<int>(y, x) = static_cast<int>(t);
         const double b[3] = {w[0] * z, w[1] * z, w[2] * z};
         fragment(t, x, y, b);
       }
@@ -213,6 +218,14 @@ int Renderer::DrawMesh(const Mesh& mesh, const RenderOptions& options) {
 int Renderer::DrawDepth(const Mesh& mesh, bool cull_back_faces) {
   return Rasterize(mesh, cull_back_faces,
                    [](size_t, int, int, const double*) {});
+}
+
+int Renderer::TriangleAt(const Eigen::Vector2d& pixel) const {
+  if (!camera_.InImage(pixel)) return -1;
+  const int x = static_cast<int>(std::lround(pixel.x()));
+  const int y = static_cast<int>(std::lround(pixel.y()));
+  if (x < 0 || y < 0 || x >= triangles_.cols || y >= triangles_.rows) return -1;
+  return triangles_.at<int>(y, x);
 }
 
 double Renderer::DepthAt(const Eigen::Vector2d& pixel) const {

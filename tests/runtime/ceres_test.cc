@@ -411,3 +411,81 @@ TEST(CeresModelTest, ALevelOfDetailIsEvaluatedThroughEvaluateLod) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(CeresModelTest, SurfacePointResidualsPassTheGradientChecker) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  const dag::SurfacePoint point{{{3, 4, 5}}, {{0.2, 0.5, 0.3}}};
+  const dag::ProjectionResidual projection(&cache, point, Camera(),
+                                           Eigen::Vector2d(300.0, 200.0));
+  ExpectGradientCheckPasses(projection, cache);
+  const dag::PointResidual3D point3d(&cache, point, Eigen::Vector3d::Zero());
+  ExpectGradientCheckPasses(point3d, cache);
+  dag::ModelEvaluationCache subset(*model, model->DefaultParams(), {3, 4});
+  EXPECT_THROW(dag::PointResidual3D(&subset, point, Eigen::Vector3d::Zero()),
+               std::invalid_argument);
+  const dag::SurfacePoint two_nodes{{{3, 4, 5}}, {{0.5, 0.5, 0.0}}};
+  EXPECT_NO_THROW(
+      dag::PointResidual3D(&subset, two_nodes, Eigen::Vector3d::Zero()));
+  const dag::SurfacePoint bad{{{3, 4, 5}}, {{NAN, 0.5, 0.0}}};
+  EXPECT_THROW(dag::PointResidual3D(&cache, bad, Eigen::Vector3d::Zero()),
+               std::invalid_argument);
+}
+
+// Features attached to the surface where they were seen, followed to where they
+// are seen next, give back the motion (the tracker's KLT step).
+TEST(CeresModelTest, FeaturesOnTheSurfaceRecoverTheMotion) {
+  const auto model = AllKinds();
+  const dag::PinholeCamera camera = Camera();
+  const std::vector<double> before = model->DefaultParams();
+  std::vector<double> after = before;
+  after[5] += 0.04;  // t[0]
+  after[6] -= 0.03;  // t[1]
+  const dag::Evaluation e0 = model->EvaluateAt(before, false);
+  const dag::Mesh mesh0 = dag::MeshFromPositions(*model, e0.positions.data());
+  const dag::Evaluation e1 = model->EvaluateAt(after, false);
+  const dag::Mesh mesh1 = dag::MeshFromPositions(*model, e1.positions.data());
+  // Pixels over the mesh: the projections of triangle centroids.
+  std::vector<Eigen::Vector2d> pixels;
+  for (const dag::Triangle& t : mesh0.triangles) {
+    Eigen::Vector2d uv;
+    const Eigen::Vector3d c =
+        (mesh0.vertices[t[0]] + mesh0.vertices[t[1]] + mesh0.vertices[t[2]]) /
+        3.0;
+    if (camera.Project(c, &uv)) pixels.push_back(uv);
+  }
+  const auto picked = dag::PickSurfacePoints(camera, mesh0, pixels);
+
+  dag::ModelEvaluationCache cache(*model, before);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
+  cache.HoldKindConstant(&problem, dag::ParamKind::kLocal);
+  cache.HoldParamsConstant(&problem, {1, 2, 3, 4, 7});  // in-plane motion only
+  int features = 0;
+  for (const auto& point : picked) {
+    if (!point) continue;
+    Eigen::Vector2d seen;
+    ASSERT_TRUE(camera.Project(point->At(mesh1), &seen));
+    problem.AddResidualBlock(
+        new dag::ProjectionResidual(&cache, *point, camera, seen), nullptr,
+        cache.blocks());
+    ++features;
+  }
+  ASSERT_GE(features, 2);
+  ceres::Solver::Options options;
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  EXPECT_NEAR(cache.Params()[5], after[5], 1e-7);
+  EXPECT_NEAR(cache.Params()[6], after[6], 1e-7);
+}
+
+}  // namespace

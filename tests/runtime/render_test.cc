@@ -147,3 +147,18 @@ TEST(RenderTest, DrawsOverABackground) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(RenderTest, RemembersWhichTriangleIsSeen) {
+  dag::Renderer r(Camera());
+  r.DrawDepth(Square(0.1, 1.0));
+  const int t = r.TriangleAt(Eigen::Vector2d(52.0, 36.0));
+  EXPECT_TRUE(t == 0 || t == 1);
+  EXPECT_EQ(r.TriangleAt(Eigen::Vector2d(2.0, 2.0)), -1);
+  EXPECT_EQ(r.TriangleAt(Eigen::Vector2d(-20.0, 2.0)), -1);
+  r.ClearDepth();
+  EXPECT_EQ(r.TriangleAt(Eigen::Vector2d(52.0, 36.0)), -1);
+}
+
+}  // namespace

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <optional>
+
 namespace {
 
 // A unit cube centred at the origin, triangles counter-clockwise from outside.
@@ -68,6 +71,43 @@ TEST(VisibilityTest, LoosePointsOnlyNeedTheDepthTest) {
 TEST(VisibilityTest, EmptyMeshGivesNothing) {
   EXPECT_TRUE(dag::ComputeVisibility(FrontCamera(), dag::Mesh()).empty());
   EXPECT_TRUE(dag::VisibleNodes(FrontCamera(), dag::Mesh()).empty());
+}
+
+}  // namespace
+
+namespace {
+
+TEST(PickSurfacePointsTest, FindsThePointSeenAtEachPixel) {
+  const dag::Mesh cube = Cube();
+  const dag::PinholeCamera camera = FrontCamera();
+  const Eigen::Vector3d on_front(0.2, -0.1, 0.5);
+  Eigen::Vector2d pixel;
+  ASSERT_TRUE(camera.Project(on_front, &pixel));
+  const std::vector<std::optional<dag::SurfacePoint>> picked =
+      dag::PickSurfacePoints(
+          camera, cube,
+          {pixel, Eigen::Vector2d(2.0, 3.0), Eigen::Vector2d(NAN, 1.0),
+           Eigen::Vector2d(-50, 0)});
+  ASSERT_EQ(picked.size(), 4u);
+  ASSERT_TRUE(picked[0].has_value());
+  EXPECT_NEAR((picked[0]->At(cube) - on_front).norm(), 0.0, 1e-9);
+  double sum = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_GE(picked[0]->weights[k], 0.0);
+    EXPECT_GE(picked[0]->nodes[k], 4);  // a node of the front face (z = +0.5)
+    sum += picked[0]->weights[k];
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  EXPECT_FALSE(picked[1].has_value());  // background
+  EXPECT_FALSE(picked[2].has_value());  // not a pixel
+  EXPECT_FALSE(picked[3].has_value());  // outside the image
+  EXPECT_TRUE(dag::PickSurfacePoints(camera, dag::Mesh(), {pixel})[0] ==
+              std::nullopt);
+}
+
+TEST(SurfacePointTest, ANodeIsItself) {
+  const dag::Mesh cube = Cube();
+  EXPECT_EQ(dag::SurfacePoint::Node(6).At(cube), cube.vertices[6]);
 }
 
 }  // namespace

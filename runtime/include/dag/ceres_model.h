@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "dag/camera.h"
+#include "dag/mesh.h"
 #include "dag/model.h"
 
 namespace dag {
@@ -107,6 +108,11 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   // finite. Thread-safe.
   bool NodeAt(double const* const* parameters, int node, double* position,
               double* jacobian);
+  // The same for a point on the surface (a weighted sum of nodes).
+  bool PointAt(double const* const* parameters, const SurfacePoint& point,
+               double* position, double* jacobian);
+  // True when every node the point has a non-zero weight on is evaluated.
+  bool Contains(const SurfacePoint& point) const;
 
   // How many times the model was evaluated (to check that it is once per
   // point).
@@ -149,19 +155,22 @@ class EvaluationCallbacks : public ceres::EvaluationCallback {
   std::vector<ceres::EvaluationCallback*> callbacks_;
 };
 
-// r = weight * (p_node - target): a 3-D point residual.
+// r = weight * (p - target): a 3-D point residual, p a node or a surface point.
 class PointResidual3D : public ceres::CostFunction {
  public:
-  // Throws std::invalid_argument when `node` is not among the cache's nodes or
-  // anything is non-finite.
-  PointResidual3D(ModelEvaluationCache* cache, int node,
+  // Throws std::invalid_argument when the point's nodes are not among the
+  // cache's nodes or anything is non-finite.
+  PointResidual3D(ModelEvaluationCache* cache, const SurfacePoint& point,
                   const Eigen::Vector3d& target, double weight = 1.0);
+  PointResidual3D(ModelEvaluationCache* cache, int node,
+                  const Eigen::Vector3d& target, double weight = 1.0)
+      : PointResidual3D(cache, SurfacePoint::Node(node), target, weight) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   ModelEvaluationCache* cache_;
-  int node_;
+  SurfacePoint point_;
   Eigen::Vector3d target_;
   double weight_;
 };
@@ -186,21 +195,27 @@ class NodePairResidual : public ceres::CostFunction {
   double weight_;
 };
 
-// r = weight * (project(camera, p_node) - observed): a 2-D reprojection
-// residual, the Jacobian by the chain rule through the projection. A node that
-// is behind the camera makes Evaluate return false (Ceres then rejects the
+// r = weight * (project(camera, p) - observed): a 2-D reprojection residual of
+// a node or a surface point (e.g. a KLT feature attached with
+// PickSurfacePoints), the Jacobian by the chain rule through the projection. A
+// point behind the camera makes Evaluate return false (Ceres then rejects the
 // step), never an infinite residual.
 class ProjectionResidual : public ceres::CostFunction {
  public:
-  ProjectionResidual(ModelEvaluationCache* cache, int node,
+  ProjectionResidual(ModelEvaluationCache* cache, const SurfacePoint& point,
                      const PinholeCamera& camera,
                      const Eigen::Vector2d& observed, double weight = 1.0);
+  ProjectionResidual(ModelEvaluationCache* cache, int node,
+                     const PinholeCamera& camera,
+                     const Eigen::Vector2d& observed, double weight = 1.0)
+      : ProjectionResidual(cache, SurfacePoint::Node(node), camera, observed,
+                           weight) {}
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   ModelEvaluationCache* cache_;
-  int node_;
+  SurfacePoint point_;
   PinholeCamera camera_;
   Eigen::Vector2d observed_;
   double weight_;

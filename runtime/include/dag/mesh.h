@@ -4,6 +4,7 @@
 #define DAG_MESH_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -18,6 +19,20 @@ struct Mesh {
   std::vector<Eigen::Vector2d> uvs;  // per vertex (empty, or one per vertex)
 
   bool has_uvs() const { return !uvs.empty() && uvs.size() == vertices.size(); }
+};
+
+// A point that moves with the model: the weighted sum of up to three normal
+// nodes. A node is {n, n, n} with weights {1, 0, 0}; a point on a triangle has
+// the triangle's nodes and its barycentric coordinates (see PickSurfacePoints).
+struct SurfacePoint {
+  std::array<int, 3> nodes{{0, 0, 0}};
+  std::array<double, 3> weights{{1.0, 0.0, 0.0}};
+
+  static SurfacePoint Node(int node) {
+    return SurfacePoint{{{node, node, node}}, {{1.0, 0.0, 0.0}}};
+  }
+  // Its position on a mesh whose vertices are the model's nodes.
+  Eigen::Vector3d At(const Mesh& mesh) const;
 };
 
 // The model's normal nodes at `positions` (3 per node) with its triangles.

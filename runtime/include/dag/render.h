@@ -64,6 +64,9 @@ class Renderer {
   cv::Mat& mutable_image() { return image_; }
   // Camera depth per pixel (CV_64FC1), +infinity where nothing was drawn.
   const cv::Mat& depth() const { return depth_; }
+  // The triangle (index into the mesh last drawn there) seen at the pixel
+  // nearest to `pixel`, or -1.
+  int TriangleAt(const Eigen::Vector2d& pixel) const;
   // Depth at the pixel nearest to `pixel`; +infinity outside the image.
   double DepthAt(const Eigen::Vector2d& pixel) const;
   // True when a point at camera depth z at `pixel` is not behind the z-buffer
@@ -76,8 +79,9 @@ class Renderer {
   int Rasterize(const Mesh& mesh, bool cull_back_faces, Fragment&& fragment);
 
   PinholeCamera camera_;
-  cv::Mat image_;  // CV_8UC3
-  cv::Mat depth_;  // CV_64FC1
+  cv::Mat image_;      // CV_8UC3
+  cv::Mat depth_;      // CV_64FC1
+  cv::Mat triangles_;  // CV_32SC1, -1 where nothing was drawn
 };
 
 }  // namespace dag

@@ -3,6 +3,7 @@
 #ifndef DAG_VISIBILITY_H_
 #define DAG_VISIBILITY_H_
 
+#include <optional>
 #include <vector>
 
 #include "dag/camera.h"
@@ -25,6 +26,14 @@ struct VisibilityOptions {
 std::vector<bool> ComputeVisibility(
     const PinholeCamera& camera, const Mesh& mesh,
     const VisibilityOptions& options = VisibilityOptions());
+// For each pixel, the point of the mesh's surface seen there (nearest triangle,
+// barycentric weights from the viewing ray), or nothing where the pixel shows
+// no surface. The tracker attaches image features (KLT) to the model this way:
+// the point then moves with the model.
+std::vector<std::optional<SurfacePoint>> PickSurfacePoints(
+    const PinholeCamera& camera, const Mesh& mesh,
+    const std::vector<Eigen::Vector2d>& pixels);
+
 // The indices of the visible vertices, ascending.
 std::vector<int> VisibleNodes(
     const PinholeCamera& camera, const Mesh& mesh,
