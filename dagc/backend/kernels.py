@@ -32,6 +32,10 @@ RESERVED = {"q", "positions", "jacobian", "scratch", "scratch_storage", "prep", 
             "i", "j", "n", "k", "kSparse", "std", "pos", "jac", "out", "pb", "t", "HUGE_VAL"}
 _LOCAL_PATTERN = re.compile(r"^(in|ps)\d+$|^k[A-Z]|^t\d+$")
 
+# A static per-node value of at most this many operations (from tables and shared static
+# values) is recomputed by EvaluatePrepared: loading it from Prepared costs as much.
+RECOMPUTE_MAX = 4
+
 _CALL = {"sin": "std::sin", "cos": "std::cos", "tan": "std::tan", "asin": "std::asin",
          "acos": "std::acos", "atan": "std::atan", "exp": "std::exp", "log": "std::log",
          "sqrt": "std::sqrt", "abs": "std::abs", "trunc": "std::trunc", "pow": "std::pow",
@@ -447,6 +451,7 @@ class KernelBuilder:
         ext_used: dict = {}
         boundary: list = []
         seen: set = set()
+        cost: dict = {}
         uses_tab = False
         for r in self._order([v for v, _ in stores]):
             stack = [(r, False)]
@@ -472,7 +477,8 @@ class KernelBuilder:
                     ptr = ("in" if arr == "scratch" else "ps") + str(slot)
                     ext_used[ptr] = (arr, slot)
                     text[v] = f"{ptr}[{kk}]"
-                elif mode == "evaluate" and bg.stage[v] == 1:
+                elif mode == "evaluate" and bg.stage[v] == 1 and \
+                        self._static_cost(bg, v, cost) > RECOMPUTE_MAX:
                     text[v] = f"pb[{self.staging.loop(X, v)}]"
                     boundary.append(v)
                 else:
@@ -544,6 +550,28 @@ class KernelBuilder:
         self.items.append(Item(self._comments(body.members, len(part)), lines, loop=True,
                                count=count, var=var, head=head))
         self.roots.update(body.members[m] for m in part)
+
+    @staticmethod
+    def _static_cost(bg, v: int, memo: dict) -> int:
+        """Operations of a static per-node value above its leaves (tables, constants,
+        shared static values): cheap ones are recomputed rather than stored."""
+        stack = [v]
+        while stack:
+            x = stack[-1]
+            if x in memo:
+                stack.pop()
+                continue
+            if bg.ops[x] in ("const", "tab", "inv", "load", "param"):
+                memo[x] = 0
+                stack.pop()
+                continue
+            todo = [a for a in bg.args[x] if a not in memo]
+            if todo:
+                stack.extend(todo)
+                continue
+            memo[x] = 1 + sum(memo[a] for a in bg.args[x])
+            stack.pop()
+        return memo[v]
 
     def _order(self, values: list) -> list:
         opts = self.prog.options

@@ -3,8 +3,8 @@
 // Model face: 1095 nodes (3773 ghost nodes besides),
 // 16 parameters, 24456 structural Jacobian non-zeros.
 // Operations per evaluation: 121742 with the Jacobian,
-// 31168 positions only; Prepare 6953,
-// EvaluatePrepared 114789.
+// 31168 positions only; Prepare 2883,
+// EvaluatePrepared 119275.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_FACE_H_
 #define DAG_MODELS_FACE_H_
@@ -74,7 +74,7 @@ struct Face {
   struct Prepared {
     std::vector<double> values;  // kPreparedSize doubles
   };
-  static constexpr int kPreparedSize = 2164;
+  static constexpr int kPreparedSize = 539;
   static void Prepare(const double* q, Prepared* prepared);
   static void EvaluatePrepared(const Prepared& prepared, const double* q,
                                double* positions, double* jacobian);
