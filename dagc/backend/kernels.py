@@ -295,14 +295,11 @@ class KernelBuilder:
 
     def _jac_target(self, base: str, n: int, a: int, p: int, k: int, flat: bool) -> str:
         P = self.params
-        if flat:
-            dense = (3 * n + a) * P + p
-            if self.spec.sparse:
-                return f"{base}[kSparse ? {self.row_start[3 * n] + k} : {dense}]"
-            return f"{base}[{dense}]"
-        dense = a * P + p
+        dense = (3 * n + a) * P + p if flat else a * P + p
         if self.spec.sparse:
-            return f"{base}[kSparse ? {k} : {dense}]"
+            sparse = self.row_start[3 * n] + k if flat else k
+            if sparse != dense:
+                return f"{base}[kSparse ? {sparse} : {dense}]"
         return f"{base}[{dense}]"
 
     def _scratch_stores(self, lay, values, target) -> list:
@@ -384,7 +381,7 @@ class KernelBuilder:
             self.uses_prep = True
             lines = self.flat_defs([v for v, _ in stores], ui)
             lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
-            self.items.append(Item(["Shared static values of the loop below."], lines))
+            self.items.append(Item(["Shared static values that EvaluatePrepared reads."], lines))
         idx = [m for m, r in enumerate(members) if r in needed]
         if not idx:
             return

@@ -181,6 +181,7 @@ class FlatLowering:
         self.node_memo: dict = {}          # node id -> value (3 Duals)
         self.layouts: dict = {}            # root -> Layout (roots computed so far)
         self.loop_roots: set = set()       # roots computed inside loops
+        self.loop_of: dict = {}            # loop root -> (Body, iteration)
         self.loaded: set = set()           # loop roots the flat code reads
         self.param_names = [names.param_ident(p.name) for p in self.model.params]
 
@@ -219,16 +220,38 @@ class FlatLowering:
         if val is not None:
             return val
         if n in self.loop_roots:
-            self.loaded.add(n)
             lay = self.layouts[n]
             g = self.g
-            loads = [g.load(("scratch", n, k), st) for k, st in enumerate(lay.stages)]
+            known = self.known(n)
+            loads = []
+            for k, st in enumerate(lay.stages):
+                if known[k] is not None:
+                    loads.append(g.const(known[k]))
+                else:
+                    loads.append(g.load(("scratch", n, k), st))
+                    self.loaded.add(n)
             val = [Dual(loads[a]) for a in range(3)]
             for k, (a, p) in enumerate(lay.entries[3:], start=3):
-                val[a].d[p] = loads[k]
+                if not g.is_const(loads[k], 0.0):
+                    val[a].d[p] = loads[k]
             self.node_memo[n] = val
             return val
         raise KeyError(f"node {n} used before it is computed")  # pragma: no cover
+
+    def known(self, r: int) -> list:
+        """The entries of root `r` (layout order) that are numbers, None for the others."""
+        if r in self.loop_of:
+            body, m = self.loop_of[r]
+            bg = body.g
+            out = []
+            for v in node_values(body.result):
+                op = bg.ops[v]
+                out.append(bg.args[v][0] if op == "const" else
+                           float(bg.columns[bg.args[v][0]][m]) if op == "tab" else None)
+            return out
+        g = self.g
+        return [g.args[v][0] if g.ops[v] == "const" else None
+                for v in node_values(self.node_memo[r])]
 
     def lower_cluster(self, root: int) -> list:
         g = self.g
@@ -278,6 +301,7 @@ class BodyLowering:
         self.members = members
         fg = flat.g
         self.g = Graph(fg.param_stage, fold=fg.fold, cse=fg.cse, rows=len(members))
+        self.g.outer = fg
         self.scalar_memo: dict = {}
         self.node_memo: dict = {}
         self.inv_memo: dict = {}
@@ -313,13 +337,25 @@ class BodyLowering:
         lay = lays[first]
         if any(lays[r] != lay for r in vec):
             raise Split([lays[r] for r in vec])
-        slot = len(self.body.ext)
-        self.body.ext.append(list(vec))
+        # Entries every member knows as a number (a fixed point, a coordinate a rotation
+        # leaves alone) are table columns; only the others are loaded from scratch.
+        known = [self.flat.known(r) for r in vec]
         g = self.g
-        loads = [g.load(("ext", slot, k), st) for k, st in enumerate(lay.stages)]
-        val = [Dual(loads[a]) for a in range(3)]
+        entries = []
+        slot = None
+        for k, st in enumerate(lay.stages):
+            col = [kn[k] for kn in known]
+            if all(x is not None for x in col):
+                entries.append(g.table(col))
+            else:
+                if slot is None:
+                    slot = len(self.body.ext)
+                    self.body.ext.append(list(vec))
+                entries.append(g.load(("ext", slot, k), st))
+        val = [Dual(entries[a]) for a in range(3)]
         for k, (a, p) in enumerate(lay.entries[3:], start=3):
-            val[a].d[p] = loads[k]
+            if not g.is_const(entries[k], 0.0):
+                val[a].d[p] = entries[k]
         self.ext_memo[vec] = val
         return val
 
@@ -407,7 +443,8 @@ def lower_loop(flat: FlatLowering, members: list) -> list:
             else:
                 out.extend(part)
         return out
-    for r in members:
+    for m, r in enumerate(members):
         flat.layouts[r] = body.layout
         flat.loop_roots.add(r)
+        flat.loop_of[r] = (body, m)
     return [body]

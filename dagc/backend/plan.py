@@ -54,6 +54,7 @@ class Plan:
     owner: list           # node -> root of its cluster (-1: dead)
     clusters: dict        # root -> Cluster
     out_pos: dict         # node -> position in model.outputs
+    constant: list = field(default_factory=list)   # node -> depends on no parameter
     units: list = field(default_factory=list)
     report: dict = field(default_factory=dict)
 
@@ -91,6 +92,42 @@ def scalar_refs(model: ir.Model) -> list:
                         acc = acc + tuple(n for n in r if n not in acc)
             refs[sid] = acc
     return refs
+
+
+def constant_nodes(model: ir.Model) -> list:
+    """For each node: True when it depends on no parameter (its position is a constant)."""
+    scalars = model.scalars
+    param_free: dict = {}
+    const = [False] * len(model.nodes)
+
+    def free(sid: int) -> bool:
+        stack = [sid]
+        while stack:
+            s = stack[-1]
+            if s in param_free:
+                stack.pop()
+                continue
+            sc = scalars[s]
+            if sc.op == "const":
+                param_free[s] = True
+            elif sc.op == "param":
+                param_free[s] = False
+            elif sc.op == "comp":
+                param_free[s] = const[sc.args[0]]
+            else:
+                todo = [a for a in sc.args if a not in param_free]
+                if todo:
+                    stack.extend(todo)
+                    continue
+                param_free[s] = all(param_free[a] for a in sc.args)
+            stack.pop()
+        return param_free[sid]
+
+    for n, node in enumerate(model.nodes):      # topological: inputs come first
+        dep = node.dep
+        const[n] = all(const[m] for m in dep.node_inputs()) and \
+            all(free(s) for s in dep.scalar_inputs())
+    return const
 
 
 def node_inputs(model: ir.Model, refs: list) -> list:
@@ -235,14 +272,16 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN) -> Plan:
         level[r] = lv
         groups[(c.sig, lv)].append(r)
 
+    constant = constant_nodes(model)
     units = []
     for members in groups.values():
-        if len(members) >= loop_min:
+        # Constant nodes fold away in straight-line code; a loop would store them.
+        if len(members) >= loop_min and not constant[members[0]]:
             units.append(Unit(members, True, members[0]))
         else:
             units.extend(Unit([r], False, r) for r in members)
 
-    plan = Plan(model, inputs, refs, live, is_root, owner, clusters, out_pos)
+    plan = Plan(model, inputs, refs, live, is_root, owner, clusters, out_pos, constant)
     plan.units = order_units(plan, units)
     plan.report = {
         "roots": len(clusters),

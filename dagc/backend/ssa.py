@@ -131,6 +131,7 @@ class Graph:
         self.columns: list[np.ndarray] = []
         self._column_index: dict = {}
         self.hint: dict[int, str] = {}      # value -> readable name hint
+        self.outer: Optional["Graph"] = None  # a loop body's enclosing (flat) graph
         self.origin: dict[int, int] = {}    # value -> the IR node whose lowering made it
         self.current_origin = -1
 
@@ -197,6 +198,16 @@ class Graph:
 
     # -- operations ---------------------------------------------------------------
     def op(self, name: str, *a: int) -> int:
+        if self.outer is not None and all(self.ops[x] in ("inv", "const") for x in a) \
+                and any(self.ops[x] == "inv" for x in a):
+            # Loop-invariant: computed once, before the loop, in the enclosing graph.
+            outer = self.outer
+            r = outer.op(name, *[self.args[x][0] if self.ops[x] == "inv"
+                                 else outer.const(self.args[x][0]) for x in a])
+            self.report["hoisted"] += 1
+            if outer.ops[r] == "const":
+                return self.const(outer.args[r][0])
+            return self.inv(r, outer.stage[r])
         if self.fold:
             r = self._simplify(name, a)
             if r is not None:
@@ -325,7 +336,9 @@ class Graph:
     def neg(self, a): return self.op("neg", a)
 
     def set_hint(self, v: int, name: str) -> None:
-        if v not in self.hint and self.ops[v] not in ("const", "param", "inv", "tab"):
+        if self.outer is not None and self.ops[v] == "inv":
+            self.outer.set_hint(self.args[v][0], name)     # named where it is computed
+        elif v not in self.hint and self.ops[v] not in ("const", "param", "inv", "tab"):
             self.hint[v] = name
 
 

@@ -2,9 +2,9 @@
 //
 // Model face: 1095 nodes (3773 ghost nodes besides),
 // 16 parameters, 24456 structural Jacobian non-zeros.
-// Operations per evaluation: 121742 with the Jacobian,
-// 31168 positions only; Prepare 2883,
-// EvaluatePrepared 119275.
+// Operations per evaluation: 120351 with the Jacobian,
+// 30552 positions only; Prepare 2840,
+// EvaluatePrepared 117927.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_FACE_H_
 #define DAG_MODELS_FACE_H_
@@ -74,7 +74,7 @@ struct Face {
   struct Prepared {
     std::vector<double> values;  // kPreparedSize doubles
   };
-  static constexpr int kPreparedSize = 539;
+  static constexpr int kPreparedSize = 536;
   static void Prepare(const double* q, Prepared* prepared);
   static void EvaluatePrepared(const Prepared& prepared, const double* q,
                                double* positions, double* jacobian);
