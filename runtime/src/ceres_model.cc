@@ -214,7 +214,7 @@ bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node,
   std::copy(&positions_[3 * slot], &positions_[3 * slot] + 3, position);
   if (!AllFinite(position, 3)) return false;
   if (jacobian != nullptr) {
-    const double* src = &jacobian_[3 * static_cast<size_t>(slot) * P];
+    const double* src = jacobian_.data() + (3 * static_cast<size_t>(slot) * P);
     std::copy(src, src + 3 * P, jacobian);
     if (!AllFinite(jacobian, 3 * P)) return false;
   }

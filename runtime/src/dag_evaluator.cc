@@ -42,8 +42,8 @@ void DagEvaluator::FindColumns() {
   const size_t words = (static_cast<size_t>(num_params_) + 63) / 64;
   std::vector<std::uint64_t> bits(static_cast<size_t>(num_slots) * words, 0);
   const auto merge = [&](int into, int from) {
-    std::uint64_t* a = &bits[into * words];
-    const std::uint64_t* b = &bits[from * words];
+    std::uint64_t* a = bits.data() + (into * words);
+    const std::uint64_t* b = bits.data() + (from * words);
     for (size_t w = 0; w < words; ++w) a[w] |= b[w];
   };
   const auto is_zero = [&](int scalar) {
@@ -255,7 +255,7 @@ void DagEvaluator::ComputeScalar(int s) {
   if (!with_jacobian_) return;
 
   const auto [cols, count] = Columns(s);
-  double* g = &scalar_gradient_[static_cast<size_t>(s) * num_params_];
+  double* g = scalar_gradient_.data() + (static_cast<size_t>(s) * num_params_);
   switch (def.op) {
     case ScalarOp::kConst:
       break;
@@ -269,10 +269,10 @@ void DagEvaluator::ComputeScalar(int s) {
     }
     default: {
       const double* ga =
-          &scalar_gradient_[static_cast<size_t>(def.a) * num_params_];
+          scalar_gradient_.data() + (static_cast<size_t>(def.a) * num_params_);
       if (IsBinary(def.op)) {
-        const double* gb =
-            &scalar_gradient_[static_cast<size_t>(def.b) * num_params_];
+        const double* gb = scalar_gradient_.data() +
+                           (static_cast<size_t>(def.b) * num_params_);
         for (int k = 0; k < count; ++k) {
           const int j = cols[k];
           // A zero factor times a zero gradient stays zero even when the factor
@@ -314,11 +314,13 @@ void DagEvaluator::ComputeNode(int n) {
     std::tie(axis_cols[a], axis_count[a]) = Columns(NodeSlot(n, a));
   }
   const size_t P = static_cast<size_t>(num_params_);
-  double* pos = &node_position_[3 * n];
-  double* jac = &node_jacobian_[3 * n * P];  // rows x, y, z
+  double* pos = node_position_.data() + (3 * n);
+  double* jac = node_jacobian_.data() + (3 * n * P);  // rows x, y, z
   const bool jacobian = with_jacobian_;
   const auto value = [this](int s) { return scalar_value_[s]; };
-  const auto grad = [this, P](int s) { return &scalar_gradient_[s * P]; };
+  const auto grad = [this, P](int s) {
+    return scalar_gradient_.data() + (s * P);
+  };
 
   switch (node.kind) {
     case DepKind::kFixed:

@@ -209,11 +209,13 @@ class DagEvaluator {
   void Evaluate(const double* q, const std::vector<int>& nodes,
                 bool with_jacobian);
 
-  const double* position(int node) const { return &node_position_[3 * node]; }
+  const double* position(int node) const {
+    return node_position_.data() + (3 * node);
+  }
   // Row `axis` of the node's 3 x P Jacobian, P doubles.
   const double* jacobian_row(int node, int axis) const {
-    return &node_jacobian_[(3 * static_cast<size_t>(node) + axis) *
-                           num_params_];
+    return node_jacobian_.data() +
+           ((3 * static_cast<size_t>(node) + axis) * num_params_);
   }
   // The parameter columns coordinate `axis` of the node structurally depends on
   // (sorted): the row's possible non-zeros.

@@ -147,7 +147,7 @@ void Model::EvaluateNodes(const std::vector<int>& nodes, const double* q,
     for (int axis = 0; axis < 3; ++axis) {
       positions[3 * k + axis] = all_positions[3 * node + axis];
       if (jacobian != nullptr) {
-        const double* src = &all_jacobian[(3 * node + axis) * p];
+        const double* src = all_jacobian.data() + (3 * node + axis) * p;
         double* dst = jacobian + (3 * k + axis) * p;
         for (int j = 0; j < p; ++j) dst[j] = src[j];
       }

@@ -253,3 +253,28 @@ TEST(InterpreterTest, TheValidBaseOfTheMalformedCasesLoads) {
 }
 
 }  // namespace
+
+namespace {
+
+// No parameters at all (a rigid object): every Jacobian has zero columns.
+TEST(InterpreterTest, AModelWithoutParametersEvaluates) {
+  const std::string ir =
+      R"({"format": "dagc-ir", "version": 1, "model": "rigid",
+    "params": [], "scalars": [],
+    "nodes": [{"name": "a", "normal": true, "dep": {"kind": "fixed", "c": [1, 2, 3]}},
+              {"name": "b", "normal": true, "dep": {"kind": "linear",
+                "terms": [[2.0, 0]], "c": [0, 0, 1]}}],
+    "outputs": [0, 1], "triangles": [], "landmarks": [], "lods": []})";
+  const auto model = dag::InterpretedModel::FromJson(ir, "rigid.json");
+  EXPECT_EQ(model->num_params(), 0);
+  const dag::Evaluation e = model->EvaluateAt({});
+  EXPECT_EQ(e.positions, (std::vector<double>{1, 2, 3, 2, 4, 7}));
+  EXPECT_TRUE(e.jacobian.empty());
+  EXPECT_EQ(model->jacobian_pattern().nonzeros(), 0);
+  std::vector<double> positions(6);
+  model->EvaluateSparse(nullptr, positions.data(), nullptr);
+  EXPECT_EQ(positions, e.positions);
+  EXPECT_EQ(model->EvaluateAt({}, false).positions, e.positions);
+}
+
+}  // namespace
