@@ -82,6 +82,7 @@ void Evaluate(const double* q, double* positions, double* jacobian) {
     // Pose.
     double* out = positions + 3 * i;
     double* J = jacobian + 3 * P * i;
+#pragma GCC unroll 3
     for (int r = 0; r < 3; ++r) {
       const double r0 = R[3 * r], r1 = R[3 * r + 1], r2 = R[3 * r + 2];
       double* row = J + P * r;
@@ -90,6 +91,7 @@ void Evaluate(const double* q, double* positions, double* jacobian) {
       row[kSmileL] = r0 * dl_x + r1 * dl_y + r2 * dl_z;
       row[kSmileR] = r0 * dr_x + r1 * dr_y + r2 * dr_z;
       row[kJaw] = r1 * dj_y + r2 * dj_z;
+#pragma GCC unroll 4
       for (int k = 0; k < 4; ++k)
         row[kRot + k] = dR[k][3 * r] * px + dR[k][3 * r + 1] * py + dR[k][3 * r + 2] * pz;
       row[kT] = r == 0;

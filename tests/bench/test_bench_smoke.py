@@ -1,0 +1,62 @@
+"""The benchmark's smoke run (tests/bench/run --smoke): the face model and a 1k-node
+grid through dagc, the interpreted DAG, the hand-written code and the store bound. Checks
+the results' schema and that every evaluator agrees with dagc's Evaluate."""
+import json
+import os
+import subprocess
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+RUN = os.path.join(HERE, "run")
+KEYS = {"model", "nodes", "tool", "variant", "generate_s", "lines", "compile_s",
+        "eval_us_median", "eval_us_min", "eval_us_max", "max_rel_diff"}
+TOOLS = {"dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
+         "store_bound"}
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    if not os.path.exists(os.path.join(ROOT, "build", "lib", "libdag_runtime.a")):
+        pytest.skip("the runtime library is not built (tools/setup builds it)")
+    out = tmp_path_factory.mktemp("bench")
+    proc = subprocess.run([RUN, "--smoke", "--out", str(out)], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    with open(out / "results.json") as f:
+        return out, json.load(f)
+
+
+def test_schema(smoke):
+    out, data = smoke
+    assert {"cpu", "cores", "compiler", "flags"} <= set(data["machine"])
+    assert data["runs"]
+    for r in data["runs"]:
+        assert KEYS <= set(r), r
+        assert r["tool"] in TOOLS
+        if r["tool"] == "dagc":
+            assert r["variant"] in ("dense", "sparse", "staged")
+        assert r["model"] == "face" or r["model"].startswith("grid_")
+    assert (out / "results.md").exists()
+
+
+def test_every_tool_ran_on_both_models(smoke):
+    _, data = smoke
+    for model in ("face", "grid_1000"):
+        got = {(r["tool"], r["variant"]) for r in data["runs"]
+               if r["model"] == model and r["status"] == "ok"}
+        for want in (("dagc", "dense"), ("dagc", "sparse"), ("interpreted", "dense"),
+                     ("hand", "dense"), ("store_bound", "dense")):
+            assert want in got, (model, want, got)
+
+
+def test_values_agree_and_times_are_figures(smoke):
+    _, data = smoke
+    for r in data["runs"]:
+        assert r["status"] == "ok", r
+        assert r["eval_us_min"] <= r["eval_us_median"] <= r["eval_us_max"], r
+        if r["tool"] != "store_bound":
+            assert r["max_rel_diff"] is not None and r["max_rel_diff"] <= 1e-9, r
+    face = [r for r in data["runs"] if r["model"] == "face" and r["tool"] == "dagc"]
+    assert face[0]["generate_s"] > 0 and face[0]["compile_s"] > 0 and face[0]["lines"] > 0
