@@ -60,17 +60,20 @@ def wrap(line: str, indent: int) -> str:
 
 def number_lines(values: list, fmt, indent: int = 4) -> list:
     """Comma-separated numbers packed into lines of at most 80 columns."""
+    pad = " " * indent
     lines = []
-    cur = ""
+    cur: list = []
+    width = indent
     for v in values:
         s = fmt(v) + ","
-        if cur and len(" " * indent + cur) + 1 + len(s) > LINE:
-            lines.append(" " * indent + cur)
-            cur = s
+        if cur and width + 1 + len(s) > LINE:
+            lines.append(pad + " ".join(cur))
+            cur, width = [s], indent + len(s)
         else:
-            cur = s if not cur else cur + " " + s
+            width += len(s) + (1 if cur else 0)
+            cur.append(s)
     if cur:
-        lines.append(" " * indent + cur)
+        lines.append(pad + " ".join(cur))
     return lines
 
 

@@ -249,12 +249,17 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN) -> Plan:
         reads = sorted({m for n in tree for m in inputs[n] if is_root[m]})
         local: dict = {}
         dep_sigs = []
+        glob = shapes.glob
         for n in tree:
             dep = nodes[n].dep
+            sc = dep.scalar_inputs()
+            sig_sc = []
+            for s in sc:
+                g = glob.get(s) if not refs[s] else None
+                sig_sc.append(g if g is not None else shapes.shape(s, treepos, local))
             dep_sigs.append((
                 dep.kind, len(dep.terms), len(dep.vectors),
-                tuple(treepos.get(m, "X") for m in dep.node_inputs()),
-                tuple(shapes.shape(s, treepos, local) for s in dep.scalar_inputs())))
+                tuple(treepos.get(m, "X") for m in dep.node_inputs()), tuple(sig_sc)))
         key = (nodes[r].normal, tuple(dep_sigs))
         sig = sig_ids.get(key)
         if sig is None:

@@ -128,5 +128,7 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
     prog.reports.append(("fold", f"{folded} operations folded to constants or tables, "
                                  f"{simplified} simplified (x*1, x+0, x*0, -(-x), ...)"))
     cse = g.report["cse"] + sum(u.body.g.report["cse"] for u in prog.loops)
-    prog.reports.append(("cse", f"{cse} repeated operations shared"))
+    hoisted = sum(u.body.g.report["hoisted"] for u in prog.loops)
+    prog.reports.append(("cse", f"{cse} repeated operations shared, {hoisted} loop-invariant "
+                                f"operations hoisted out of loops"))
     return prog
