@@ -1,7 +1,7 @@
 // dag-eval: the JSON of `dagc eval`, computed in C++ by a compiled-in model of
 // the registry or by the interpreted DAG of an IR file.
 //   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]
-//   [--list]
+//   dag-eval --list
 #include <cstring>
 #include <iostream>
 #include <string>

@@ -15,9 +15,11 @@
 //   ceres::Problem problem(problem_options);
 //   cache.AddParameterBlocks(&problem);
 //   cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
-//   for (...) problem.AddResidualBlock(new dag::ProjectionResidual(&cache,
-//   node, camera, uv),
-//                                      nullptr, cache.blocks());
+//   for (int node : visible_nodes) {
+//     problem.AddResidualBlock(
+//         new dag::ProjectionResidual(&cache, node, camera, uv[node]),
+//         nullptr, cache.blocks());
+//   }
 //   dag::SetBoundsFromModel(&problem, cache);
 //   ceres::Solve(options, &problem, &summary);
 //   std::vector<double> q_solved = cache.Params();

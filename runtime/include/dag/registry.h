@@ -63,7 +63,7 @@ struct ModelRegistrar {
 // registers the generated model under the name "face" during static
 // initialisation. A static library's object that nothing references is dropped
 // by the linker, so link the file into the program directly, through an OBJECT
-// library, or with
+// library (dag_add_registered_models in runtime/cmake does that), or with
 // $<LINK_LIBRARY:WHOLE_ARCHIVE,...>.
 #define DAG_REGISTER_MODEL(name, Type)                                     \
   static const ::dag::internal::ModelRegistrar dag_model_registrar_##name( \
