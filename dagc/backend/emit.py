@@ -231,9 +231,13 @@ class Emitter:
             f"{sum(len(s) for s in self.staging.loop_slots.values())} per-node static values "
             f"prepared; Prepare {prep.ops} operations, EvaluatePrepared {staged.ops} "
             f"(Evaluate {full.ops})")))
+        uses, sched, created = full.distance
         self.reports.append(("schedule", (
             f"{len(self.prog.units)} units in dependency and source order "
-            f"({len(self.prog.loops)} loops); values defined at first use")))
+            f"({len(self.prog.loops)} loops); each block depth-first from its stores or in "
+            f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
+            f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
+            f"order)")))
         self.stats = {"ops_after": full.ops, "ops_positions": pos.ops,
                       "ops_prepare": prep.ops, "ops_prepared_evaluate": staged.ops}
 

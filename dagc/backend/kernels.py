@@ -11,9 +11,10 @@ nodes of one `lod`), with or without the Jacobian, in one *mode*:
 Culling: only the roots the output set reaches are computed, and only the values their
 stores reach (positions, Jacobian entries when wanted, scratch entries other units read).
 Scheduling: units run in the program's order (every root before its readers, source
-order otherwise), loop iterations in output order; inside a unit each value is computed
-by a depth-first walk from the stores in store order, so a value is defined right before
-its first use and each node's results are written together.
+order otherwise), loop iterations in output order; inside a unit the values are ordered
+depth-first from the stores (a value right before its first use, each node's results
+written together) or in creation order (a value with its derivatives), whichever keeps
+definitions closer to their uses.
 """
 
 from __future__ import annotations
@@ -64,6 +65,19 @@ def expression(op: str, a: list) -> str:
     if op == "selge":
         return f"{a[0]} >= {a[1]} ? {a[2]} : {a[3]}"
     raise ValueError(f"no C++ for {op!r}")  # pragma: no cover
+
+
+def _spread(g, order: list) -> int:
+    """Sum over operand uses of the statements between definition and use."""
+    at = {v: i for i, v in enumerate(order)}
+    total = 0
+    for v in order:
+        i = at[v]
+        for a in g.args[v]:
+            j = at.get(a)
+            if j is not None:
+                total += i - j
+    return total
 
 
 class KernelScope(Scope):
@@ -124,6 +138,7 @@ class Kernel:
     items: list
     ops: int
     roots: set = field(default_factory=set)     # roots this kernel computes
+    distance: tuple = (0, 0, 0)                 # see KernelBuilder._measure
 
 
 class Staging:
@@ -200,6 +215,8 @@ class KernelBuilder:
         self.uses_q = False
         self.uses_prep = False
         self.roots: set = set()
+        self.flat_order: list = []
+        self.distance = [0, 0, 0]      # operand uses; distance scheduled, in creation order
         self.params = prog.model.num_params
         model = prog.model
         if spec.lod is None:
@@ -232,52 +249,72 @@ class KernelBuilder:
         return self.fname[v]
 
     def flat_defs(self, roots: list, ui: int) -> list:
-        """Definitions of the flat values `roots` need, in depth-first order."""
+        """Definitions of the flat values `roots` need, each before its first use."""
         g = self.g
-        lines = []
         done = self.fname
+        # 1. What is needed, depth-first from the roots (leaves: parameters, loads and,
+        #    in EvaluatePrepared, the static values read from Prepared).
+        order = []
+        leaf = {}
+        seen = set()
         for r in roots:
             stack = [(r, False)]
             while stack:
                 v, expanded = stack.pop()
-                if v in done:
+                if v in done or v in seen:
                     continue
                 op = g.ops[v]
                 if op == "const":
                     continue
                 if expanded:
-                    name = self.scope.take(g.hint.get(v, "t"))
-                    lines.append(f"const double {name} = "
-                                 f"{expression(op, [self.fexpr(a) for a in g.args[v]])};")
-                    done[v] = name
-                    self.ops += 1
+                    seen.add(v)
+                    order.append(v)
                     continue
-                if self._boundary(v):
-                    slot = self.staging.flat(v, ui)
-                    name = self.scope.take(g.hint.get(v, self._param_hint(v)))
-                    lines.append(f"const double {name} = prep[kPrepFlat + {slot}];")
-                    self.uses_prep = True
-                    done[v] = name
-                    continue
-                if op == "param":
-                    name = self.scope.take(self._param_hint(v))
-                    lines.append(f"const double {name} = q[{g.args[v][0]}];")
-                    self.uses_q = True
-                    done[v] = name
-                    continue
-                if op == "load":
-                    _, root, k = g.args[v][0]
-                    name = self.scope.take(g.hint.get(v, "t"))
-                    lines.append(f"const double {name} = "
-                                 f"{self._scratch_array(g.stage[v])}"
-                                 f"[{self.prog.scratch_off[root] + k}];")
-                    done[v] = name
+                if self._boundary(v) or op in ("param", "load"):
+                    seen.add(v)
+                    order.append(v)
+                    leaf[v] = True
                     continue
                 stack.append((v, True))
                 for a in reversed(g.args[v]):
-                    if a not in done:
+                    if a not in done and a not in seen:
                         stack.append((a, False))
+        # 2. The schedule: depth-first or creation order, whichever keeps values closer
+        #    to their uses.
+        order = self._choose(g, order)
+        # 3. The definitions.
+        lines = []
+        for v in order:
+            op = g.ops[v]
+            if v not in leaf:
+                self.flat_order.append(v)
+                name = self.scope.take(g.hint.get(v, "t"))
+                lines.append(f"const double {name} = "
+                             f"{expression(op, [self.fexpr(a) for a in g.args[v]])};")
+                self.ops += 1
+            elif self._boundary(v):
+                slot = self.staging.flat(v, ui)
+                name = self.scope.take(g.hint.get(v, self._param_hint(v)))
+                lines.append(f"const double {name} = prep[kPrepFlat + {slot}];")
+                self.uses_prep = True
+            elif op == "param":
+                name = self.scope.take(self._param_hint(v))
+                lines.append(f"const double {name} = q[{g.args[v][0]}];")
+                self.uses_q = True
+            else:
+                _, root, k = g.args[v][0]
+                name = self.scope.take(g.hint.get(v, "t"))
+                lines.append(f"const double {name} = {self._scratch_array(g.stage[v])}"
+                             f"[{self.prog.scratch_off[root] + k}];")
+            done[v] = name
         return lines
+
+    def _choose(self, g, order: list) -> list:
+        opts = self.prog.options
+        if opts is not None and opts.schedule != "dfs":
+            return order
+        created = sorted(order)
+        return created if _spread(g, created) < _spread(g, order) else order
 
     def _param_hint(self, v: int) -> str:
         g = self.g
@@ -492,6 +529,8 @@ class KernelBuilder:
         for v in seen:
             if bg.ops[v] == "inv":
                 text[v] = self.fexpr(bg.args[v][0])
+        order = self._choose(bg, order)
+        self._measure(bg, order)
         # 3. The body, named in the loop's own scope.
         scope = self.scope.child()
         lines = []
@@ -547,6 +586,18 @@ class KernelBuilder:
         self.items.append(Item(self._comments(body.members, len(part)), lines, loop=True,
                                count=count, var=var, head=head))
         self.roots.update(body.members[m] for m in part)
+
+    def _measure(self, g, order: list) -> None:
+        """Definition-to-use distances (in statements) of a schedule and of creation order,
+        for the schedule pass's report."""
+        at = {v: i for i, v in enumerate(order)}
+        created = {v: i for i, v in enumerate(sorted(order))}
+        for v in order:
+            for a in g.args[v]:
+                if a in at:
+                    self.distance[0] += 1
+                    self.distance[1] += at[v] - at[a]
+                    self.distance[2] += created[v] - created[a]
 
     @staticmethod
     def _static_cost(bg, v: int, memo: dict) -> int:
@@ -642,4 +693,7 @@ class KernelBuilder:
             args = f"const double* {q}, double* positions"
         if spec.jac and self.mode != "prepare":
             args += ", double* jacobian"
-        return Kernel(spec, args, pre, self.items, self.ops, self.roots)
+        self._measure(self.g, self.flat_order)
+        k = Kernel(spec, args, pre, self.items, self.ops, self.roots)
+        k.distance = tuple(self.distance)
+        return k
