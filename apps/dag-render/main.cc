@@ -2,6 +2,7 @@
 // renderer, with the camera framing the model.
 //   dag-render --model NAME|FILE.json [--set name=value ...] --output OUT.png
 //              [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] [--nodes]
+//              [--lod NAME]
 //              [--landmarks]
 #include <algorithm>
 #include <cmath>
@@ -27,6 +28,7 @@ struct Options {
   bool wireframe = false;
   bool nodes = false;
   bool landmarks = false;
+  std::string lod;  // draw this level of detail's nodes, computed by EvaluateLod
 };
 
 int Usage(const std::string& message) {
@@ -35,7 +37,7 @@ int Usage(const std::string& message) {
                "...] --output OUT.png\n"
                "                  [--size WxH] [--yaw DEG] [--pitch DEG] "
                "[--wireframe] [--nodes]\n"
-               "                  [--landmarks]\n";
+               "                  [--landmarks] [--lod NAME]\n";
   return 2;
 }
 
@@ -85,6 +87,8 @@ int main(int argc, char** argv) {
         return Usage("--pitch wants degrees");
     } else if (arg == "--wireframe") {
       o.wireframe = true;
+    } else if (arg == "--lod" && has_value) {
+      o.lod = argv[++i];
     } else if (arg == "--nodes") {
       o.nodes = true;
     } else if (arg == "--landmarks") {
@@ -127,6 +131,23 @@ int main(int argc, char** argv) {
                     std::max<size_t>(1, mesh.vertices.size()));
       const int dot = std::clamp(static_cast<int>(spacing / 12.0), 1, marker);
       renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), dot,
+                          /*depth_test=*/true);
+    }
+    if (!o.lod.empty()) {
+      const int lod = model->FindLod(o.lod);
+      if (lod < 0) {
+        std::cerr << "dag-render: the model has no lod '" << o.lod << "'\n";
+        return 1;
+      }
+      const std::vector<int>& members = model->lods()[lod].nodes;
+      std::vector<double> lod_positions(3 * members.size());
+      model->EvaluateLod(lod, q.data(), lod_positions.data(), nullptr);
+      std::vector<Eigen::Vector3d> points;
+      for (size_t k = 0; k < members.size(); ++k) {
+        points.emplace_back(lod_positions[3 * k], lod_positions[3 * k + 1],
+                            lod_positions[3 * k + 2]);
+      }
+      renderer.DrawPoints(points, cv::Vec3b(40, 200, 255), marker,
                           /*depth_test=*/true);
     }
     if (o.landmarks) {

@@ -87,6 +87,25 @@ TEST(DagRenderTest, DrawsTheModel) {
   std::remove(out.c_str());
 }
 
+TEST(DagRenderTest, DrawsALevelOfDetailsNodes) {
+  const std::string plain = ::testing::TempDir() + "/dag_render_plain.png";
+  const std::string lod = ::testing::TempDir() + "/dag_render_lod.png";
+  const std::string base = std::string(DAG_RENDER_BINARY) +
+                           " --model face --size 200x200 --output ";
+  ASSERT_EQ(RunCommand(base + plain).status, 0);
+  const CommandResult run = RunCommand(base + lod + " --lod coarse");
+  ASSERT_EQ(run.status, 0) << run.output;
+  const cv::Mat a = cv::imread(plain), b = cv::imread(lod);
+  ASSERT_FALSE(a.empty());
+  ASSERT_FALSE(b.empty());
+  EXPECT_GT(cv::norm(a, b, cv::NORM_L1), 0.0);  // the lod's nodes are drawn
+  const CommandResult bad = RunCommand(base + lod + " --lod nope");
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find("no lod 'nope'"), std::string::npos) << bad.output;
+  std::remove(plain.c_str());
+  std::remove(lod.c_str());
+}
+
 TEST(DagRenderTest, BadArgumentsAreErrors) {
   EXPECT_EQ(
       RunCommand(std::string(DAG_RENDER_BINARY) + " --model " + kCube).status,
