@@ -385,7 +385,6 @@ class KernelBuilder:
         lines = self.flat_defs(self._order([v for v, _ in stores]), ui)
         lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
         self.items.append(Item(self._comments([root]), lines))
-        self.roots.add(root)
 
     def _comments(self, roots: list, count: int = 0) -> list:
         prog = self.prog
@@ -583,7 +582,8 @@ class KernelBuilder:
         if mode == "prepare" and any(t.startswith("pb[") for _, t in stores):
             self.uses_prep = True
             head.append(f"double* const pb = prep + kPrepLoop{X} + {self._stride(X)} * i;")
-        self.items.append(Item(self._comments(body.members, len(part)), lines, loop=True,
+        self.items.append(Item(self._comments([body.members[m] for m in part], len(part)),
+                               lines, loop=True,
                                count=count, var=var, head=head))
         self.roots.update(body.members[m] for m in part)
 

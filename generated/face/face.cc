@@ -34526,7 +34526,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[0], face[1], face[2], ..., face[835]
+  // 1 x face: face[835]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop0InLod0[j];
     const double* const k = kLoop0Consts[i];
@@ -34565,7 +34565,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 9 x face: face[15], face[16], face[17], ..., face[77]
+  // 9 x face: face[36], face[38], face[40], ..., face[52]
   for (int j = 0; j < 9; ++j) {
     const int i = kLoop2InLod0[j];
     const double* const k = kLoop2Consts[i];
@@ -34609,7 +34609,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[34], face[54], face[57], ..., face[79]
+  // 2 x face: face[34], face[54]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop3InLod0[j];
     const double* const k = kLoop3Consts[i];
@@ -34651,7 +34651,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[84], face[85], face[86], ..., face[287]
+  // 12 x face: face[84], face[86], face[106], ..., face[224]
   for (int j = 0; j < 12; ++j) {
     const int i = kLoop4InLod0[j];
     const double* const k = kLoop4Consts[i];
@@ -34694,7 +34694,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 29 x face: face[87], face[88], face[89], ..., face[247]
+  // 29 x face: face[88], face[90], face[92], ..., face[220]
   for (int j = 0; j < 29; ++j) {
     const int i = kLoop5InLod0[j];
     const double* const k = kLoop5Consts[i];
@@ -34739,7 +34739,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[109], face[110], face[138], ..., face[623]
+  // 8 x face: face[384], face[412], face[444], ..., face[594]
   for (int j = 0; j < 8; ++j) {
     const int i = kLoop6InLod0[j];
     const double* const k = kLoop6Consts[i];
@@ -34779,7 +34779,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[198], face[226], face[229], ..., face[288]
+  // 4 x face: face[198], face[226], face[260], face[288]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop7InLod0[j];
     const double* const k = kLoop7Consts[i];
@@ -34825,7 +34825,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[233], face[253], face[262], ..., face[286]
+  // 4 x face: face[262], face[264], face[284], face[286]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop8InLod0[j];
     const double* const k = kLoop8Consts[i];
@@ -34880,7 +34880,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[265], face[266], face[267], ..., face[283]
+  // 4 x face: face[266], face[268], face[280], face[282]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop10InLod0[j];
     const double* const k = kLoop10Consts[i];
@@ -34925,7 +34925,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[270], face[271], face[277], face[278]
+  // 2 x face: face[270], face[278]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop11InLod0[j];
     const double* const k = kLoop11Consts[i];
@@ -34977,7 +34977,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[272], face[273], face[274], ..., face[276]
+  // 3 x face: face[272], face[274], face[276]
   for (int j = 0; j < 3; ++j) {
     const int i = kLoop12InLod0[j];
     const double* const k = kLoop12Consts[i];
@@ -35016,7 +35016,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[299], face[300], face[326], ..., face[383]
+  // 2 x face: face[326], face[338]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop14InLod0[j];
     const double* const k = kLoop14Consts[i];
@@ -35051,7 +35051,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[301], face[302], face[316], ..., face[377]
+  // 2 x face: face[320], face[321]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop15InLod0[j];
     const double* const k = kLoop15Consts[i];
@@ -35129,7 +35129,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[328], face[336], face[357], ..., face[379]
+  // 2 x face: face[328], face[336]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop23InLod0[j];
     const double* const k = kLoop23Consts[i];
@@ -35169,7 +35169,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[329], face[330], face[334], ..., face[372]
+  // 2 x face: face[330], face[334]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop24InLod0[j];
     const double* const k = kLoop24Consts[i];
@@ -35209,7 +35209,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[331], face[332], face[333], ..., face[369]
+  // 1 x face: face[332]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop25InLod0[j];
     const double* const k = kLoop25Consts[i];
@@ -35246,7 +35246,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 14 x face: face[385], face[386], face[410], ..., face[622]
+  // 14 x face: face[386], face[410], face[446], ..., face[592]
   for (int j = 0; j < 14; ++j) {
     const int i = kLoop26InLod0[j];
     const double* const k = kLoop26Consts[i];
@@ -35286,7 +35286,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[387], face[388], face[408], ..., face[439]
+  // 2 x face: face[388], face[408]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop27InLod0[j];
     const double* const k = kLoop27Consts[i];
@@ -35329,7 +35329,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[389], face[390], face[391], ..., face[438]
+  // 4 x face: face[390], face[392], face[404], face[406]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop28InLod0[j];
     const double* const k = kLoop28Consts[i];
@@ -35377,7 +35377,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[394], face[395], face[401], face[402]
+  // 2 x face: face[394], face[402]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop29InLod0[j];
     const double* const k = kLoop29Consts[i];
@@ -35420,7 +35420,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 25 x face: face[396], face[397], face[398], ..., face[675]
+  // 25 x face: face[396], face[398], face[400], ..., face[644]
   for (int j = 0; j < 25; ++j) {
     const int i = kLoop30InLod0[j];
     const double* const k = kLoop30Consts[i];
@@ -35461,7 +35461,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[424], face[434], face[449], ..., face[618]
+  // 10 x face: face[450], face[452], face[464], ..., face[588]
   for (int j = 0; j < 10; ++j) {
     const int i = kLoop31InLod0[j];
     const double* const k = kLoop31Consts[i];
@@ -35543,7 +35543,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[627], face[628], face[629], ..., face[684]
+  // 4 x face: face[628], face[630], face[650], face[652]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop34InLod0[j];
     const double* const k = kLoop34Consts[i];
@@ -35585,7 +35585,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[631], face[632], face[633], ..., face[680]
+  // 2 x face: face[632], face[648]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop35InLod0[j];
     const double* const k = kLoop35Consts[i];
@@ -35627,7 +35627,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[634], face[646], face[665], ..., face[677]
+  // 2 x face: face[634], face[646]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop36InLod0[j];
     const double* const k = kLoop36Consts[i];
@@ -35678,7 +35678,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[686], face[714], face[715], face[716]
+  // 2 x face: face[686], face[714]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop38InLod0[j];
     const double* const k = kLoop38Consts[i];
@@ -35729,7 +35729,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[687], face[688], face[689], ..., face[768]
+  // 4 x face: face[688], face[690], face[710], face[712]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop39InLod0[j];
     const double* const k = kLoop39Consts[i];
@@ -35772,7 +35772,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[691], face[692], face[693], ..., face[709]
+  // 2 x face: face[692], face[708]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop40InLod0[j];
     const double* const k = kLoop40Consts[i];
@@ -35811,7 +35811,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[694], face[695], face[705], face[706]
+  // 2 x face: face[694], face[706]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop41InLod0[j];
     const double* const k = kLoop41Consts[i];
@@ -35853,7 +35853,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[696], face[697], face[698], ..., face[759]
+  // 8 x face: face[696], face[698], face[700], ..., face[759]
   for (int j = 0; j < 8; ++j) {
     const int i = kLoop42InLod0[j];
     const double* const k = kLoop42Consts[i];
@@ -35894,7 +35894,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[717], face[743], face[744], ..., face[791]
+  // 2 x face: face[745], face[769]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop43InLod0[j];
     const double* const k = kLoop43Consts[i];
@@ -35950,7 +35950,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[721], face[722], face[723], ..., face[838]
+  // 2 x face: face[749], face[814]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop44InLod0[j];
     const double* const k = kLoop44Consts[i];
@@ -35995,7 +35995,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[724], face[725], face[751], face[752]
+  // 1 x face: face[751]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop45InLod0[j];
     const double* const k = kLoop45Consts[i];
@@ -36043,7 +36043,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[726], face[753], face[754]
+  // 1 x face: face[753]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop46InLod0[j];
     const double* const k = kLoop46Consts[i];
@@ -36091,7 +36091,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[734], face[760], face[761]
+  // 1 x face: face[761]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop47InLod0[j];
     const double* const k = kLoop47Consts[i];
@@ -36137,7 +36137,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[735], face[736], face[762], face[763]
+  // 1 x face: face[763]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop48InLod0[j];
     const double* const k = kLoop48Consts[i];
@@ -36185,7 +36185,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[737], face[738], face[739], ..., face[839]
+  // 2 x face: face[765], face[815]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop49InLod0[j];
     const double* const k = kLoop49Consts[i];
@@ -36235,7 +36235,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[747], face[781]
+  // 1 x face: face[747]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop50InLod0[j];
     const double* const k = kLoop50Consts[i];
@@ -36283,7 +36283,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[767], face[788]
+  // 1 x face: face[767]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop51InLod0[j];
     const double* const k = kLoop51Consts[i];
@@ -36329,7 +36329,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[780], face[811], face[812]
+  // 1 x face: face[812]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop55InLod0[j];
     const double* const k = kLoop55Consts[i];
@@ -36391,7 +36391,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[789], face[817], face[818]
+  // 1 x face: face[817]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop56InLod0[j];
     const double* const k = kLoop56Consts[i];
@@ -36457,7 +36457,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[809], face[810], face[819], ..., face[1068]
+  // 12 x face: face[810], face[819], face[892], ..., face[1049]
   for (int j = 0; j < 12; ++j) {
     const int i = kLoop57InLod0[j];
     const double* const k = kLoop57Consts[i];
@@ -36508,7 +36508,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[813], face[827], face[840], ..., face[846]
+  // 1 x face: face[844]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop58InLod0[j];
     const double* const k = kLoop58Consts[i];
@@ -36566,7 +36566,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[816], face[828], face[841], ..., face[847]
+  // 1 x face: face[845]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop59InLod0[j];
     const double* const k = kLoop59Consts[i];
@@ -36624,7 +36624,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[848], face[850], face[852], ..., face[932]
+  // 1 x face: face[896]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop60InLod0[j];
     const double* const k = kLoop60Consts[i];
@@ -36679,7 +36679,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[849], face[851], face[853], ..., face[946]
+  // 1 x face: face[897]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop61InLod0[j];
     const double* const k = kLoop61Consts[i];
@@ -36732,7 +36732,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 22 x face: face[860], face[861], face[864], ..., face[1094]
+  // 22 x face: face[864], face[935], face[937], ..., face[1094]
   for (int j = 0; j < 22; ++j) {
     const int i = kLoop64InLod0[j];
     const double* const k = kLoop64Consts[i];
@@ -36782,7 +36782,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[867], face[868], face[894], face[912]
+  // 1 x face: face[894]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop65InLod0[j];
     const double* const k = kLoop65Consts[i];
@@ -36841,7 +36841,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[873], face[874], face[899], face[923]
+  // 1 x face: face[899]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop66InLod0[j];
     const double* const k = kLoop66Consts[i];
@@ -36898,7 +36898,7 @@ void EvaluateLod0Positions(const double* q, double* positions) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 14 x face: face[930], face[931], face[933], ..., face[1089]
+  // 14 x face: face[931], face[933], face[945], ..., face[1083]
   for (int j = 0; j < 14; ++j) {
     const int i = kLoop67InLod0[j];
     const double* const k = kLoop67Consts[i];
@@ -37087,7 +37087,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[0], face[1], face[2], ..., face[835]
+  // 1 x face: face[835]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop0InLod0[j];
     const double* const k = kLoop0Consts[i];
@@ -37208,7 +37208,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 9 x face: face[15], face[16], face[17], ..., face[77]
+  // 9 x face: face[36], face[38], face[40], ..., face[52]
   for (int j = 0; j < 9; ++j) {
     const int i = kLoop2InLod0[j];
     const double* const k = kLoop2Consts[i];
@@ -37346,7 +37346,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[34], face[54], face[57], ..., face[79]
+  // 2 x face: face[34], face[54]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop3InLod0[j];
     const double* const k = kLoop3Consts[i];
@@ -37500,7 +37500,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[84], face[85], face[86], ..., face[287]
+  // 12 x face: face[84], face[86], face[106], ..., face[224]
   for (int j = 0; j < 12; ++j) {
     const int i = kLoop4InLod0[j];
     const double* const k = kLoop4Consts[i];
@@ -37655,7 +37655,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 29 x face: face[87], face[88], face[89], ..., face[247]
+  // 29 x face: face[88], face[90], face[92], ..., face[220]
   for (int j = 0; j < 29; ++j) {
     const int i = kLoop5InLod0[j];
     const double* const k = kLoop5Consts[i];
@@ -37794,7 +37794,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[109], face[110], face[138], ..., face[623]
+  // 8 x face: face[384], face[412], face[444], ..., face[594]
   for (int j = 0; j < 8; ++j) {
     const int i = kLoop6InLod0[j];
     const double* const k = kLoop6Consts[i];
@@ -37934,7 +37934,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[198], face[226], face[229], ..., face[288]
+  // 4 x face: face[198], face[226], face[260], face[288]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop7InLod0[j];
     const double* const k = kLoop7Consts[i];
@@ -38092,7 +38092,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[233], face[253], face[262], ..., face[286]
+  // 4 x face: face[262], face[264], face[284], face[286]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop8InLod0[j];
     const double* const k = kLoop8Consts[i];
@@ -38276,7 +38276,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[265], face[266], face[267], ..., face[283]
+  // 4 x face: face[266], face[268], face[280], face[282]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop10InLod0[j];
     const double* const k = kLoop10Consts[i];
@@ -38418,7 +38418,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[270], face[271], face[277], face[278]
+  // 2 x face: face[270], face[278]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop11InLod0[j];
     const double* const k = kLoop11Consts[i];
@@ -38588,7 +38588,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[272], face[273], face[274], ..., face[276]
+  // 3 x face: face[272], face[274], face[276]
   for (int j = 0; j < 3; ++j) {
     const int i = kLoop12InLod0[j];
     const double* const k = kLoop12Consts[i];
@@ -38721,7 +38721,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[299], face[300], face[326], ..., face[383]
+  // 2 x face: face[326], face[338]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop14InLod0[j];
     const double* const k = kLoop14Consts[i];
@@ -38838,7 +38838,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[301], face[302], face[316], ..., face[377]
+  // 2 x face: face[320], face[321]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop15InLod0[j];
     const double* const k = kLoop15Consts[i];
@@ -39120,7 +39120,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[328], face[336], face[357], ..., face[379]
+  // 2 x face: face[328], face[336]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop23InLod0[j];
     const double* const k = kLoop23Consts[i];
@@ -39266,7 +39266,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[329], face[330], face[334], ..., face[372]
+  // 2 x face: face[330], face[334]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop24InLod0[j];
     const double* const k = kLoop24Consts[i];
@@ -39400,7 +39400,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[331], face[332], face[333], ..., face[369]
+  // 1 x face: face[332]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop25InLod0[j];
     const double* const k = kLoop25Consts[i];
@@ -39525,7 +39525,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 14 x face: face[385], face[386], face[410], ..., face[622]
+  // 14 x face: face[386], face[410], face[446], ..., face[592]
   for (int j = 0; j < 14; ++j) {
     const int i = kLoop26InLod0[j];
     const double* const k = kLoop26Consts[i];
@@ -39665,7 +39665,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[387], face[388], face[408], ..., face[439]
+  // 2 x face: face[388], face[408]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop27InLod0[j];
     const double* const k = kLoop27Consts[i];
@@ -39822,7 +39822,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[389], face[390], face[391], ..., face[438]
+  // 4 x face: face[390], face[392], face[404], face[406]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop28InLod0[j];
     const double* const k = kLoop28Consts[i];
@@ -39961,7 +39961,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[394], face[395], face[401], face[402]
+  // 2 x face: face[394], face[402]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop29InLod0[j];
     const double* const k = kLoop29Consts[i];
@@ -40101,7 +40101,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 25 x face: face[396], face[397], face[398], ..., face[675]
+  // 25 x face: face[396], face[398], face[400], ..., face[644]
   for (int j = 0; j < 25; ++j) {
     const int i = kLoop30InLod0[j];
     const double* const k = kLoop30Consts[i];
@@ -40236,7 +40236,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[424], face[434], face[449], ..., face[618]
+  // 10 x face: face[450], face[452], face[464], ..., face[588]
   for (int j = 0; j < 10; ++j) {
     const int i = kLoop31InLod0[j];
     const double* const k = kLoop31Consts[i];
@@ -40513,7 +40513,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[627], face[628], face[629], ..., face[684]
+  // 4 x face: face[628], face[630], face[650], face[652]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop34InLod0[j];
     const double* const k = kLoop34Consts[i];
@@ -40666,7 +40666,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[631], face[632], face[633], ..., face[680]
+  // 2 x face: face[632], face[648]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop35InLod0[j];
     const double* const k = kLoop35Consts[i];
@@ -40796,7 +40796,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[634], face[646], face[665], ..., face[677]
+  // 2 x face: face[634], face[646]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop36InLod0[j];
     const double* const k = kLoop36Consts[i];
@@ -40947,7 +40947,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[686], face[714], face[715], face[716]
+  // 2 x face: face[686], face[714]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop38InLod0[j];
     const double* const k = kLoop38Consts[i];
@@ -41143,7 +41143,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[687], face[688], face[689], ..., face[768]
+  // 4 x face: face[688], face[690], face[710], face[712]
   for (int j = 0; j < 4; ++j) {
     const int i = kLoop39InLod0[j];
     const double* const k = kLoop39Consts[i];
@@ -41300,7 +41300,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[691], face[692], face[693], ..., face[709]
+  // 2 x face: face[692], face[708]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop40InLod0[j];
     const double* const k = kLoop40Consts[i];
@@ -41424,7 +41424,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[694], face[695], face[705], face[706]
+  // 2 x face: face[694], face[706]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop41InLod0[j];
     const double* const k = kLoop41Consts[i];
@@ -41563,7 +41563,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[696], face[697], face[698], ..., face[759]
+  // 8 x face: face[696], face[698], face[700], ..., face[759]
   for (int j = 0; j < 8; ++j) {
     const int i = kLoop42InLod0[j];
     const double* const k = kLoop42Consts[i];
@@ -41698,7 +41698,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[717], face[743], face[744], ..., face[791]
+  // 2 x face: face[745], face[769]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop43InLod0[j];
     const double* const k = kLoop43Consts[i];
@@ -41899,7 +41899,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[721], face[722], face[723], ..., face[838]
+  // 2 x face: face[749], face[814]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop44InLod0[j];
     const double* const k = kLoop44Consts[i];
@@ -42050,7 +42050,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[724], face[725], face[751], face[752]
+  // 1 x face: face[751]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop45InLod0[j];
     const double* const k = kLoop45Consts[i];
@@ -42216,7 +42216,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[726], face[753], face[754]
+  // 1 x face: face[753]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop46InLod0[j];
     const double* const k = kLoop46Consts[i];
@@ -42376,7 +42376,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[734], face[760], face[761]
+  // 1 x face: face[761]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop47InLod0[j];
     const double* const k = kLoop47Consts[i];
@@ -42534,7 +42534,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[735], face[736], face[762], face[763]
+  // 1 x face: face[763]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop48InLod0[j];
     const double* const k = kLoop48Consts[i];
@@ -42700,7 +42700,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 2 x face: face[737], face[738], face[739], ..., face[839]
+  // 2 x face: face[765], face[815]
   for (int j = 0; j < 2; ++j) {
     const int i = kLoop49InLod0[j];
     const double* const k = kLoop49Consts[i];
@@ -42856,7 +42856,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[747], face[781]
+  // 1 x face: face[747]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop50InLod0[j];
     const double* const k = kLoop50Consts[i];
@@ -43022,7 +43022,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[767], face[788]
+  // 1 x face: face[767]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop51InLod0[j];
     const double* const k = kLoop51Consts[i];
@@ -43186,7 +43186,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[780], face[811], face[812]
+  // 1 x face: face[812]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop55InLod0[j];
     const double* const k = kLoop55Consts[i];
@@ -43400,7 +43400,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[789], face[817], face[818]
+  // 1 x face: face[817]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop56InLod0[j];
     const double* const k = kLoop56Consts[i];
@@ -43621,7 +43621,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[809], face[810], face[819], ..., face[1068]
+  // 12 x face: face[810], face[819], face[892], ..., face[1049]
   for (int j = 0; j < 12; ++j) {
     const int i = kLoop57InLod0[j];
     const double* const k = kLoop57Consts[i];
@@ -43816,7 +43816,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[813], face[827], face[840], ..., face[846]
+  // 1 x face: face[844]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop58InLod0[j];
     const double* const k = kLoop58Consts[i];
@@ -44014,7 +44014,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[816], face[828], face[841], ..., face[847]
+  // 1 x face: face[845]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop59InLod0[j];
     const double* const k = kLoop59Consts[i];
@@ -44212,7 +44212,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[848], face[850], face[852], ..., face[932]
+  // 1 x face: face[896]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop60InLod0[j];
     const double* const k = kLoop60Consts[i];
@@ -44405,7 +44405,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[849], face[851], face[853], ..., face[946]
+  // 1 x face: face[897]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop61InLod0[j];
     const double* const k = kLoop61Consts[i];
@@ -44596,7 +44596,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 22 x face: face[860], face[861], face[864], ..., face[1094]
+  // 22 x face: face[864], face[935], face[937], ..., face[1094]
   for (int j = 0; j < 22; ++j) {
     const int i = kLoop64InLod0[j];
     const double* const k = kLoop64Consts[i];
@@ -44754,7 +44754,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[867], face[868], face[894], face[912]
+  // 1 x face: face[894]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop65InLod0[j];
     const double* const k = kLoop65Consts[i];
@@ -44963,7 +44963,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 1 x face: face[873], face[874], face[899], face[923]
+  // 1 x face: face[899]
   for (int j = 0; j < 1; ++j) {
     const int i = kLoop66InLod0[j];
     const double* const k = kLoop66Consts[i];
@@ -45170,7 +45170,7 @@ void EvaluateLod0Jacobian(const double* q, double* positions,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 14 x face: face[930], face[931], face[933], ..., face[1089]
+  // 14 x face: face[931], face[933], face[945], ..., face[1083]
   for (int j = 0; j < 14; ++j) {
     const int i = kLoop67InLod0[j];
     const double* const k = kLoop67Consts[i];
