@@ -192,3 +192,40 @@ def test_face_size_kernels_are_well_formed():
     assert em.prog.loops, "expected loops"
     for k in em.kernels.values():
         _check_kernel(k)
+
+
+def split_model():
+    """A loop whose members read roots of different Jacobian layouts: it must split."""
+    from dagc import ir
+    from randmodel import Builder
+    b = Builder("split")
+    p0 = b.param("a", "local", 0.3)
+    p1 = b.param("b", "static", -0.2)
+    roots = []
+    for i in range(12):
+        base = b.node(f"base[{i}]", ir.Dep("fixed", c=(i * 0.1, 1.0, -0.5)))
+        s = b.s("mul", p0 if i % 3 else p1, b.c(0.5 + i))
+        roots.append(b.node(f"g[{i}]", ir.Dep("add_vector", terms=((1.0, base),),
+                                               vectors=((s, (1.0, 0.5, 0.0)),))))
+    for i in range(12):      # two readers each: g[i] are roots
+        b.node(f"u[{i}]", ir.Dep("linear", terms=((2.0, roots[i]),), c=(0.0, 1.0, 0.0)),
+               normal=True)
+        b.node(f"v[{i}]", ir.Dep("scale", p=roots[i], s=b.s("add", p0, b.c(1.0)),
+                                 center=(b.c(0.0), b.c(0.0), b.c(0.0))), normal=True)
+    m = b.finish()
+    m.lods = [ir.Lod("some", [0, 3, 5, 8, 13])]
+    return m
+
+
+@needs_cxx
+def test_loops_split_where_layouts_differ(tmp_path):
+    model = split_model()
+    em = Emitter(model)
+    em.build()
+    sizes = sorted(len(u.body.members) for u in em.prog.loops)
+    assert len(sizes) >= 3, sizes            # u, v each split by the layout of g
+    for k in em.kernels.values():
+        _check_kernel(k)
+    exe = harness.build(model, str(tmp_path), opt="-O0")
+    qs = random_qs(model, 2, 5)
+    check_against_reference(model, harness.run(exe, qs), qs)
