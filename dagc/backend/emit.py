@@ -206,14 +206,18 @@ class Emitter:
                                comment="Positions only (Evaluate with a null jacobian)."))
         self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
                                comment="Positions and the Jacobian, dense or CSR."))
-        self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True,
-                               comment="EvaluatePrepared: global and local parts only."))
-        self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
-                               comment="EvaluatePrepared with a null jacobian."))
-        self.staging.frozen = True
-        self.kernel(KernelSpec("PrepareStatic", "prepare", True,
-                               comment="Prepare: everything that depends only on static "
-                                       "parameters."))
+        # Without static parameters there is nothing to prepare: EvaluatePrepared is
+        # Evaluate, and no second copy of the kernels is emitted.
+        self.staged = any(p.kind == "static" for p in m.params)
+        if self.staged:
+            self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True,
+                                   comment="EvaluatePrepared: global and local parts only."))
+            self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
+                                   comment="EvaluatePrepared with a null jacobian."))
+            self.staging.frozen = True
+            self.kernel(KernelSpec("PrepareStatic", "prepare", True,
+                                   comment="Prepare: everything that depends only on static "
+                                           "parameters."))
         for i, lod in enumerate(m.lods):
             self.kernel(KernelSpec(f"EvaluateLod{i}Positions", "all", False, lod=i,
                                    comment=cpp_comment(f"lod {lod.name}: positions only.", 75)))
@@ -222,8 +226,8 @@ class Emitter:
         self._layout_prepared()
         full = self.kernels["EvaluateJacobian"]
         pos = self.kernels["EvaluatePositions"]
-        staged = self.kernels["EvaluatePreparedJacobian"]
-        prep = self.kernels["PrepareStatic"]
+        staged = self.kernels.get("EvaluatePreparedJacobian", full)
+        prep = self.kernels.get("PrepareStatic", Kernel(None, "", [], [], 0))
         self.reports.append(("cull", "; ".join(
             f"{name}: {k.ops} operations" for name, k in self.kernels.items())))
         self.reports.append(("stage", (
@@ -243,6 +247,9 @@ class Emitter:
 
     def _layout_prepared(self) -> None:
         prog = self.prog
+        if not self.staged:
+            self.prep_consts, self.prepared_size = [], 0
+            return
         static_scratch = any(min(prog.layouts[r].stages) <= 1 for r in prog.materialized)
         cursor = prog.scratch_size if static_scratch else 0
         self.prep_consts = [("kPrepFlat", cursor)]
@@ -333,7 +340,7 @@ class Emitter:
             "tables": [table_text(self.tables[k]) for k in self.tables],
             "kernels": kernels, "lod_funcs": lod_funcs,
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
-            "stats": self.stats, "loops": len(prog.loops),
+            "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
             "scratch_size": prog.scratch_size,
         }
 
