@@ -278,9 +278,16 @@ class Bench:
             support.append(("store_bound.cc", []))
             info["store_bound"] = {}
         for src, defs in support:
+            incs = [CPP, gen_dir, os.path.join(ROOT, "runtime", "include")]
             c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
-                             defines=defs, includes=[CPP, gen_dir,
-                                                     os.path.join(ROOT, "runtime", "include")])
+                             defines=defs, includes=incs)
+            if c["status"] != "ok" and "DAGC_STAGED" in defs:
+                # the staged API is not the one the adapter knows: time the rest
+                self.row(model, nodes, "dagc", "staged", status="error",
+                         note="staged API not understood: " + c["stderr"][-300:])
+                defs = [d for d in defs if d != "DAGC_STAGED"]
+                c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
+                                 defines=defs, includes=incs)
             if c["status"] != "ok":
                 raise RuntimeError(f"{src}: {c['stderr']}")
             objs.append(os.path.join(work, src + ".o"))
