@@ -39,9 +39,6 @@ class Layout:
     entries: tuple
     stages: tuple
 
-    def index(self) -> dict:
-        return {e: k for k, e in enumerate(self.entries)}
-
 
 def node_layout(g: Graph, val: list) -> Layout:
     entries = [(a, -1) for a in range(3)]
@@ -287,7 +284,6 @@ class Body:
     result: list                   # value of the root (3 Duals in the body graph)
     layout: Layout
     ext: list = field(default_factory=list)         # slot -> [root per member]
-    invariants: set = field(default_factory=set)    # flat values the body reads
     rep_tree: list = field(default_factory=list)    # the first member's tree
 
 
@@ -318,7 +314,6 @@ class BodyLowering:
                     w = self.g.const(fg.args[v][0])
                 else:
                     w = self.g.inv(v, fg.stage[v])
-                    self.body.invariants.add(v)
                 self.inv_memo[v] = w
             return w
         return Dual(one(d.v), {p: one(x) for p, x in d.d.items()})

@@ -137,10 +137,7 @@ def cpp_double(v: float) -> str:
         return "HUGE_VAL" if v > 0 else "-HUGE_VAL"
     if math.isnan(v):  # pragma: no cover - the front end rejects non-finite constants
         raise ValueError("NaN constant")
-    r = repr(float(v))
-    if "e" in r and "." not in r.split("e")[0]:
-        return r
-    return r
+    return repr(float(v))
 
 
 def strip_indices(name: str) -> str:
