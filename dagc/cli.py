@@ -136,8 +136,11 @@ def cmd_compile(args) -> int:
     if args.verbose:
         log(f"front end: {len(m.nodes)} nodes, {len(m.scalars)} scalars "
             f"({time.perf_counter() - t0:.2f} s)")
-    files = backend.compile_model(m, args.output, namespace=args.namespace,
-                                  verbose=args.verbose, log=log)
+    try:
+        files = backend.compile_model(m, args.output, namespace=args.namespace,
+                                      verbose=args.verbose, log=log)
+    except backend.EmitError as e:
+        raise UsageError(str(e)) from None
     if args.depfile:
         deps = [os.path.abspath(p) for p in m.inputs] + dagc_sources()
         target = os.path.abspath(files[0]) if files else os.path.abspath(args.output)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import gc
 import os
+import re
 
 from . import ast, ir
 from .diagnostics import DagError, Diagnostic, Location, Note
+from .backend.names import CPP_KEYWORDS
 from .parser import parse_file
 from .sema import Elaborator
 
@@ -63,6 +65,12 @@ def _load_model(path: str) -> ir.Model:
         errors.insert(0, Diagnostic(Location(path, 1, 1), "a model file starts with "
                                                           "'model NAME;'"))
         raise DagError(errors)
+    name = main.model.name
+    if not re.fullmatch(r"[a-z][a-z0-9]*(_[a-z0-9]+)*", name) or name in CPP_KEYWORDS:
+        errors.append(Diagnostic(main.model.name_loc, f"the model name '{name}' must be "
+                                 "snake_case (lower-case letters and digits in words joined "
+                                 "by single underscores, not a C++ keyword): it names the "
+                                 "generated files and the C++ class"))
     el = Elaborator(path)
     el.inputs.append(path)
     for st in stmts:

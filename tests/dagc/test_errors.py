@@ -73,6 +73,8 @@ def test_cycle_lists_the_whole_path():
 BAD_SNIPPETS = [
     # (source, line, col, words)
     ("model m;\nnode a = fixed(0, 0, 0)\n", 2, 24, ["expected ';'", "end of file"]),
+    ("model PosePatch;\n", 1, 7, ["snake_case"]),
+    ("model class;\n", 1, 7, ["snake_case"]),
     ("model m;\nnode a = 1 + ;\n", 2, 14, ["expected an expression", "';'"]),
     ("model m;\nparam s : dynamic = 0;\n", 2, 11, ["'dynamic'", "'global'", "'local'", "'static'"]),
     ("model m;\nlayer x {\n", 2, None, ["'}'", "never closed"]),
