@@ -136,6 +136,17 @@ def _column(table: Table, name: str, at: Location, col_loc: Location) -> int:
     return table.header.index(name)
 
 
+def _row_index(table: Table, cells: list[str], ii: int, lineno: int, at: Location) -> int:
+    """The node index of one row, after checking the row has the header's width."""
+    if len(cells) != len(table.header):
+        raise _bad(table.path, lineno, f"this row has {len(cells)} cells, the header "
+                                       f"{len(table.header)}", at)
+    idx = _number(cells[ii], table.path, lineno, "index", at)
+    if idx != int(idx) or idx < 0:
+        raise _bad(table.path, lineno, f"index '{cells[ii]}' is not a whole number >= 0", at)
+    return int(idx)
+
+
 def read_weights(path: str, column: str, at: Location, col_loc: Location) -> dict[int, float]:
     """index -> weight for the non-zero cells of one column."""
     table = read_csv(path, at)
@@ -144,13 +155,7 @@ def read_weights(path: str, column: str, at: Location, col_loc: Location) -> dic
     out: dict[int, float] = {}
     first_line: dict[int, int] = {}
     for lineno, cells in table.rows:
-        if len(cells) != len(table.header):
-            raise _bad(path, lineno, f"this row has {len(cells)} cells, the header "
-                                     f"{len(table.header)}", at)
-        idx = _number(cells[ii], path, lineno, "index", at)
-        if idx != int(idx) or idx < 0:
-            raise _bad(path, lineno, f"index '{cells[ii]}' is not a whole number >= 0", at)
-        idx = int(idx)
+        idx = _row_index(table, cells, ii, lineno, at)
         if idx in first_line:
             raise _bad(path, lineno, f"index {idx} appears twice (first on line "
                                      f"{first_line[idx]})", at)
@@ -173,13 +178,7 @@ def read_landmarks(path: str, at: Location) -> list[tuple[str, int, int]]:
     ii = _column(table, "index", at, at)
     out = []
     for lineno, cells in table.rows:
-        if len(cells) != len(table.header):
-            raise _bad(path, lineno, f"this row has {len(cells)} cells, the header "
-                                     f"{len(table.header)}", at)
-        idx = _number(cells[ii], path, lineno, "index", at)
-        if idx != int(idx) or idx < 0:
-            raise _bad(path, lineno, f"index '{cells[ii]}' is not a whole number >= 0", at)
-        out.append((cells[ni], int(idx), lineno))
+        out.append((cells[ni], _row_index(table, cells, ii, lineno, at), lineno))
     if not out:
         raise DagError(Diagnostic(at, f"the table '{path}' is empty: it has no rows"))
     return out

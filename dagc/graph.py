@@ -15,28 +15,14 @@ def _q(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def _scalar_params(model: ir.Model) -> list[frozenset]:
-    """Parameters each scalar reads (directly or through operands; not through nodes)."""
+def _scalar_reads(model: ir.Model, leaf: str) -> list[frozenset]:
+    """Per scalar, the parameters (leaf "param") or nodes (leaf "comp") it reads, directly
+    or through its operands (not through nodes)."""
     out: list[frozenset] = []
     for s in model.scalars:
-        if s.op == "param":
+        if s.op == leaf:
             out.append(frozenset([s.args[0]]))
-        elif s.op in ("const", "comp"):
-            out.append(frozenset())
-        else:
-            acc = frozenset()
-            for a in s.args:
-                acc |= out[a]
-            out.append(acc)
-    return out
-
-
-def _scalar_nodes(model: ir.Model) -> list[frozenset]:
-    out: list[frozenset] = []
-    for s in model.scalars:
-        if s.op == "comp":
-            out.append(frozenset([s.args[0]]))
-        elif s.op in ("const", "param"):
+        elif s.op in ("const", "param", "comp"):
             out.append(frozenset())
         else:
             acc = frozenset()
@@ -47,8 +33,8 @@ def _scalar_nodes(model: ir.Model) -> list[frozenset]:
 
 
 def to_dot(model: ir.Model) -> str:
-    sp = _scalar_params(model)
-    sn = _scalar_nodes(model)
+    sp = _scalar_reads(model, "param")
+    sn = _scalar_reads(model, "comp")
     lines = [f"digraph {_q(model.name)} {{",
              "  rankdir=BT;",
              '  node [fontname="Helvetica", fontsize=10];',
