@@ -70,6 +70,8 @@ def test_mutated_models_give_a_model_or_a_diagnostic(tmp_path):
     models = os.path.join(ACCEPTANCE, "models")
     for f in os.listdir(models):
         shutil.copy(os.path.join(models, f), tmp_path / f)
+    data_files = {f: open(os.path.join(models, f)).read()
+                  for f in ("patch.obj", "patch_regions.csv")}
     sources = []
     for d in (models, os.path.join(ACCEPTANCE, "errors")):
         for f in sorted(os.listdir(d)):
@@ -83,6 +85,11 @@ def test_mutated_models_give_a_model_or_a_diagnostic(tmp_path):
             text = mutate(rng, rng.choice(sources))
             path = tmp_path / "fuzz.dag"
             path.write_text(text)
+            # Now and then the data files are mangled too (the models load them).
+            for data in ("patch.obj", "patch_regions.csv"):
+                original = data_files[data]
+                (tmp_path / data).write_text(mutate(rng, original) if rng.random() < 0.08
+                                             else original)
             SOURCES.texts.pop(str(path), None)
             signal.alarm(20)
             try:
