@@ -445,6 +445,13 @@ class Elaborator:
             return FrameV(*(self.vref(s.visible(ctx.layer)) for s in sym.value))
         return sym.value
 
+    def declared(self, name: str, kind: str) -> Symbol:
+        """The symbol a declaration made; Poisoned when the declaration itself failed."""
+        sym = self.symbols.get(name)
+        if sym is None or sym.kind != kind:
+            raise Poisoned()
+        return sym
+
     def declare(self, name: str, sym: Symbol):
         prev = self.symbols.get(name)
         if prev is not None and prev.loc == sym.loc:
@@ -1256,14 +1263,14 @@ class Elaborator:
             self.declare_node(st, ctx)
         if st.value is None:
             return
-        slot = self.symbols[st.name].value
+        slot = self.declared(st.name, "node").value
         value = self.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, st.name))
         self.define_base(slot, value, ctx, st.loc)
 
     def s_FrameDecl(self, st, ctx, top):
         if not top:
             self.declare_frame(st)
-        slots = self.symbols[st.name].value
+        slots = self.declared(st.name, "frame").value
         value = self.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, st.name))
         if not isinstance(value, FrameV):
             raise self.err(st.value.loc, f"a frame needs a frame value (frame(...), f.child(...), "

@@ -74,6 +74,8 @@ BAD_SNIPPETS = [
     # (source, line, col, words)
     ("model m;\nnode a = fixed(0, 0, 0)\n", 2, 24, ["expected ';'", "end of file"]),
     ("model PosePatch;\n", 1, 7, ["snake_case"]),
+    ("model m;\nnode c[4] = fixed(0, 0, 0);\nc[0] = fixed(1, 0, 0);\n", 2, 13,
+     ["without a value"]),
     ("model class;\n", 1, 7, ["snake_case"]),
     ("model m;\nnode a = 1 + ;\n", 2, 14, ["expected an expression", "';'"]),
     ("model m;\nparam s : dynamic = 0;\n", 2, 11, ["'dynamic'", "'global'", "'local'", "'static'"]),
