@@ -100,7 +100,8 @@ def run_capped(cmd, time_cap, mem_cap_bytes, cwd=None, stdout_path=None, env=Non
             status = "error"
     return {"status": status, "wall_s": wall,
             "cpu_s": rusage.ru_utime + rusage.ru_stime if rusage else None,
-            "maxrss_mb": rusage.ru_maxrss / 1024.0 if rusage else None,
+            # a killed step's compiler is not reaped by the driver: no peak then
+            "maxrss_mb": rusage.ru_maxrss / 1024.0 if rusage and status is None else None,
             "rc": rc, "stderr": stderr[-3000:]}
 
 
@@ -196,7 +197,8 @@ class Bench:
         r = {"model": model, "nodes": nodes, "tool": tool, "variant": variant,
              "generate_s": None, "lines": None, "compile_s": None,
              "eval_us_median": None, "eval_us_min": None, "eval_us_max": None,
-             "max_rel_diff": None, "status": "ok"}
+             "max_rel_diff": None, "status": "ok",
+             "time_cap_s": self.args.time_cap, "mem_cap_gb": self.args.mem_cap_gb}
         r.update(kw)
         self.runs.append(r)
         return r
@@ -502,6 +504,11 @@ class Bench:
                 path = os.path.join(ROOT, "models", d, d + ".dag")
                 if d != "face" and os.path.exists(path):
                     models.append((d, path, 0, "other"))
+        if a.append and os.path.exists(os.path.join(self.out, "results.json")):
+            # keep the other models' rows of an earlier run (e.g. 1M nodes run apart)
+            with open(os.path.join(self.out, "results.json")) as f:
+                names = {m[0] for m in models}
+                self.runs = [r for r in json.load(f)["runs"] if r["model"] not in names]
         for model, path, n, kind in models:
             t0 = time.monotonic()
             try:
@@ -552,6 +559,8 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=20240601)
     p.add_argument("--external-max-nodes", type=int, default=1000000,
                    help="grid sizes from this on skip SymForce and CasADi")
+    p.add_argument("--append", action="store_true",
+                   help="keep the rows of other models already in OUT/results.json")
     p.add_argument("--no-o0-fallback", dest="o0_fallback", action="store_false")
     p.add_argument("--venv-python", default=os.path.join(ROOT, "build", "bench", "venv",
                                                          "bin", "python"))

@@ -137,7 +137,11 @@ def table(runs):
             ev = per = ratio = ""
         status = r["status"]
         if status != "ok" and r.get("note"):
-            note = r["note"].split("\n")[0][:90].replace("|", "/")
+            lines_ = [x.strip() for x in r["note"].split("\n") if x.strip()]
+            note = lines_[0][:70]
+            if len(lines_) > 1:  # a step's stderr: its first words and its last line
+                note = lines_[0].split(":")[0] + ": … " + lines_[-1][:70]
+            note = note.replace("|", "/")
             status = f"{status}: {note}"
         diff = "" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
         lines.append(f"| {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | {r['variant']} | "
@@ -193,10 +197,18 @@ def write_report(out):
         data = json.load(f)
     runs = data["runs"]
     m = data["machine"]
+    caps = {}
+    for r in sorted(runs, key=_sort_key):
+        key = (r.get("time_cap_s", m.get("time_cap_s")), r.get("mem_cap_gb", m.get("mem_cap_gb")))
+        caps.setdefault(key, [])
+        if r["model"] not in caps[key]:
+            caps[key].append(r["model"])
+    cap_text = "; ".join(f"{t:.0f} s and {g:g} GB" + (f" ({', '.join(ms)})" if len(caps) > 1 else "")
+                         for (t, g), ms in caps.items())
     md = [f"# Benchmark results ({m.get('date', '')})", "",
           f"Machine: {m.get('cpu')}, {m.get('cores')} cores, {m.get('memory_gb')} GB; "
-          f"{m.get('compiler')}; flags `{m.get('flags')}`; caps {m.get('time_cap_s'):.0f} s "
-          f"and {m.get('mem_cap_gb')} GB address space per generation/compile step; "
+          f"{m.get('compiler')}; flags `{m.get('flags')}`; caps per generation/compile "
+          f"step (wall time, address space): {cap_text}; "
           f"load average at start {', '.join(f'{x:.1f}' for x in m.get('load_average_at_start', []))}.",
           "", m.get("timing", ""), "", "## Goals (face model)", ""]
     md += goals(runs)
