@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import json
 import os
@@ -69,14 +70,25 @@ def eval_json(model: ir.Model, q: list[float], lod: str | None = None,
     }
 
 
-def write_atomic(path: str, text: str) -> None:
-    """Write a whole file or nothing (no half-written outputs on failure)."""
+@contextlib.contextmanager
+def atomic_file(path: str):
+    """A file that appears whole at `path` when the block ends, or not at all."""
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
     tmp = os.path.join(d, f".{os.path.basename(path)}.tmp{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            yield f
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_atomic(path: str, text: str) -> None:
+    """Write a whole file or nothing (no half-written outputs on failure)."""
+    with atomic_file(path) as f:
         f.write(text)
-    os.replace(tmp, path)
 
 
 def dagc_sources() -> list[str]:
@@ -120,11 +132,11 @@ def cmd_eval(args) -> int:
 
 def cmd_ir(args) -> int:
     m = _load(args.model)
-    text = m.dumps()
     if args.output and args.output != "-":
-        write_atomic(args.output, text)
+        with atomic_file(args.output) as f:
+            m.write_json(f)
     else:
-        sys.stdout.write(text)
+        m.write_json(sys.stdout)
     return 0
 
 
@@ -247,8 +259,15 @@ def main(argv=None) -> int:
     except UsageError as e:
         print(f"dagc: error: {e}", file=sys.stderr)
         return USAGE_EXIT
+    except BrokenPipeError:          # `dagc ir m.dag | head`: the reader is gone
+        sys.stderr.close()
+        return 1
     except OSError as e:
         print(f"dagc: error: {e.filename or ''}: {e.strerror}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        print("dagc: error: out of memory (the model is too large for the memory this "
+              "process may use)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 130

@@ -7,6 +7,7 @@ form is documented in spec/ir.md.
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from typing import Optional
@@ -35,7 +36,7 @@ class Param:
     file: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Scalar:
     """One entry of the shared scalar DAG.
 
@@ -46,7 +47,7 @@ class Scalar:
     args: tuple
 
 
-@dataclass
+@dataclass(slots=True)
 class Dep:
     """A dependency: how one node is computed. Fields by kind (see spec/ir.md):
 
@@ -143,7 +144,7 @@ class Dep:
         )
 
 
-@dataclass
+@dataclass(slots=True)
 class Node:
     name: str
     normal: bool
@@ -189,24 +190,11 @@ class Model:
         raise KeyError(name)
 
     def to_json(self) -> dict:
-        nodes = []
-        for n in self.nodes:
-            d = {"name": n.name, "normal": n.normal, "line": n.line, "dep": n.dep.to_json()}
-            if n.file:
-                d["file"] = n.file
-            nodes.append(d)
         return {
-            "format": FORMAT,
-            "version": VERSION,
-            "model": self.name,
-            "source": self.source,
-            "params": [
-                {"name": p.name, "kind": p.kind, "default": p.default, "lo": p.lo,
-                 "hi": p.hi, "description": p.description}
-                for p in self.params
-            ],
+            **self.to_json_header(),
+            "params": list(self._param_rows()),
             "scalars": [[s.op, *s.args] for s in self.scalars],
-            "nodes": nodes,
+            "nodes": [self._node_json(n) for n in self.nodes],
             "outputs": list(self.outputs),
             "triangles": [list(t) for t in self.triangles],
             "landmarks": [{"name": l.name, "node": l.node} for l in self.landmarks],
@@ -214,7 +202,57 @@ class Model:
         }
 
     def dumps(self) -> str:
-        return json.dumps(self.to_json(), indent=1, sort_keys=False) + "\n"
+        out = io.StringIO()
+        self.write_json(out)
+        return out.getvalue()
+
+    def write_json(self, f) -> None:
+        """The JSON of to_json(), written piece by piece (a million-node model never
+        exists as one dict): a key per line, and one line per parameter, scalar and node."""
+        d = self.to_json_header()
+        f.write("{\n")
+        first = True
+
+        def key(k):
+            nonlocal first
+            f.write(("" if first else ",\n") + json.dumps(k) + ": ")
+            first = False
+
+        for k, v in d.items():
+            key(k)
+            f.write(json.dumps(v))
+        for k, rows in (("params", self._param_rows()), ("scalars", ([s.op, *s.args]
+                                                                      for s in self.scalars)),
+                        ("nodes", (self._node_json(n) for n in self.nodes)),
+                        ("outputs", None), ("triangles", (list(t) for t in self.triangles)),
+                        ("landmarks", ({"name": l.name, "node": l.node} for l in self.landmarks)),
+                        ("lods", ({"name": l.name, "nodes": list(l.nodes)} for l in self.lods))):
+            key(k)
+            if rows is None:
+                f.write(json.dumps(self.outputs))
+                continue
+            f.write("[")
+            sep = "\n "
+            for row in rows:
+                f.write(sep + json.dumps(row))
+                sep = ",\n "
+            f.write("\n]" if sep != "\n " else "]")
+        f.write("\n}\n")
+
+    def to_json_header(self) -> dict:
+        return {"format": FORMAT, "version": VERSION, "model": self.name, "source": self.source}
+
+    def _param_rows(self):
+        for p in self.params:
+            yield {"name": p.name, "kind": p.kind, "default": p.default, "lo": p.lo,
+                   "hi": p.hi, "description": p.description}
+
+    @staticmethod
+    def _node_json(n: "Node") -> dict:
+        d = {"name": n.name, "normal": n.normal, "line": n.line, "dep": n.dep.to_json()}
+        if n.file:
+            d["file"] = n.file
+        return d
 
     @staticmethod
     def from_json(d: dict) -> "Model":

@@ -31,13 +31,17 @@ class Poisoned(Exception):
 
 class NodeVar:
     """One version of a node: becomes one IR node."""
-    __slots__ = ("slot", "label", "loc", "dep", "id", "name", "normal")
+    __slots__ = ("slot", "label", "layer", "loc", "dep", "id", "name", "normal")
 
-    def __init__(self, slot, label, loc):
+    def __init__(self, slot, label, loc, layer=0):
         self.slot = slot          # owning Slot, or None for an invented ghost
-        self.label = label        # name for invented ghosts / version suffix
+        self.label = label        # name for invented ghosts / version suffix (layer name)
+        self.layer = layer        # index of the layer that made this version; 0: none
         self.loc = loc
-        self.dep = None           # (kind, fields) with Items and refs, once defined
+        # (kind, fields, p) once defined: fields a dict of Items and refs (for "fixed" the
+        # point itself); p the operand node of point-mapping dependencies, else None. The
+        # fields of a point mapping are shared by every node it maps.
+        self.dep = None
         self.id = -1
         self.name = label
         self.normal = False
@@ -52,20 +56,20 @@ class Slot:
         self.normal = normal
         self.decl_loc = decl_loc
         self.base = NodeVar(self, "base", decl_loc)
-        self.versions: list[tuple[int, str, NodeVar]] = []   # (layer index, layer name, var)
+        self.versions: list[NodeVar] = []     # one per layer that assigned it, in order
         self.def_loc = None
         self.array = array
 
     def final(self) -> NodeVar:
-        return self.versions[-1][2] if self.versions else self.base
+        return self.versions[-1] if self.versions else self.base
 
     def visible(self, layer: Optional[int]):
         """The reference a name means: final outside layers, the earlier version inside."""
         if layer is None:
             return self
         v = self.base
-        for li, _, var in self.versions:
-            if li < layer:
+        for var in self.versions:
+            if var.layer < layer:
                 v = var
         return v
 
@@ -145,7 +149,6 @@ class Elaborator:
         self.landmark_names: dict[str, Location] = {}
         self.layer_names: dict[str, Location] = {}
         self.layer_count = 0
-        self.layer_assigned: dict = {}
         self.inputs: list[str] = []
         self.model_name = None
         self.poisoned: set[str] = set()
@@ -1034,15 +1037,16 @@ class Elaborator:
             ref = p.plain_ref()
             if ref is None:
                 ref = self.materialize_affine(p, ctx, loc)
-            return (v.kind, dict(v.fields, p=ref))
+            return (v.kind, v.fields, ref)
         if isinstance(v, General):
-            return ("expr", {"v": v.items})
+            return ("expr", {"v": v.items}, None)
         v = self.merge_terms(v)
         if not v.lin and not v.terms:
-            return ("fixed", {"c": v.c})
+            return ("fixed", v.c, None)
         if not v.terms:
-            return ("linear", {"terms": list(v.lin.items()), "c": v.c})
-        return ("add_vector", {"terms": list(v.lin.items()), "c": v.c, "vectors": v.terms})
+            return ("linear", {"terms": list(v.lin.items()), "c": v.c}, None)
+        return ("add_vector", {"terms": list(v.lin.items()), "c": v.c, "vectors": v.terms},
+                None)
 
     def materialize_affine(self, p: Affine, ctx, loc):
         n = self.anon_counter.get(ctx.owner, 0) + 1
@@ -1070,17 +1074,15 @@ class Elaborator:
         slot.def_loc = loc
 
     def assign_in_layer(self, slot: Slot, value, ctx, loc):
-        key = (ctx.layer, slot)
-        prev = self.layer_assigned.get(key)
-        if prev is not None:
+        # Layers run in order, so a node assigned in this layer has it as its last version.
+        if slot.versions and slot.versions[-1].layer == ctx.layer:
             raise self.err(loc, f"'{slot.name}' is assigned more than once in layer "
                                 f"'{ctx.layer_name}'; a layer assigns a node at most once",
-                           Note(prev, "first assigned here"))
-        self.layer_assigned[key] = loc
-        var = NodeVar(slot, ctx.layer_name, loc)
+                           Note(slot.versions[-1].loc, "first assigned here"))
+        var = NodeVar(slot, ctx.layer_name, loc, ctx.layer)
         inner = Ctx(ctx.scopes, ctx.layer, ctx.layer_name, f"{slot.name}@{ctx.layer_name}")
         self.define_var(var, value, inner, loc)
-        slot.versions.append((ctx.layer, ctx.layer_name, var))
+        slot.versions.append(var)
 
     def new_slot(self, name, normal, loc, array=None) -> Slot:
         s = Slot(name, normal, loc, array)
@@ -1202,7 +1204,7 @@ class Elaborator:
             arr = NodeArray(s.name, [], mesh=True)
             for i, p in enumerate(mesh.vertices):
                 slot = self.new_slot(f"{s.name}[{i}]", True, s.name_loc, arr)
-                slot.base.dep = ("fixed", {"c": p})
+                slot.base.dep = ("fixed", p, None)
                 slot.def_loc = s.loc
                 arr.slots.append(slot)
             for poly in mesh.polygons:
@@ -1529,12 +1531,14 @@ class Finisher:
         return got[1]
 
     def dep_refs(self, var: NodeVar) -> list:
-        kind, f = var.dep
+        kind, f, p = var.dep
+        if kind == "fixed":
+            return []
         out = []
         if kind in ("linear", "add_vector"):
             out.extend(r for r, _ in f["terms"])
-        if "p" in f:
-            out.append(f["p"])
+        if p is not None:
+            out.append(p)
         for key in ("axis", "center", "R", "M", "t", "v"):
             items = f.get(key)
             if items:
@@ -1558,11 +1562,11 @@ class Finisher:
         for slot in el.slots:
             final = slot.final()
             slot.base.name = slot.name if final is slot.base else f"{slot.name}@base"
-            for _, lname, var in slot.versions:
-                var.name = slot.name if var is final else f"{slot.name}@{lname}"
+            for var in slot.versions:
+                var.name = slot.name if var is final else f"{slot.name}@{var.label}"
             final.normal = slot.normal
             all_vars.append(slot.base)
-            all_vars.extend(v for _, _, v in slot.versions)
+            all_vars.extend(slot.versions)
             if slot.normal:
                 outputs_vars.append(final)
         all_vars.extend(el.invented)
@@ -1657,9 +1661,9 @@ class Finisher:
 
         nodes: list[ir.Node] = []
         for var in order:
-            kind, f = var.dep
+            kind, f, p = var.dep
             if kind == "fixed":
-                dep = ir.Dep("fixed", c=tuple(float(x) + 0.0 for x in f["c"]))
+                dep = ir.Dep("fixed", c=tuple(float(x) + 0.0 for x in f))
             elif kind == "linear":
                 dep = ir.Dep("linear", terms=tuple((float(w), resolve(r).id) for r, w in f["terms"]),
                              c=tuple(f["c"]))
@@ -1669,17 +1673,17 @@ class Finisher:
                              c=tuple(f["c"]),
                              vectors=tuple((scalar(s), tuple(l)) for s, l in f["vectors"]))
             elif kind == "rotate":
-                dep = ir.Dep("rotate", p=resolve(f["p"]).id,
+                dep = ir.Dep("rotate", p=resolve(p).id,
                              axis=scalars(f["axis"]), angle=scalar(f["angle"]),
                              center=scalars(f["center"]))
             elif kind == "transform":
-                dep = ir.Dep("transform", p=resolve(f["p"]).id, R=scalars(f["R"]),
+                dep = ir.Dep("transform", p=resolve(p).id, R=scalars(f["R"]),
                              t=scalars(f["t"]))
             elif kind == "affine":
-                dep = ir.Dep("affine", p=resolve(f["p"]).id, M=scalars(f["M"]),
+                dep = ir.Dep("affine", p=resolve(p).id, M=scalars(f["M"]),
                              t=scalars(f["t"]))
             elif kind == "scale":
-                dep = ir.Dep("scale", p=resolve(f["p"]).id, s=scalar(f["s"]),
+                dep = ir.Dep("scale", p=resolve(p).id, s=scalar(f["s"]),
                              center=scalars(f["center"]))
             else:
                 dep = ir.Dep("expr", v=scalars(f["v"]))
