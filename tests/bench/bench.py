@@ -275,7 +275,9 @@ class Bench:
         support = [("harness.cc", []), ("dagc_adapter.cc", defines)]
         if "interpreted" in tools:
             support.append(("interpreted_adapter.cc", []))
-            info["interpreted"] = {"generate_s": None, "note": "IR loaded at run time"}
+            info["interpreted"] = {"generate_s": ir_step["wall_s"],
+                                   "generate_cpu_s": ir_step["cpu_s"],
+                                   "note": "generate_s is dagc ir; init_s loads the IR"}
         if "store_bound" in tools:
             support.append(("store_bound.cc", []))
             info["store_bound"] = {}

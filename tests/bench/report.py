@@ -116,6 +116,14 @@ def goals(runs):
                    ", ".join(f"{r['nodes']:,}: {p:.1f} ns" for r, p in zip(grid, per)) +
                    f" (max/min {spread:.2f}) — **{'met' if ok else 'missed'}** "
                    f"(flat taken as within 1.5×)")
+        store = {r["nodes"]: r for r in runs if r["model"].startswith("grid_")
+                 and r["tool"] == "store_bound" and r["status"] == "ok"}
+        if store:
+            out.append("  - the store bound per node at the same sizes: " + ", ".join(
+                f"{n:,}: {store[n]['eval_us_median'] / n * 1000:.1f} ns" for n in sorted(store)) +
+                "; dagc ÷ store bound: " + ", ".join(
+                f"{r['eval_us_median'] / store[r['nodes']]['eval_us_median']:.2f}"
+                for r in grid if r["nodes"] in store))
     return out
 
 
@@ -166,23 +174,26 @@ def plot(runs, path):
             continue
         series.setdefault((r["tool"], r["variant"]), []).append(
             (r["nodes"], r["eval_us_median"] * 1000 / r["nodes"]))
+    colors = {}
     keys = sorted(series, key=lambda k: (TOOL_ORDER.index(k[0]) if k[0] in TOOL_ORDER else 99,
                                          k[1]))
     for tool, variant in keys:
         pts = sorted(series[(tool, variant)])
         label = tool if variant == "dense" else f"{tool} ({variant})"
         style = "--" if variant != "dense" else "-"
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], style, marker="o", label=label)
+        (line,) = ax.plot([p[0] for p in pts], [p[1] for p in pts], style, marker="o",
+                          label=label)
+        colors[(tool, variant)] = line.get_color()
     face = [r for r in runs if r["model"] == "face" and r["status"] == "ok"
             and r["eval_us_median"] is not None]
-    if face:
-        ax.scatter([r["nodes"] for r in face],
-                   [r["eval_us_median"] * 1000 / r["nodes"] for r in face],
-                   marker="*", s=90, color="black", zorder=5, label="face model (all tools)")
+    for k, r in enumerate(face):
+        ax.scatter([r["nodes"]], [r["eval_us_median"] * 1000 / r["nodes"]], marker="*", s=110,
+                   color=colors.get((r["tool"], r["variant"]), "black"), edgecolors="black",
+                   linewidths=0.5, zorder=5, label="face model (star, tool's colour)" if k == 0 else None)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("normal nodes (grid family)")
-    ax.set_ylabel("evaluation with dense Jacobian, ns per node (median)")
+    ax.set_ylabel("positions + Jacobian, ns per node (median of calls)")
     ax.set_title("Positions + Jacobian: time per node against model size")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
