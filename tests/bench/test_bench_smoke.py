@@ -19,7 +19,8 @@ TOOLS = {"dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     if not os.path.exists(os.path.join(ROOT, "build", "lib", "libdag_runtime.a")):
-        pytest.skip("the runtime library is not built (tools/setup builds it)")
+        pytest.fail("the runtime library is not built: run tools/setup (the test command "
+                    "does) before the tests")
     out = tmp_path_factory.mktemp("bench")
     proc = subprocess.run([RUN, "--smoke", "--out", str(out)], capture_output=True,
                           text=True, timeout=600)
