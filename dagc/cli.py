@@ -273,5 +273,17 @@ def main(argv=None) -> int:
         return 130
 
 
+def run() -> None:
+    """The console script: main(), then exit without tearing down the model's millions of
+    objects one by one (a second or more on large models; every file is closed by then)."""
+    code = main()
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):
+        code = code or 1
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
