@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 import jinja2
 
 from .. import ir
-from .kernels import Kernel, KernelBuilder, KernelSpec, SourceText, Staging, Table
+from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, SourceText, Staging,
+                      Table)
 from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
                     sanitize, valid_namespace)
 from .program import LoopUnit, Options, Program, build_program
@@ -202,39 +203,50 @@ class Emitter:
 
     def build(self) -> None:
         m = self.model
-        self.kernel(KernelSpec("EvaluatePositions", "all", False,
-                               comment="Positions only (Evaluate with a null jacobian)."))
-        self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
-                               comment="Positions and the Jacobian, dense or CSR."))
-        # Without static parameters there is nothing to prepare: EvaluatePrepared is
-        # Evaluate, and no second copy of the kernels is emitted.
+        # With static parameters, Evaluate is Prepare into a local buffer followed by
+        # EvaluatePrepared: one kernel with the Jacobian (dense or CSR, chosen at run time)
+        # and one without. Without static parameters there is nothing to prepare and the
+        # kernels compute everything.
         self.staged = any(p.kind == "static" for p in m.params)
         if self.staged:
-            self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True,
-                                   comment="EvaluatePrepared: global and local parts only."))
+            self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True, sparse=True,
+                                   comment="EvaluatePrepared (and Evaluate): positions and "
+                                           "the Jacobian, dense or CSR."))
             self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
-                                   comment="EvaluatePrepared with a null jacobian."))
+                                   comment="EvaluatePrepared (and Evaluate) with a null "
+                                           "jacobian."))
             self.staging.frozen = True
+            full = self.kernels["EvaluatePreparedJacobian"]
+            pos = self.kernels["EvaluatePreparedPositions"]
             self.kernel(KernelSpec("PrepareStatic", "prepare", True,
                                    comment="Prepare: everything that depends only on static "
                                            "parameters."))
+            self.kernel(KernelSpec("PreparePositions", "prepare", False, serves=[pos],
+                                   comment="What EvaluatePreparedPositions reads (Evaluate "
+                                           "with a null jacobian)."))
+        else:
+            self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
+                                   comment="Positions and the Jacobian, dense or CSR."))
+            self.kernel(KernelSpec("EvaluatePositions", "all", False,
+                                   comment="Positions only (Evaluate with a null jacobian)."))
+            full = self.kernels["EvaluateJacobian"]
+            pos = self.kernels["EvaluatePositions"]
         for i, lod in enumerate(m.lods):
             self.kernel(KernelSpec(f"EvaluateLod{i}Positions", "all", False, lod=i,
                                    comment=cpp_comment(f"lod {lod.name}: positions only.", 75)))
             self.kernel(KernelSpec(f"EvaluateLod{i}Jacobian", "all", True, lod=i,
                                    comment=cpp_comment(f"lod {lod.name}: positions and Jacobian.", 75)))
         self._layout_prepared()
-        full = self.kernels["EvaluateJacobian"]
-        pos = self.kernels["EvaluatePositions"]
-        staged = self.kernels.get("EvaluatePreparedJacobian", full)
-        prep = self.kernels.get("PrepareStatic", Kernel(None, "", [], [], 0))
+        none = Kernel(None, "", [], [], 0)
+        prep = self.kernels.get("PrepareStatic", none)
+        prep_pos = self.kernels.get("PreparePositions", none)
         self.reports.append(("cull", "; ".join(
             f"{name}: {k.ops} operations" for name, k in self.kernels.items())))
         self.reports.append(("stage", (
             f"{len(self.staging.flat_slot)} shared and "
             f"{sum(len(s) for s in self.staging.loop_slots.values())} per-node static values "
-            f"prepared; Prepare {prep.ops} operations, EvaluatePrepared {staged.ops} "
-            f"(Evaluate {full.ops})")))
+            f"prepared; Prepare {prep.ops} operations, EvaluatePrepared {full.ops} "
+            f"(Evaluate: both)")))
         uses, sched, created = full.distance
         self.reports.append(("schedule", (
             f"{len(self.prog.units)} units in dependency and source order "
@@ -242,8 +254,8 @@ class Emitter:
             f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
             f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
             f"order)")))
-        self.stats = {"ops_after": full.ops, "ops_positions": pos.ops,
-                      "ops_prepare": prep.ops, "ops_prepared_evaluate": staged.ops}
+        self.stats = {"ops_after": prep.ops + full.ops, "ops_positions": prep_pos.ops + pos.ops,
+                      "ops_prepare": prep.ops, "ops_prepared_evaluate": full.ops}
 
     def _layout_prepared(self) -> None:
         prog = self.prog
@@ -261,6 +273,14 @@ class Emitter:
                 self.prep_consts.append((f"kPrepLoop{u.id}Stride", len(slots)))
                 cursor += len(slots) * len(u.body.members)
         self.prepared_size = cursor
+
+    def _prep_buffer(self) -> list:
+        """The local Prepared buffer of Evaluate: on the stack, on the heap when large."""
+        size = self.prepared_size
+        if size <= STACK_DOUBLES:
+            return [f"double prep[{max(size, 1)}];"]
+        return [f"std::unique_ptr<double[]> prep_storage(new double[{size}]);",
+                "double* const prep = prep_storage.get();"]
 
     # -- the context of the templates -----------------------------------------------
     def context(self) -> dict:
@@ -340,6 +360,7 @@ class Emitter:
             "tables": [table_text(self.tables[k]) for k in self.tables],
             "kernels": kernels, "lod_funcs": lod_funcs,
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
+            "prep_buffer": self._prep_buffer(),
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
             "scratch_size": prog.scratch_size,
         }

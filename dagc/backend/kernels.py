@@ -30,12 +30,17 @@ from .program import FlatUnit, LoopUnit, Program
 
 # Names the generated functions use themselves; model names never take them.
 RESERVED = {"q", "positions", "jacobian", "scratch", "scratch_storage", "prep", "prepared",
-            "i", "j", "n", "k", "kSparse", "std", "pos", "jac", "out", "pb", "t", "HUGE_VAL"}
-_LOCAL_PATTERN = re.compile(r"^(in|ps)\d+$|^k[A-Z]|^t\d+$")
+            "i", "j", "n", "k", "sparse", "std", "pos", "jac", "jo", "out", "pb", "t",
+            "HUGE_VAL"}
+_LOCAL_PATTERN = re.compile(r"^(in|ps|jac)\d+$|^k[A-Z]|^t\d+$")
 
 # A static per-node value of at most this many operations (from tables and shared static
 # values) is recomputed by EvaluatePrepared: loading it from Prepared costs as much.
 RECOMPUTE_MAX = 4
+
+# Local buffers (scratch storage, Evaluate's Prepared values) up to this many doubles live
+# on the stack, larger ones on the heap.
+STACK_DOUBLES = 2048
 
 _CALL = {"sin": "std::sin", "cos": "std::cos", "tan": "std::tan", "asin": "std::asin",
          "acos": "std::acos", "atan": "std::atan", "exp": "std::exp", "log": "std::log",
@@ -65,6 +70,31 @@ def expression(op: str, a: list) -> str:
     if op == "selge":
         return f"{a[0]} >= {a[1]} ? {a[2]} : {a[3]}"
     raise ValueError(f"no C++ for {op!r}")  # pragma: no cover
+
+
+def zero_runs(entries: list, params: int) -> list:
+    """The structural zeros of a node's dense Jacobian block (3 rows of `params`), as runs
+    (offset, length) from the block's first entry.
+
+    >>> zero_runs([(0, 1), (0, 2), (2, 0)], 3)
+    [(0, 1), (3, 3), (7, 2)]
+    """
+    nonzero = {a * params + p for a, p in entries}
+    runs = []
+    for d in range(3 * params):
+        if d in nonzero:
+            continue
+        if runs and sum(runs[-1]) == d:
+            runs[-1] = (runs[-1][0], runs[-1][1] + 1)
+        else:
+            runs.append((d, 1))
+    return runs
+
+
+def _zero_lines(arr: str, first: int, runs: list) -> list:
+    """Writes the structural zeros of a node's dense Jacobian block (at `arr + first`)."""
+    return [f"std::memset({arr}{f' + {first + o}' if first + o else ''}, 0, "
+            f"{f'{n} * ' if n > 1 else ''}sizeof(double));" for o, n in runs]
 
 
 def _spread(g, order: list) -> int:
@@ -125,9 +155,11 @@ class KernelSpec:
     name: str
     mode: str                # all | evaluate | prepare
     jac: bool
-    sparse: bool = False     # template <bool kSparse>: dense or CSR Jacobian
+    sparse: bool = False     # a run-time `bool sparse`: dense or CSR Jacobian
     lod: Optional[int] = None
     comment: str = ""
+    # prepare: only the static values these kernels read (their Kernel.reads); all if None
+    serves: Optional[list] = None
 
 
 @dataclass
@@ -138,6 +170,7 @@ class Kernel:
     items: list
     ops: int
     roots: set = field(default_factory=set)     # roots this kernel computes
+    reads: tuple = (set(), {})                  # evaluate: Prepared values read, see below
     distance: tuple = (0, 0, 0)                 # see KernelBuilder._measure
 
 
@@ -212,9 +245,19 @@ class KernelBuilder:
         self.items: list = []
         self.ops = 0
         self.uses_scratch = False
+        self.uses_jacobian = False
         self.uses_q = False
         self.uses_prep = False
         self.roots: set = set()
+        self.read_flat: set = set()      # evaluate: shared static values read from Prepared
+        self.read_loop: dict = {}        # evaluate: loop id -> per-node static values read
+        self.prep_flat = self.prep_loop = None
+        if spec.serves is not None:      # prepare: what those kernels read
+            self.prep_flat = set().union(*(k.reads[0] for k in spec.serves))
+            self.prep_loop = {}
+            for k in spec.serves:
+                for X, vs in k.reads[1].items():
+                    self.prep_loop.setdefault(X, set()).update(vs)
         self.flat_order: list = []
         self.distance = [0, 0, 0]      # operand uses; distance scheduled, in creation order
         self.params = prog.model.num_params
@@ -294,6 +337,7 @@ class KernelBuilder:
                 self.ops += 1
             elif self._boundary(v):
                 slot = self.staging.flat(v, ui)
+                self.read_flat.add(v)
                 name = self.scope.take(g.hint.get(v, self._param_hint(v)))
                 lines.append(f"const double {name} = prep[kPrepFlat + {slot}];")
                 self.uses_prep = True
@@ -330,14 +374,10 @@ class KernelBuilder:
         self.uses_prep = True
         return "prep"
 
-    def _jac_target(self, base: str, n: int, a: int, p: int, k: int, flat: bool) -> str:
-        P = self.params
-        dense = (3 * n + a) * P + p if flat else a * P + p
-        if self.spec.sparse:
-            sparse = self.row_start[3 * n] + k if flat else k
-            if sparse != dense:
-                return f"{base}[kSparse ? {sparse} : {dense}]"
-        return f"{base}[{dense}]"
+    def _prepared_flat(self, ui: int) -> list:
+        """Prepare: the shared static values first read in unit `ui` that it stores."""
+        vs = self.staging.flat_first.get(ui, [])
+        return vs if self.prep_flat is None else [v for v in vs if v in self.prep_flat]
 
     def _scratch_stores(self, lay, values, target) -> list:
         out = []
@@ -357,16 +397,18 @@ class KernelBuilder:
         root, val = u.root, u.val
         lay = prog.layouts[root]
         stores = []
+        jac_stores = []      # (value, dense index, CSR index)
         if self.mode != "prepare" and root in self.out_map:
             n = self.out_map[root]
             for a in range(3):
                 stores.append((val[a].v, f"positions[{3 * n + a}]"))
             if self.spec.jac:
-                k = 0
-                for a in range(3):
-                    for p, d in val[a].d.items():
-                        stores.append((d, self._jac_target("jacobian", n, a, p, k, True)))
-                        k += 1
+                entries = [(a, p) for a in range(3) for p in val[a].d]
+                values = [d for a in range(3) for d in val[a].d.values()]
+                P = self.params
+                for k, (a, p) in enumerate(entries):
+                    jac_stores.append((values[k], (3 * n + a) * P + p, self.row_start[3 * n] + k
+                                       if self.spec.sparse else None))
         if root in prog.materialized:
             off = prog.scratch_off[root]
             arr = "prep" if self.mode == "prepare" else "scratch"
@@ -374,7 +416,7 @@ class KernelBuilder:
             stores += self._scratch_stores(lay, node_values(val),
                                            lambda k: f"{arr}[{off + k}]")
         if self.mode == "prepare":
-            for v in self.staging.flat_first.get(ui, []):
+            for v in self._prepared_flat(ui):
                 stores.append((v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]"))
                 self.uses_prep = True
         if self.mode != "prepare":
@@ -382,9 +424,26 @@ class KernelBuilder:
             self.roots.add(root)
         if not stores:
             return
-        lines = self.flat_defs(self._order([v for v, _ in stores]), ui)
+        lines = self.flat_defs(self._order([v for v, _ in stores] +
+                                           [v for v, _, _ in jac_stores]), ui)
         lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
+        if self.mode != "prepare" and root in self.out_map and self.spec.jac:
+            first = 3 * self.out_map[root] * self.params
+            lines += self._jac_lines("jacobian", first, [(self.fexpr(v), d, c)
+                                                         for v, d, c in jac_stores], entries)
         self.items.append(Item(self._comments([root]), lines))
+
+    def _jac_lines(self, arr: str, first: int, stores: list, entries: list) -> list:
+        """The Jacobian stores of one node, [(value text, dense index, CSR index)] into
+        `arr`: dense, also the structural zeros of its rows (from `arr + first`); with the
+        layout chosen at run time, CSR or dense."""
+        dense = [f"{arr}[{d}] = {x};" for x, d, _ in stores]
+        dense += _zero_lines(arr, first, zero_runs(entries, self.params))
+        self.uses_jacobian = self.uses_jacobian or bool(dense)
+        if not self.spec.sparse or not dense:
+            return dense
+        return (["if (sparse) {"] + [f"  {arr}[{c}] = {x};" for x, _, c in stores] +
+                ["} else {"] + ["  " + x for x in dense] + ["}"])
 
     def _comments(self, roots: list, count: int = 0) -> list:
         prog = self.prog
@@ -410,10 +469,10 @@ class KernelBuilder:
         body = u.body
         prog = self.prog
         members = body.members
-        if self.mode == "prepare" and self.staging.flat_first.get(ui):
+        if self.mode == "prepare" and self._prepared_flat(ui):
             # Shared static values that the loop of EvaluatePrepared reads.
             stores = [(v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]")
-                      for v in self.staging.flat_first[ui]]
+                      for v in self._prepared_flat(ui)]
             self.uses_prep = True
             lines = self.flat_defs([v for v, _ in stores], ui)
             lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
@@ -459,22 +518,24 @@ class KernelBuilder:
         res = body.result
         lay = body.layout
         stores = []          # (body value, target)
+        jac_stores = []      # (body value, dense offset, CSR offset)
         if with_out:
             for a in range(3):
                 stores.append((res[a].v, f"pos[{a}]"))
             if spec.jac:
-                k = 0
-                for a in range(3):
-                    for p, d in res[a].d.items():
-                        stores.append((d, self._jac_target("jac", 0, a, p, k, False)))
-                        k += 1
+                # `jac` is the node's first entry; the entries are at constant offsets.
+                entries = [(a, p) for a in range(3) for p in res[a].d]
+                values = [d for a in range(3) for d in res[a].d.values()]
+                for k, (a, p) in enumerate(entries):
+                    jac_stores.append((values[k], a * self.params + p, k))
         materialized = body.members[0] in prog.materialized
         if materialized:
             stores += self._scratch_stores(lay, node_values(res), lambda k: f"out[{k}]")
         if mode == "prepare":
             slots = self.staging.loop_slots.get(X, {})
-            stores += [(v, f"pb[{s}]") for v, s in slots.items()]
-        if not stores:
+            keep = None if self.prep_loop is None else self.prep_loop.get(X, set())
+            stores += [(v, f"pb[{s}]") for v, s in slots.items() if keep is None or v in keep]
+        if not stores and not jac_stores:
             return
 
         # 1. The body's schedule: depth-first from the stores, leaves as text.
@@ -486,7 +547,7 @@ class KernelBuilder:
         seen: set = set()
         cost: dict = {}
         uses_tab = False
-        for r in self._order([v for v, _ in stores]):
+        for r in self._order([v for v, _ in stores] + [v for v, _, _ in jac_stores]):
             stack = [(r, False)]
             while stack:
                 v, expanded = stack.pop()
@@ -513,6 +574,7 @@ class KernelBuilder:
                 elif mode == "evaluate" and bg.stage[v] == 1 and \
                         self._static_cost(bg, v, cost) > RECOMPUTE_MAX:
                     text[v] = f"pb[{self.staging.loop(X, v)}]"
+                    self.read_loop.setdefault(X, set()).add(v)
                     boundary.append(v)
                 else:
                     stack.append((v, True))
@@ -539,7 +601,12 @@ class KernelBuilder:
                          f"{expression(bg.ops[v], [text[a] for a in bg.args[v]])};")
             text[v] = nm
         self.ops += len(order) * len(part)
+        # The stores, after the values. The Jacobian's: dense, the node's 3 rows with their
+        # structural zeros; with the layout chosen at run time, CSR or dense.
         lines += [f"{t} = {text[v]};" for v, t in stores]
+        if with_out and spec.jac:
+            lines += self._jac_lines("jac", 0, [(text[v], d, c) for v, d, c in jac_stores],
+                                     entries)
 
         var = "i"
         head = []
@@ -561,10 +628,10 @@ class KernelBuilder:
                                            "rows of the output set")
                 head.append(f"const int n = {rname}[{var}];")
             head.append("double* const pos = positions + 3 * n;")
-            if any(t.startswith("jac[") for _, t in stores):
+            if spec.jac and self.params:
                 P3 = 3 * self.params
                 if spec.sparse:
-                    head.append(f"double* const jac = jacobian + (kSparse ? "
+                    head.append(f"double* const jac = jacobian + (sparse ? "
                                 f"{self.struct}::kJacobianRowStart[3 * n] : {P3} * n);")
                 else:
                     head.append(f"double* const jac = jacobian + {P3} * n;")
@@ -661,15 +728,9 @@ class KernelBuilder:
     def _finish(self) -> Kernel:
         spec = self.spec
         pre = []
-        if spec.jac and self.mode != "prepare":
-            fill = f"std::fill_n(jacobian, {self.rows * self.params}, 0.0);"
-            if spec.sparse:
-                pre.append(f"if constexpr (!kSparse) {fill}")
-            else:
-                pre.append(fill)
         if self.uses_scratch:
             size = self.prog.scratch_size
-            if size <= 2048:
+            if size <= STACK_DOUBLES:
                 pre.append(f"double scratch[{size}];")
             else:
                 pre.append(f"std::unique_ptr<double[]> scratch_storage(new double[{size}]);")
@@ -677,7 +738,7 @@ class KernelBuilder:
         post = []
         for src, dst in self.dups:
             post.append(f"std::copy_n(positions + {3 * src}, 3, positions + {3 * dst});")
-            if spec.jac:
+            if spec.jac and self.params:
                 P = self.params
                 post.append(f"std::copy_n(jacobian + {3 * src * P}, {3 * P}, "
                             f"jacobian + {3 * dst * P});")
@@ -692,8 +753,12 @@ class KernelBuilder:
         else:
             args = f"const double* {q}, double* positions"
         if spec.jac and self.mode != "prepare":
-            args += ", double* jacobian"
+            used = self.uses_jacobian
+            args += ", double* jacobian" if used else ", double* /*jacobian*/"
+            if spec.sparse:
+                args += ", bool sparse" if used else ", bool /*sparse*/"
         self._measure(self.g, self.flat_order)
-        k = Kernel(spec, args, pre, self.items, self.ops, self.roots)
+        k = Kernel(spec, args, pre, self.items, self.ops, self.roots,
+                   reads=(self.read_flat, self.read_loop))
         k.distance = tuple(self.distance)
         return k

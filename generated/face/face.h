@@ -2,7 +2,7 @@
 //
 // Model face: 1095 nodes (3773 ghost nodes besides),
 // 16 parameters, 24456 structural Jacobian non-zeros.
-// Operations per evaluation: 120351 with the Jacobian,
+// Operations per evaluation: 120767 with the Jacobian,
 // 30552 positions only; Prepare 2840,
 // EvaluatePrepared 117927.
 // The generated API is documented in spec/generated-api.md.

@@ -1,5 +1,6 @@
 // Test driver for generated models (tests/backend/harness.py): reads parameter vectors on
 // stdin and prints every entry point's results, one labelled line each.
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -26,7 +27,9 @@ int main() {
     for (double& x : q) {
       if (std::scanf("%lf", &x) != 1) return 1;
     }
-    std::vector<double> pos(3 * N), jac(3 * N * P + 1), sp(M::kJacobianNonZeros + 1);
+    // Outputs start as NaN: every entry must be written.
+    std::vector<double> pos(3 * N, NAN), jac(3 * N * P + 1, NAN),
+        sp(M::kJacobianNonZeros + 1, NAN);
     M::Evaluate(q.data(), pos.data(), nullptr);
     Print("P0", pos);
     M::Evaluate(q.data(), pos.data(), jac.data());
@@ -46,7 +49,7 @@ int main() {
       (is_static ? qd : qs)[i] = 1e6 + i;
     }
     M::Prepare(qs.data(), &prepared);
-    std::vector<double> rpos(3 * N), rjac(3 * N * P);
+    std::vector<double> rpos(3 * N, NAN), rjac(3 * N * P, NAN);
     M::EvaluatePrepared(prepared, qd.data(), rpos.data(), nullptr);
     Print("RP0", rpos);
     M::EvaluatePrepared(prepared, qd.data(), rpos.data(), rjac.data());
@@ -54,7 +57,7 @@ int main() {
     Print("RJ", rjac);
     for (int l = 0; l < M::kNumLods; ++l) {
       const int n = M::kLodSizes[l];
-      std::vector<double> lp(3 * n), lj(3 * n * P);
+      std::vector<double> lp(3 * n, NAN), lj(3 * n * P, NAN);
       M::EvaluateLod(l, q.data(), lp.data(), nullptr);
       Print("LP0", lp);
       M::EvaluateLod(l, q.data(), lp.data(), lj.data());

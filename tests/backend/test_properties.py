@@ -92,7 +92,7 @@ _DEF = re.compile(r"^(?:const )?(?:double|int)(?:\*)? ?(?:const )?([A-Za-z_]\w*)
                   r"(?:\[\d+\])? = (.*);$")
 _STORE = re.compile(r"^(.+?) = (.*);$")
 _NUMBER = re.compile(r"\b\d+(?:\.\d*)?(?:e[+-]?\d+)?\b")
-_ALLOWED = {"kSparse", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i", "j"}
+_ALLOWED = {"sparse", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i", "j"}
 
 
 def _tokens(expr: str) -> list:
@@ -109,8 +109,9 @@ def _check_kernel(k):
 
     def visit(lines, scope):
         for line in lines:
-            if line.startswith(("if constexpr", "std::fill_n", "std::copy_n")) or \
-                    line.startswith("std::unique_ptr"):
+            line = line.strip()
+            if line in ("if (sparse) {", "} else {", "}") or \
+                    line.startswith(("std::memset", "std::copy_n", "std::unique_ptr")):
                 continue
             m = _DEF.match(line)
             target = None
