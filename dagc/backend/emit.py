@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import jinja2
 
 from .. import ir
-from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, SourceText, Staging,
-                      Table)
+from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, OutputSets, SourceText,
+                      Staging, Table)
 from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
                     sanitize, valid_namespace)
 from .program import LoopUnit, Options, Program, build_program
@@ -42,7 +42,7 @@ def wrap(line: str, indent: int) -> str:
     if len(pad) + len(line) <= LINE or " = " not in line:
         return pad + line
     head, tail = line.split(" = ", 1)
-    cont = pad + "    "
+    cont = pad + " " * (len(line) - len(line.lstrip()) + 4)
     if len(cont) + len(tail) <= LINE:
         return f"{pad}{head} =\n{cont}{tail}"
     # Break the right-hand side at its operators (rare: very long names).
@@ -79,7 +79,9 @@ def number_lines(values: list, fmt, indent: int = 4) -> list:
 
 
 def _fmt(ctype: str):
-    return cpp_double if ctype == "double" else (lambda v: str(int(v)))
+    if ctype == "double":
+        return cpp_double
+    return (lambda v: str(int(v))) if ctype == "int" else str
 
 
 def table_text(t: Table) -> str:
@@ -91,7 +93,8 @@ def table_text(t: Table) -> str:
         decl = f"constexpr {t.ctype} {t.name}[{len(rows)}][{len(rows[0])}] = {{"
     else:
         body = number_lines(rows, fmt)
-        decl = f"constexpr {t.ctype} {t.name}[{len(rows)}] = {{"
+        const = " const" if t.ctype.endswith("*") else ""
+        decl = f"constexpr {t.ctype}{const} {t.name}[{len(rows)}] = {{"
     head = [f"// {t.comment}"] if t.comment else []
     return "\n".join(head + [decl] + body + ["};"])
 
@@ -194,10 +197,11 @@ class Emitter:
         self.source = SourceText(model)
         self.kernels: dict = {}
         self.reports = list(self.prog.reports)
+        self.sets = OutputSets(self.prog)
 
     def kernel(self, spec: KernelSpec) -> Kernel:
         k = KernelBuilder(self.prog, spec, self.staging, self.tables, self.struct,
-                          self.source).build()
+                          self.source, self.sets).build()
         self.kernels[spec.name] = k
         return k
 
@@ -231,17 +235,15 @@ class Emitter:
                                    comment="Positions only (Evaluate with a null jacobian)."))
             full = self.kernels["EvaluateJacobian"]
             pos = self.kernels["EvaluatePositions"]
-        for i, lod in enumerate(m.lods):
-            self.kernel(KernelSpec(f"EvaluateLod{i}Positions", "all", False, lod=i,
-                                   comment=cpp_comment(f"lod {lod.name}: positions only.", 75)))
-            self.kernel(KernelSpec(f"EvaluateLod{i}Jacobian", "all", True, lod=i,
-                                   comment=cpp_comment(f"lod {lod.name}: positions and Jacobian.", 75)))
         self._layout_prepared()
         none = Kernel(None, "", [], [], 0)
         prep = self.kernels.get("PrepareStatic", none)
         prep_pos = self.kernels.get("PreparePositions", none)
         self.reports.append(("cull", "; ".join(
-            f"{name}: {k.ops} operations" for name, k in self.kernels.items())))
+            f"{name}: {k.ops} operations" +
+            "".join(f", {n} for lod {self.model.lods[s - 1].name}"
+                    for s, n in enumerate(k.ops_by_set) if s)
+            for name, k in self.kernels.items())))
         self.reports.append(("stage", (
             f"{len(self.staging.flat_slot)} shared and "
             f"{sum(len(s) for s in self.staging.loop_slots.values())} per-node static values "
@@ -336,8 +338,16 @@ class Emitter:
             if fn in used:
                 fn = f"EvaluateLod{i}"
             used.add(fn)
+            P = m.num_params
+            dups = self.sets.dups[i + 1]
+            pos_dups = [signature("  std::copy_n(", f"positions + {3 * a}, 3, positions + "
+                                                     f"{3 * b}", ";") for a, b in dups]
+            jac_dups = [signature("    std::copy_n(", f"jacobian + {3 * a * P}, {3 * P}, "
+                                                       f"jacobian + {3 * b * P}", ";")
+                        for a, b in dups] if P else []
             lod_funcs.append({"index": i, "name": fn, "lod": cpp_comment(l.name),
-                              "size": len(l.nodes)})
+                              "size": len(l.nodes), "set": OutputSets.name(i + 1),
+                              "pos_dups": pos_dups, "jac_dups": jac_dups})
         kernels = [self.kernels[k] for k in self.kernels]
         params = []
         for i, p in enumerate(m.params):
@@ -362,6 +372,7 @@ class Emitter:
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
             "prep_buffer": self._prep_buffer(),
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
+            "multi": self.sets.multi,
             "scratch_size": prog.scratch_size,
         }
 

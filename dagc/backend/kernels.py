@@ -1,15 +1,21 @@
 """Cutting kernels out of the program: culling, staging and scheduling.
 
-A kernel is one generated C++ function for one *output set* (every normal node, or the
-nodes of one `lod`), with or without the Jacobian, in one *mode*:
+A kernel is one generated C++ function, with or without the Jacobian, in one *mode*:
 
-- ``all``       computes everything (Evaluate, EvaluateSparse, EvaluateLod);
+- ``all``       computes everything (Evaluate, EvaluateSparse, EvaluateLod of a model
+                without static parameters);
 - ``evaluate``  computes only what depends on a global or local parameter and reads the
-                static values from the Prepared buffer (EvaluatePrepared);
+                static values from the Prepared buffer (EvaluatePrepared; with Prepare into
+                a local buffer also Evaluate, EvaluateSparse and EvaluateLod);
 - ``prepare``   computes the static values that `evaluate` reads (Prepare).
 
-Culling: only the roots the output set reaches are computed, and only the values their
-stores reach (positions, Jacobian entries when wanted, scratch entries other units read).
+Every kernel serves every *output set* (`OutputSets`: all normal nodes, then the nodes of
+each `lod`); when the model has lods the set is a run-time argument.
+Culling: only the roots the output set reaches are computed — a loop runs the iterations
+the set needs (from tables), a straight-line node is skipped when the set does not need
+it — and only the values their stores reach (positions, Jacobian entries when wanted,
+scratch entries other units read). A value that several straight-line nodes or loops
+share is computed for every set.
 Scheduling: units run in the program's order (every root before its readers, source
 order otherwise), loop iterations in output order; inside a unit the values are ordered
 depth-first from the stores (a value right before its first use, each node's results
@@ -137,15 +143,17 @@ class Item:
     comments: list
     lines: list
     loop: bool = False
-    count: int = 0
+    count: str = "0"         # loop: its iteration count (C++)
     var: str = "i"
     head: list = field(default_factory=list)
+    pre: list = field(default_factory=list)     # straight-line: lines before the guard
+    guard: str = ""          # straight-line: `if (...) {` around `lines` (skipped nodes)
 
 
 @dataclass
 class Table:
     name: str
-    ctype: str               # "double" or "int"
+    ctype: str               # "double", "int" or "const int*" (rows: C++ names)
     rows: list               # list of numbers, or list of lists (2-D)
     comment: str = ""
 
@@ -156,7 +164,6 @@ class KernelSpec:
     mode: str                # all | evaluate | prepare
     jac: bool
     sparse: bool = False     # a run-time `bool sparse`: dense or CSR Jacobian
-    lod: Optional[int] = None
     comment: str = ""
     # prepare: only the static values these kernels read (their Kernel.reads); all if None
     serves: Optional[list] = None
@@ -168,10 +175,58 @@ class Kernel:
     args: str
     preamble: list
     items: list
-    ops: int
-    roots: set = field(default_factory=set)     # roots this kernel computes
+    ops: int                                    # operations for every node (set 0)
+    roots: set = field(default_factory=set)     # roots computed for every node (set 0)
     reads: tuple = (set(), {})                  # evaluate: Prepared values read, see below
     distance: tuple = (0, 0, 0)                 # see KernelBuilder._measure
+    ops_by_set: list = field(default_factory=list)     # operations per output set
+    roots_by_set: list = field(default_factory=list)   # roots computed per output set
+
+
+class OutputSets:
+    """The output sets: every normal node (set 0, `kSetAll`), then the nodes of each lod
+    (`kSetLod0`, ...). Per set: each node's row (its first occurrence; later ones are
+    copies, `dups`) and the roots it needs (its nodes and everything they read)."""
+
+    SKIP = -2       # kFlatRow: not computed in this set
+    INPUT = -1      # kFlatRow, kLoop3Rows: computed for other nodes only
+
+    def __init__(self, prog: Program):
+        model = prog.model
+        orders = [list(model.outputs)]
+        orders += [[model.outputs[i] for i in lod.nodes] for lod in model.lods]
+        self.count = len(orders)
+        self.sizes = [len(o) for o in orders]
+        self.rows: list = []         # per set: root -> row
+        self.dups: list = []         # per set: [(row, row of a repeated node)]
+        self.needed: list = []       # per set: roots computed
+        clusters = prog.plan.clusters
+        for order in orders:
+            rows, dups = {}, []
+            for idx, r in enumerate(order):
+                if r in rows:
+                    dups.append((rows[r], idx))
+                else:
+                    rows[r] = idx
+            needed = set(rows)
+            stack = list(needed)
+            while stack:
+                for m in clusters[stack.pop()].reads:
+                    if m not in needed:
+                        needed.add(m)
+                        stack.append(m)
+            self.rows.append(rows)
+            self.dups.append(dups)
+            self.needed.append(needed)
+
+    @property
+    def multi(self) -> bool:
+        """Whether the kernels take the set as an argument (the model has lods)."""
+        return self.count > 1
+
+    @staticmethod
+    def name(s: int) -> str:
+        return "kSetAll" if s == 0 else f"kSetLod{s - 1}"
 
 
 class Staging:
@@ -231,8 +286,9 @@ class SourceText:
 
 class KernelBuilder:
     def __init__(self, prog: Program, spec: KernelSpec, staging: Staging, tables: dict,
-                 struct: str, source: SourceText):
+                 struct: str, source: SourceText, sets: Optional[OutputSets] = None):
         self.prog = prog
+        self.sets = sets or OutputSets(prog)
         self.spec = spec
         self.staging = staging
         self.tables = tables
@@ -261,19 +317,11 @@ class KernelBuilder:
         self.flat_order: list = []
         self.distance = [0, 0, 0]      # operand uses; distance scheduled, in creation order
         self.params = prog.model.num_params
-        model = prog.model
-        if spec.lod is None:
-            order = list(model.outputs)
-        else:
-            order = [model.outputs[i] for i in model.lods[spec.lod].nodes]
-        self.out_map: dict = {}
-        self.dups: list = []
-        for idx, r in enumerate(order):
-            if r in self.out_map:
-                self.dups.append((self.out_map[r], idx))
-            else:
-                self.out_map[r] = idx
-        self.rows = 3 * len(order)
+        self.out_map = self.sets.rows[0]            # every node: root -> output index
+        self.multi = self.sets.multi
+        self.ops_by_set = [0] * self.sets.count
+        self.roots_by_set = [set() for _ in range(self.sets.count)]
+        self.owner: dict = {}          # multi: flat value -> flat unit using it only, or "*"
         self.row_start = None
         if spec.sparse:
             self.row_start = [0]
@@ -392,46 +440,167 @@ class KernelBuilder:
                 out.append((v, target(k)))
         return out
 
-    def flat_unit(self, ui: int, u: FlatUnit) -> None:
-        prog = self.prog
+    def flat_unit(self, ui: int, u: FlatUnit, fi: int) -> None:
+        """A straight-line node. With lods, its row comes from kFlatRow[set] and the block
+        is skipped in the sets that do not need it; the values it shares with other units
+        are computed before that test."""
+        prog, sets, spec = self.prog, self.sets, self.spec
         root, val = u.root, u.val
         lay = prog.layouts[root]
-        stores = []
-        jac_stores = []      # (value, dense index, CSR index)
-        if self.mode != "prepare" and root in self.out_map:
+        P = self.params
+        need = [s for s in range(sets.count) if root in sets.needed[s]]
+        output = self.mode != "prepare" and root in self.out_map
+        # In some set computed only for the nodes that read it: its outputs are conditional.
+        input_only = output and any(root not in sets.rows[s] for s in need)
+        guard = ""
+        if self.multi and (output or len(need) < sets.count):
+            self._flat_rows()
+        if self.multi and output:
+            n = "n"
+            guard = (f"if (const int n = kFlatRow[set][{fi}]; "
+                     f"{'n != -2' if input_only else 'n >= 0'}) {{")
+        elif self.multi and len(need) < sets.count:
+            guard = f"if (kFlatRow[set][{fi}] != -2) {{"
+        elif output:
             n = self.out_map[root]
+        out_stores = []      # (value, target): positions
+        jac_stores = []      # (value, dense offset, CSR offset)
+        entries = []
+        if output:
             for a in range(3):
-                stores.append((val[a].v, f"positions[{3 * n + a}]"))
-            if self.spec.jac:
+                target = f"positions[3 * n + {a}]" if self.multi else f"positions[{3 * n + a}]"
+                out_stores.append((val[a].v, target))
+            if spec.jac:
                 entries = [(a, p) for a in range(3) for p in val[a].d]
                 values = [d for a in range(3) for d in val[a].d.values()]
-                P = self.params
                 for k, (a, p) in enumerate(entries):
-                    jac_stores.append((values[k], (3 * n + a) * P + p, self.row_start[3 * n] + k
-                                       if self.spec.sparse else None))
+                    if self.multi:      # from the node's first entry `jac`
+                        jac_stores.append((values[k], a * P + p, k))
+                    else:
+                        jac_stores.append((values[k], (3 * n + a) * P + p, self.row_start[
+                            3 * n] + k if spec.sparse else None))
+        stores = []          # (value, target): scratch
         if root in prog.materialized:
             off = prog.scratch_off[root]
             arr = "prep" if self.mode == "prepare" else "scratch"
             self.uses_prep = self.uses_prep or arr == "prep"
             stores += self._scratch_stores(lay, node_values(val),
                                            lambda k: f"{arr}[{off + k}]")
+        free = []            # prepare: shared static values, stored for every set
         if self.mode == "prepare":
             for v in self._prepared_flat(ui):
-                stores.append((v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]"))
+                free.append((v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]"))
                 self.uses_prep = True
         if self.mode != "prepare":
             # Computed here, or by its readers when nothing is stored for it.
             self.roots.add(root)
-        if not stores:
+            for s in need:
+                self.roots_by_set[s].add(root)
+        if not stores and not out_stores and not free:
             return
-        lines = self.flat_defs(self._order([v for v, _ in stores] +
-                                           [v for v, _, _ in jac_stores]), ui)
+        roots = [v for v, _ in out_stores + stores] + [v for v, _, _ in jac_stores]
+        before = self.ops
+        pre = self.flat_defs([v for v, _ in free], ui)
+        pre += [f"{t} = {self.fexpr(v)};" for v, t in free]
+        if guard:
+            pre += self.flat_defs(self._shared_from(roots), ui)
+        self._count(self.ops - before, range(sets.count))
+        before = self.ops
+        lines = self.flat_defs(self._order(roots), ui)
+        self._count(self.ops - before, need)
         lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
-        if self.mode != "prepare" and root in self.out_map and self.spec.jac:
-            first = 3 * self.out_map[root] * self.params
-            lines += self._jac_lines("jacobian", first, [(self.fexpr(v), d, c)
-                                                         for v, d, c in jac_stores], entries)
-        self.items.append(Item(self._comments([root]), lines))
+        out = [f"{t} = {self.fexpr(v)};" for v, t in out_stores]
+        if output and spec.jac:
+            jst = [(self.fexpr(v), d, c) for v, d, c in jac_stores]
+            if self.multi:
+                if P:
+                    out.append(self._jac_pointer())
+                out += self._jac_lines("jac", 0, jst, entries)
+            else:
+                out += self._jac_lines("jacobian", 3 * n * P, jst, entries)
+        if input_only and self.multi:
+            out = ["if (n >= 0) {"] + ["  " + x for x in out] + ["}"]
+        lines += out
+        if guard and not lines:
+            guard = ""
+        if not guard:
+            pre, lines = [], pre + lines
+        self.items.append(Item(self._comments([root]), lines, pre=pre, guard=guard))
+
+    def _count(self, ops: int, which) -> None:
+        for s in which:
+            self.ops_by_set[s] += ops
+
+    def _jac_pointer(self) -> str:
+        """`jac`: the first Jacobian entry of output row `n` (dense or CSR)."""
+        P3 = 3 * self.params
+        if self.spec.sparse:
+            return (f"double* const jac = jacobian + (sparse ? "
+                    f"{self.struct}::kJacobianRowStart[3 * n] : {P3} * n);")
+        return f"double* const jac = jacobian + {P3} * n;"
+
+    def _shared_from(self, roots: list) -> list:
+        """The values other units share that `roots` need (through values of their own):
+        computed before the test that skips the node."""
+        g, out, seen = self.g, [], set()
+        stack = list(roots)
+        while stack:
+            v = stack.pop()
+            if v in seen or v in self.fname or g.ops[v] == "const":
+                continue
+            seen.add(v)
+            if self.owner.get(v) == "*":
+                out.append(v)
+            elif not self._leaf(v):
+                stack.extend(g.args[v])
+        return sorted(out)
+
+    def _leaf(self, v: int) -> bool:
+        return self._boundary(v) or self.g.ops[v] in ("param", "load")
+
+    def _owners(self) -> None:
+        """Which flat values only one straight-line node uses (computed where it is, and
+        only for the sets that need it) and which are shared ("*": computed for every
+        set): loop invariants and Prepare's shared static values are shared."""
+        g, prog = self.g, self.prog
+        owner = self.owner
+
+        def share(v):
+            stack = [v]
+            while stack:
+                x = stack.pop()
+                if owner.get(x) == "*" or g.ops[x] == "const":
+                    continue
+                owner[x] = "*"
+                if not self._leaf(x):
+                    stack.extend(g.args[x])
+
+        def claim(roots, who):
+            stack = list(roots)
+            while stack:
+                x = stack.pop()
+                if g.ops[x] == "const":
+                    continue
+                o = owner.get(x)
+                if o is None:
+                    owner[x] = who
+                    if not self._leaf(x):
+                        stack.extend(g.args[x])
+                elif o != who and o != "*":
+                    share(x)
+
+        for ui, u in enumerate(prog.units):
+            if isinstance(u, LoopUnit):
+                bg = u.body.g
+                for v, op in enumerate(bg.ops):
+                    if op == "inv":
+                        share(bg.args[v][0])
+            if self.mode == "prepare":
+                for v in self.staging.flat_first.get(ui, []):
+                    share(v)
+        for ui, u in enumerate(prog.units):
+            if isinstance(u, FlatUnit):
+                claim(node_values(u.val), ui)
 
     def _jac_lines(self, arr: str, first: int, stores: list, entries: list) -> list:
         """The Jacobian stores of one node, [(value text, dense index, CSR index)] into
@@ -465,29 +634,61 @@ class KernelBuilder:
         return out
 
     # -- loops -------------------------------------------------------------------
-    def loop_unit(self, ui: int, u: LoopUnit, needed: set) -> None:
+    def loop_unit(self, ui: int, u: LoopUnit) -> None:
         body = u.body
-        prog = self.prog
         members = body.members
         if self.mode == "prepare" and self._prepared_flat(ui):
             # Shared static values that the loop of EvaluatePrepared reads.
             stores = [(v, f"prep[kPrepFlat + {self.staging.flat_slot[v]}]")
                       for v in self._prepared_flat(ui)]
             self.uses_prep = True
+            before = self.ops
             lines = self.flat_defs([v for v, _ in stores], ui)
+            self._count(self.ops - before, range(self.sets.count))
             lines += [f"{t} = {self.fexpr(v)};" for v, t in stores]
             self.items.append(Item(["Shared static values that EvaluatePrepared reads."], lines))
-        idx = [m for m, r in enumerate(members) if r in needed]
-        if not idx:
+        parts = [[m for m, r in enumerate(members) if r in needed]
+                 for needed in self.sets.needed]
+        if not any(parts):
             return
-        with_out = [m for m in idx if members[m] in self.out_map] if self.mode != "prepare" else []
-        without = [m for m in idx if members[m] not in self.out_map] if self.mode != "prepare" else idx
-        X = u.id
         self._base_tables(u)
-        full = len(idx) == len(members) and (not with_out or not without)
-        for part, out in ((with_out, True), (without, False)):
-            if part:
-                self._loop(ui, u, part, out, full)
+        self._loop(ui, u, parts)
+
+    def _set_tables(self, u: LoopUnit, parts: list, with_out: bool) -> bool:
+        """With lods: how many iterations each output set runs (kLoop3Count: a prefix of
+        the members, which program.py orders so) or, when a set's are not a prefix, which
+        (kLoop3Iters; True returned); for a loop of normal nodes, their output rows
+        (kLoop3Rows; -1: computed for other nodes only)."""
+        X, members, sets, t = u.id, u.body.members, self.sets, self.tables
+        name = f"kLoop{X}Count"
+        lists = any(p != list(range(len(p))) for p in parts)
+        if name not in t:
+            t[name] = Table(name, "int", [len(p) for p in parts],
+                            "iterations per output set (every node, then each lod)")
+            if lists:
+                ptrs = []
+                for s, p in enumerate(parts):
+                    if not p:
+                        ptrs.append("nullptr")
+                    else:
+                        ptrs.append(f"kLoop{X}Iters{s}")
+                        t[ptrs[-1]] = Table(ptrs[-1], "int", p, f"iterations of set {s}")
+                t[f"kLoop{X}Iters"] = Table(f"kLoop{X}Iters", "const int*", ptrs)
+        rname = f"kLoop{X}Rows"
+        if with_out and rname not in t:
+            ptrs = []
+            for s, p in enumerate(parts):
+                if not p:
+                    ptrs.append("nullptr")
+                elif s == 0:
+                    ptrs.append(f"kLoop{X}Node")
+                else:
+                    ptrs.append(f"kLoop{X}Lod{s - 1}Rows")
+                    t[ptrs[-1]] = Table(ptrs[-1], "int",
+                                        [sets.rows[s].get(members[m], OutputSets.INPUT)
+                                         for m in p], f"rows of lod {s - 1}")
+            t[rname] = Table(rname, "const int*", ptrs)
+        return lists
 
     def _base_tables(self, u: LoopUnit) -> None:
         body, prog, X = u.body, self.prog, u.id
@@ -510,18 +711,27 @@ class KernelBuilder:
             t[f"kLoop{X}Reads"] = Table(f"kLoop{X}Reads", "int", rows,
                                         "where each iteration reads its input nodes")
 
-    def _loop(self, ui: int, u: LoopUnit, part: list, with_out: bool, full: bool) -> None:
+    def _loop(self, ui: int, u: LoopUnit, parts: list) -> None:
+        """One loop over the members of `u` that each output set needs (`parts[set]`)."""
         body, prog, X = u.body, self.prog, u.id
+        sets = self.sets
         bg = body.g
         mode = self.mode
         spec = self.spec
         res = body.result
         lay = body.layout
-        stores = []          # (body value, target)
+        members = body.members
+        with_out = mode != "prepare" and members[0] in self.out_map
+        # In some set an iteration computes its node for other nodes only: the output
+        # stores are conditional.
+        input_only = with_out and any(members[m] not in sets.rows[s]
+                                      for s, p in enumerate(parts) for m in p)
+        out_stores = []      # (body value, target): positions
+        stores = []          # (body value, target): scratch, Prepared
         jac_stores = []      # (body value, dense offset, CSR offset)
         if with_out:
             for a in range(3):
-                stores.append((res[a].v, f"pos[{a}]"))
+                out_stores.append((res[a].v, f"pos[{a}]"))
             if spec.jac:
                 # `jac` is the node's first entry; the entries are at constant offsets.
                 entries = [(a, p) for a in range(3) for p in res[a].d]
@@ -535,7 +745,7 @@ class KernelBuilder:
             slots = self.staging.loop_slots.get(X, {})
             keep = None if self.prep_loop is None else self.prep_loop.get(X, set())
             stores += [(v, f"pb[{s}]") for v, s in slots.items() if keep is None or v in keep]
-        if not stores and not jac_stores:
+        if not stores and not out_stores:
             return
 
         # 1. The body's schedule: depth-first from the stores, leaves as text.
@@ -547,7 +757,8 @@ class KernelBuilder:
         seen: set = set()
         cost: dict = {}
         uses_tab = False
-        for r in self._order([v for v, _ in stores] + [v for v, _, _ in jac_stores]):
+        for r in self._order([v for v, _ in out_stores + stores] +
+                             [v for v, _, _ in jac_stores]):
             stack = [(r, False)]
             while stack:
                 v, expanded = stack.pop()
@@ -584,7 +795,9 @@ class KernelBuilder:
                     continue
                 seen.add(v)
         # 2. Invariants: flat values defined before the loop.
+        before = self.ops
         pre = self.flat_defs(sorted(invs), ui)
+        self._count(self.ops - before, range(sets.count))
         if pre:
             self.items.append(Item(["Shared by every iteration of the loop below."], pre))
         for v in seen:
@@ -600,41 +813,45 @@ class KernelBuilder:
             lines.append(f"const double {nm} = "
                          f"{expression(bg.ops[v], [text[a] for a in bg.args[v]])};")
             text[v] = nm
-        self.ops += len(order) * len(part)
+        self.ops += len(order) * len(parts[0])
+        for s, p in enumerate(parts):
+            self.ops_by_set[s] += len(order) * len(p)
+            self.roots_by_set[s].update(members[m] for m in p)
         # The stores, after the values. The Jacobian's: dense, the node's 3 rows with their
         # structural zeros; with the layout chosen at run time, CSR or dense.
         lines += [f"{t} = {text[v]};" for v, t in stores]
-        if with_out and spec.jac:
-            lines += self._jac_lines("jac", 0, [(text[v], d, c) for v, d, c in jac_stores],
-                                     entries)
+        pointers = []        # of the output row `n`
+        out = []
+        if with_out:
+            pointers.append("double* const pos = positions + 3 * n;")
+            out += [f"{t} = {text[v]};" for v, t in out_stores]
+            if spec.jac:
+                if self.params:
+                    pointers.append(self._jac_pointer())
+                out += self._jac_lines("jac", 0, [(text[v], d, c) for v, d, c in jac_stores],
+                                       entries)
+        if input_only:
+            lines += ["if (n >= 0) {"] + ["  " + x for x in pointers + out] + ["}"]
+        else:
+            lines += out
 
         var = "i"
         head = []
-        count = len(part)
-        if not full:
-            tname = f"kLoop{X}{'In' if with_out else 'For'}{self._set_name()}"
-            self.tables[tname] = Table(tname, "int", part, "iterations of this output set")
-            var = "j"
-            head.append(f"const int i = {tname}[j];")
+        if self.multi:
+            count = f"kLoop{X}Count[set]"
+            if self._set_tables(u, parts, with_out):
+                var = "j"
+                head.append(f"const int i = kLoop{X}Iters[set][j];")
+        else:
+            assert len(parts[0]) == len(members)
+            count = str(len(members))
         if uses_tab:
             head.append(f"const double* const k = kLoop{X}Consts[i];")
         if with_out:
-            if spec.lod is None:
-                head.append(f"const int n = kLoop{X}Node[i];")
-            else:
-                rname = f"kLoop{X}In{self._set_name()}Rows"
-                self.tables[rname] = Table(rname, "int",
-                                           [self.out_map[body.members[m]] for m in part],
-                                           "rows of the output set")
-                head.append(f"const int n = {rname}[{var}];")
-            head.append("double* const pos = positions + 3 * n;")
-            if spec.jac and self.params:
-                P3 = 3 * self.params
-                if spec.sparse:
-                    head.append(f"double* const jac = jacobian + (sparse ? "
-                                f"{self.struct}::kJacobianRowStart[3 * n] : {P3} * n);")
-                else:
-                    head.append(f"double* const jac = jacobian + {P3} * n;")
+            rows = f"kLoop{X}Rows[set][{var}]" if self.multi else f"kLoop{X}Node[i]"
+            head.append(f"const int n = {rows};")
+            if not input_only:
+                head += pointers
         for ptr in sorted(ext_used, key=lambda p: (int(p[2:]), p[:2])):
             arr, slot = ext_used[ptr]
             head.append(f"const double* const {ptr} = {arr} + kLoop{X}Reads[i][{slot}];")
@@ -649,10 +866,9 @@ class KernelBuilder:
         if mode == "prepare" and any(t.startswith("pb[") for _, t in stores):
             self.uses_prep = True
             head.append(f"double* const pb = prep + kPrepLoop{X} + {self._stride(X)} * i;")
-        self.items.append(Item(self._comments([body.members[m] for m in part], len(part)),
-                               lines, loop=True,
+        self.items.append(Item(self._comments(members, len(members)), lines, loop=True,
                                count=count, var=var, head=head))
-        self.roots.update(body.members[m] for m in part)
+        self.roots.update(members[m] for m in parts[0])
 
     def _measure(self, g, order: list) -> None:
         """Definition-to-use distances (in statements) of a schedule and of creation order,
@@ -695,35 +911,33 @@ class KernelBuilder:
     def _stride(self, X: int) -> str:
         return f"kPrepLoop{X}Stride"
 
-    def _set_name(self) -> str:
-        return "All" if self.spec.lod is None else f"Lod{self.spec.lod}"
-
     # -- driver --------------------------------------------------------------------
     def build(self) -> Kernel:
         prog = self.prog
-        needed = self._needed()
+        if self.multi:
+            self._owners()
+        fi = 0
         for ui, u in enumerate(prog.units):
             if isinstance(u, FlatUnit):
-                if u.root in needed:
-                    self.flat_unit(ui, u)
+                if u.root in self.sets.needed[0]:
+                    self.flat_unit(ui, u, fi)
+                fi += 1
             else:
-                self.loop_unit(ui, u, needed)
+                self.loop_unit(ui, u)
         return self._finish()
 
-    def _needed(self) -> set:
-        prog = self.prog
-        if self.mode == "prepare":
-            return set(prog.layouts)
-        needed = set(self.out_map)
-        stack = list(needed)
-        clusters = prog.plan.clusters
-        while stack:
-            r = stack.pop()
-            for m in clusters[r].reads:
-                if m not in needed:
-                    needed.add(m)
-                    stack.append(m)
-        return needed
+    def _flat_rows(self) -> None:
+        """kFlatRow[set][u]: each straight-line node's row in each output set (-1: computed
+        for other nodes only, -2: not computed)."""
+        if "kFlatRow" in self.tables:
+            return
+        sets = self.sets
+        flat = [u.root for u in self.prog.units if isinstance(u, FlatUnit)]
+        rows = [[sets.rows[s].get(r, OutputSets.INPUT if r in sets.needed[s] else
+                                  OutputSets.SKIP) for r in flat] for s in range(sets.count)]
+        self.tables["kFlatRow"] = Table(
+            "kFlatRow", "int", rows, "per output set and straight-line node: its row (-1: "
+            "computed for other nodes only, -2: not computed)")
 
     def _finish(self) -> Kernel:
         spec = self.spec
@@ -735,15 +949,6 @@ class KernelBuilder:
             else:
                 pre.append(f"std::unique_ptr<double[]> scratch_storage(new double[{size}]);")
                 pre.append("double* const scratch = scratch_storage.get();")
-        post = []
-        for src, dst in self.dups:
-            post.append(f"std::copy_n(positions + {3 * src}, 3, positions + {3 * dst});")
-            if spec.jac and self.params:
-                P = self.params
-                post.append(f"std::copy_n(jacobian + {3 * src * P}, {3 * P}, "
-                            f"jacobian + {3 * dst * P});")
-        if post:
-            self.items.append(Item(["Nodes listed more than once in this output set."], post))
         q = "q" if self.uses_q else "/*q*/"
         prep = "prep" if self.uses_prep else "/*prep*/"
         if self.mode == "prepare":
@@ -757,8 +962,13 @@ class KernelBuilder:
             args += ", double* jacobian" if used else ", double* /*jacobian*/"
             if spec.sparse:
                 args += ", bool sparse" if used else ", bool /*sparse*/"
+        if self.multi:
+            uses_set = any("[set]" in x for it in self.items
+                           for x in it.lines + it.head + it.pre + [it.guard, it.count])
+            args += ", int set" if uses_set else ", int /*set*/"
         self._measure(self.g, self.flat_order)
-        k = Kernel(spec, args, pre, self.items, self.ops, self.roots,
-                   reads=(self.read_flat, self.read_loop))
+        k = Kernel(spec, args, pre, self.items, self.ops_by_set[0], self.roots,
+                   reads=(self.read_flat, self.read_loop), ops_by_set=self.ops_by_set,
+                   roots_by_set=self.roots_by_set)
         k.distance = tuple(self.distance)
         return k

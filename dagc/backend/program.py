@@ -59,6 +59,21 @@ class Options:
     schedule: str = "dfs"        # "dfs": stores in order; "reverse": stores reversed
 
 
+def lod_roots(model: ir.Model, plan) -> list:
+    """Per lod, the roots it needs: its nodes and every root they read."""
+    out = []
+    for lod in model.lods:
+        needed = {model.outputs[i] for i in lod.nodes}
+        stack = list(needed)
+        while stack:
+            for m in plan.clusters[stack.pop()].reads:
+                if m not in needed:
+                    needed.add(m)
+                    stack.append(m)
+        out.append(needed)
+    return out
+
+
 def build_program(model: ir.Model, options: Options = Options()) -> Program:
     loop_min = options.loop_min if options.loop_min > 0 else 1 << 62
     plan = make_plan(model, loop_min)
@@ -66,9 +81,13 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
               cse=options.cse)
     flat = FlatLowering(plan, g, Names())
     units: list = []
+    in_lods = lod_roots(model, plan)
     for u in plan.units:
         if u.looped:
-            for part in lower_loop(flat, u.members):
+            # The members each lod needs first (lod 0's, then lod 1's among the rest...),
+            # so that a lod's iterations of the loop are a prefix of them.
+            members = sorted(u.members, key=lambda r: tuple(r not in s for s in in_lods))
+            for part in lower_loop(flat, members):
                 if isinstance(part, Body):
                     units.append(LoopUnit(part))
                 else:

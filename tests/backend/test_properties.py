@@ -92,7 +92,8 @@ _DEF = re.compile(r"^(?:const )?(?:double|int)(?:\*)? ?(?:const )?([A-Za-z_]\w*)
                   r"(?:\[\d+\])? = (.*);$")
 _STORE = re.compile(r"^(.+?) = (.*);$")
 _NUMBER = re.compile(r"\b\d+(?:\.\d*)?(?:e[+-]?\d+)?\b")
-_ALLOWED = {"sparse", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i", "j"}
+_ALLOWED = {"sparse", "set", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i",
+            "j"}
 
 
 def _tokens(expr: str) -> list:
@@ -110,7 +111,7 @@ def _check_kernel(k):
     def visit(lines, scope):
         for line in lines:
             line = line.strip()
-            if line in ("if (sparse) {", "} else {", "}") or \
+            if line in ("if (sparse) {", "} else {", "}", "if (n >= 0) {") or \
                     line.startswith(("std::memset", "std::copy_n", "std::unique_ptr")):
                 continue
             m = _DEF.match(line)
@@ -143,7 +144,14 @@ def _check_kernel(k):
             inner = set(defined) | {"i", "j"}
             visit(item.head + item.lines, inner)
         else:
-            visit(item.lines, defined)
+            visit(item.pre, defined)
+            if item.guard:      # a node skipped in some output sets: its values are its own
+                assert re.fullmatch(r"if \((const int n = kFlatRow\[set\]\[\d+\]; n (>= 0|!= -2)"
+                                    r"|kFlatRow\[set\]\[\d+\] != -2)\) \{", item.guard), item.guard
+                inner = set(defined) | ({"n"} if "const int n" in item.guard else set())
+                visit(item.lines, inner)
+            else:
+                visit(item.lines, defined)
     unused = [n for n in ssa_defs if uses.get(n, 0) == 0]
     assert not unused, f"{k.spec.name}: values defined but never used: {unused[:5]}"
 
@@ -173,15 +181,15 @@ def test_ssa_defined_before_use_and_culling_exact(seed):
         _check_kernel(k)
         if k.spec.mode == "prepare":
             continue
-        if k.spec.lod is None:
-            outs = list(model.outputs)
-        else:
-            outs = [model.outputs[i] for i in model.lods[k.spec.lod].nodes]
-        expected = reachable_roots(model, plan, outs)
-        if k.spec.mode == "all":
-            assert k.roots == expected, name
-        else:   # EvaluatePrepared skips what Prepare computed entirely
-            assert k.roots <= expected, name
+        sets = [list(model.outputs)] + [[model.outputs[i] for i in lod.nodes]
+                                        for lod in model.lods]
+        for s, outs in enumerate(sets):
+            expected = reachable_roots(model, plan, outs)
+            roots = k.roots_by_set[s]
+            if k.spec.mode == "all":
+                assert roots == expected, (name, s)
+            else:   # EvaluatePrepared skips what Prepare computed entirely
+                assert roots <= expected, (name, s)
 
 
 def test_face_size_kernels_are_well_formed():
@@ -230,3 +238,24 @@ def test_loops_split_where_layouts_differ(tmp_path):
     exe = harness.build(model, str(tmp_path), opt="-O0")
     qs = random_qs(model, 2, 5)
     check_against_reference(model, harness.run(exe, qs), qs)
+
+
+@needs_cxx
+@pytest.mark.parametrize("seed", [3, 7])
+def test_lods_repeated_overlapping_and_scattered(seed, tmp_path):
+    """Lods sharing the kernels of every node: overlapping, in any order, a node listed
+    twice (its rows copied), nodes read by other nodes of the lod."""
+    from dagc import ir
+    model = random_model(seed, mesh=12)
+    n = len(model.outputs)
+    rng = random.Random(seed)
+    a = sorted(rng.sample(range(n), max(2, n // 2)))
+    b = sorted(rng.sample(range(n), max(2, n // 3)), reverse=True)
+    model.lods = [ir.Lod("half", a + [a[0]]), ir.Lod("third", b), ir.Lod("one", [n - 1])]
+    exe = harness.build(model, str(tmp_path), opt="-O1")
+    qs = random_qs(model, 2, seed)
+    check_against_reference(model, harness.run(exe, qs), qs)
+    em = Emitter(model)
+    em.build()
+    for k in em.kernels.values():
+        _check_kernel(k)
