@@ -225,9 +225,10 @@ class Emitter:
             self.kernel(KernelSpec("PrepareStatic", "prepare", True,
                                    comment="Prepare: everything that depends only on static "
                                            "parameters."))
-            self.kernel(KernelSpec("PreparePositions", "prepare", False, serves=[pos],
-                                   comment="What EvaluatePreparedPositions reads (Evaluate "
-                                           "with a null jacobian)."))
+            # Without the Jacobian, computing the static parts again is cheaper than a
+            # Prepare pass (positions only: a tenth of the work, the values used once).
+            self.kernel(KernelSpec("EvaluatePositions", "all", False,
+                                   comment="Evaluate with a null jacobian."))
         else:
             self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
                                    comment="Positions and the Jacobian, dense or CSR."))
@@ -238,7 +239,6 @@ class Emitter:
         self._layout_prepared()
         none = Kernel(None, "", [], [], 0)
         prep = self.kernels.get("PrepareStatic", none)
-        prep_pos = self.kernels.get("PreparePositions", none)
         self.reports.append(("cull", "; ".join(
             f"{name}: {k.ops} operations" +
             "".join(f", {n} for lod {self.model.lods[s - 1].name}"
@@ -256,7 +256,8 @@ class Emitter:
             f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
             f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
             f"order)")))
-        self.stats = {"ops_after": prep.ops + full.ops, "ops_positions": prep_pos.ops + pos.ops,
+        self.stats = {"ops_after": prep.ops + full.ops,
+                      "ops_positions": self.kernels["EvaluatePositions"].ops,
                       "ops_prepare": prep.ops, "ops_prepared_evaluate": full.ops}
 
     def _layout_prepared(self) -> None:
@@ -340,15 +341,25 @@ class Emitter:
             used.add(fn)
             P = m.num_params
             dups = self.sets.dups[i + 1]
-            pos_dups = [signature("  std::copy_n(", f"positions + {3 * a}, 3, positions + "
-                                                     f"{3 * b}", ";") for a, b in dups]
-            jac_dups = [signature("    std::copy_n(", f"jacobian + {3 * a * P}, {3 * P}, "
-                                                       f"jacobian + {3 * b * P}", ";")
-                        for a, b in dups] if P else []
+            pos_dups = [signature("  std::memcpy(", f"positions + {3 * b}, positions + "
+                                                     f"{3 * a}, 3 * sizeof(double)", ";")
+                        for a, b in dups]
+            jac_dups = [signature("    std::memcpy(", f"jacobian + {3 * b * P}, jacobian + "
+                                                       f"{3 * a * P}, {3 * P} * sizeof(double)",
+                                  ";") for a, b in dups] if P else []
             lod_funcs.append({"index": i, "name": fn, "lod": cpp_comment(l.name),
                               "size": len(l.nodes), "set": OutputSets.name(i + 1),
                               "pos_dups": pos_dups, "jac_dups": jac_dups})
         kernels = [self.kernels[k] for k in self.kernels]
+        code = [x for k in kernels for x in k.preamble] + self._prep_buffer()
+        code += [x for k in kernels for it in k.items for x in it.lines + it.head + it.pre]
+        code += [x for f in lod_funcs for x in f["pos_dups"]]
+        includes = ["cmath"]        # HUGE_VAL, std::sin, ...
+        for header, uses in (("algorithm", ("std::min(", "std::max(")),
+                             ("cstring", ("std::memset(", "std::memcpy(")),
+                             ("memory", ("std::unique_ptr",))):
+            if any(u in x for x in code for u in uses):
+                includes.append(header)
         params = []
         for i, p in enumerate(m.params):
             bounds = "" if p.lo is None and p.hi is None else \
@@ -372,7 +383,7 @@ class Emitter:
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
             "prep_buffer": self._prep_buffer(),
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
-            "multi": self.sets.multi,
+            "multi": self.sets.multi, "includes": sorted(includes),
             "scratch_size": prog.scratch_size,
         }
 

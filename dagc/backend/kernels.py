@@ -165,8 +165,6 @@ class KernelSpec:
     jac: bool
     sparse: bool = False     # a run-time `bool sparse`: dense or CSR Jacobian
     comment: str = ""
-    # prepare: only the static values these kernels read (their Kernel.reads); all if None
-    serves: Optional[list] = None
 
 
 @dataclass
@@ -177,7 +175,6 @@ class Kernel:
     items: list
     ops: int                                    # operations for every node (set 0)
     roots: set = field(default_factory=set)     # roots computed for every node (set 0)
-    reads: tuple = (set(), {})                  # evaluate: Prepared values read, see below
     distance: tuple = (0, 0, 0)                 # see KernelBuilder._measure
     ops_by_set: list = field(default_factory=list)     # operations per output set
     roots_by_set: list = field(default_factory=list)   # roots computed per output set
@@ -305,15 +302,6 @@ class KernelBuilder:
         self.uses_q = False
         self.uses_prep = False
         self.roots: set = set()
-        self.read_flat: set = set()      # evaluate: shared static values read from Prepared
-        self.read_loop: dict = {}        # evaluate: loop id -> per-node static values read
-        self.prep_flat = self.prep_loop = None
-        if spec.serves is not None:      # prepare: what those kernels read
-            self.prep_flat = set().union(*(k.reads[0] for k in spec.serves))
-            self.prep_loop = {}
-            for k in spec.serves:
-                for X, vs in k.reads[1].items():
-                    self.prep_loop.setdefault(X, set()).update(vs)
         self.flat_order: list = []
         self.distance = [0, 0, 0]      # operand uses; distance scheduled, in creation order
         self.params = prog.model.num_params
@@ -385,7 +373,6 @@ class KernelBuilder:
                 self.ops += 1
             elif self._boundary(v):
                 slot = self.staging.flat(v, ui)
-                self.read_flat.add(v)
                 name = self.scope.take(g.hint.get(v, self._param_hint(v)))
                 lines.append(f"const double {name} = prep[kPrepFlat + {slot}];")
                 self.uses_prep = True
@@ -423,9 +410,8 @@ class KernelBuilder:
         return "prep"
 
     def _prepared_flat(self, ui: int) -> list:
-        """Prepare: the shared static values first read in unit `ui` that it stores."""
-        vs = self.staging.flat_first.get(ui, [])
-        return vs if self.prep_flat is None else [v for v in vs if v in self.prep_flat]
+        """Prepare: the shared static values first read in unit `ui`."""
+        return self.staging.flat_first.get(ui, [])
 
     def _scratch_stores(self, lay, values, target) -> list:
         out = []
@@ -743,8 +729,7 @@ class KernelBuilder:
             stores += self._scratch_stores(lay, node_values(res), lambda k: f"out[{k}]")
         if mode == "prepare":
             slots = self.staging.loop_slots.get(X, {})
-            keep = None if self.prep_loop is None else self.prep_loop.get(X, set())
-            stores += [(v, f"pb[{s}]") for v, s in slots.items() if keep is None or v in keep]
+            stores += [(v, f"pb[{s}]") for v, s in slots.items()]
         if not stores and not out_stores:
             return
 
@@ -785,7 +770,6 @@ class KernelBuilder:
                 elif mode == "evaluate" and bg.stage[v] == 1 and \
                         self._static_cost(bg, v, cost) > RECOMPUTE_MAX:
                     text[v] = f"pb[{self.staging.loop(X, v)}]"
-                    self.read_loop.setdefault(X, set()).add(v)
                     boundary.append(v)
                 else:
                     stack.append((v, True))
@@ -968,7 +952,6 @@ class KernelBuilder:
             args += ", int set" if uses_set else ", int /*set*/"
         self._measure(self.g, self.flat_order)
         k = Kernel(spec, args, pre, self.items, self.ops_by_set[0], self.roots,
-                   reads=(self.read_flat, self.read_loop), ops_by_set=self.ops_by_set,
-                   roots_by_set=self.roots_by_set)
+                   ops_by_set=self.ops_by_set, roots_by_set=self.roots_by_set)
         k.distance = tuple(self.distance)
         return k
