@@ -217,8 +217,8 @@ class Emitter:
                                    comment="EvaluatePrepared (and Evaluate): positions and "
                                            "the Jacobian, dense or CSR."))
             self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
-                                   comment="EvaluatePrepared (and Evaluate) with a null "
-                                           "jacobian."))
+                                   comment="EvaluatePrepared with a null jacobian.",
+                                   lods=False))
             self.staging.frozen = True
             full = self.kernels["EvaluatePreparedJacobian"]
             pos = self.kernels["EvaluatePreparedPositions"]

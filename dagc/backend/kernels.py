@@ -165,6 +165,7 @@ class KernelSpec:
     jac: bool
     sparse: bool = False     # a run-time `bool sparse`: dense or CSR Jacobian
     comment: str = ""
+    lods: bool = True        # serves the lods' output sets too (else every node only)
 
 
 @dataclass
@@ -215,6 +216,13 @@ class OutputSets:
             self.rows.append(rows)
             self.dups.append(dups)
             self.needed.append(needed)
+
+    def every_node(self) -> "OutputSets":
+        """The sets of a kernel that serves every node only."""
+        one = object.__new__(OutputSets)
+        one.count, one.sizes = 1, self.sizes[:1]
+        one.rows, one.dups, one.needed = self.rows[:1], self.dups[:1], self.needed[:1]
+        return one
 
     @property
     def multi(self) -> bool:
@@ -286,6 +294,8 @@ class KernelBuilder:
                  struct: str, source: SourceText, sets: Optional[OutputSets] = None):
         self.prog = prog
         self.sets = sets or OutputSets(prog)
+        if not spec.lods:
+            self.sets = self.sets.every_node()
         self.spec = spec
         self.staging = staging
         self.tables = tables
@@ -610,7 +620,8 @@ class KernelBuilder:
             if key not in seen and nodes[n].line:
                 seen.add(key)
                 out.append(self.source.quote(*key))
-        names = [nodes[r].name for r in roots]
+        out_pos = prog.plan.out_pos
+        names = [nodes[r].name for r in sorted(roots, key=lambda r: (out_pos.get(r, -1), r))]
         if count:
             shown = ", ".join(names[:3]) + (", ..., " + names[-1] if len(names) > 4 else
                                              "".join(", " + x for x in names[3:]))

@@ -6144,7 +6144,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 22 x face: face[835], face[0], face[1], ..., face[834]
+  // 22 x face: face[0], face[1], face[2], ..., face[835]
   for (int i = 0; i < kLoop0Count[set]; ++i) {
     const double* const k = kLoop0Consts[i];
     const int n = kLoop0Rows[set][i];
@@ -6467,7 +6467,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 53 x face: face[36], face[38], face[40], ..., face[77]
+  // 53 x face: face[15], face[16], face[17], ..., face[77]
   for (int i = 0; i < kLoop2Count[set]; ++i) {
     const double* const k = kLoop2Consts[i];
     const int n = kLoop2Rows[set][i];
@@ -6830,7 +6830,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 46 x face: face[84], face[86], face[106], ..., face[287]
+  // 46 x face: face[84], face[85], face[86], ..., face[287]
   for (int i = 0; i < kLoop4Count[set]; ++i) {
     const double* const k = kLoop4Consts[i];
     const int n = kLoop4Rows[set][i];
@@ -7022,7 +7022,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 104 x face: face[88], face[90], face[92], ..., face[247]
+  // 104 x face: face[87], face[88], face[89], ..., face[247]
   for (int i = 0; i < kLoop5Count[set]; ++i) {
     const double* const k = kLoop5Consts[i];
     const int n = kLoop5Rows[set][i];
@@ -7192,7 +7192,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 36 x face: face[384], face[412], face[444], ..., face[623]
+  // 36 x face: face[109], face[110], face[138], ..., face[623]
   for (int i = 0; i < kLoop6Count[set]; ++i) {
     const double* const k = kLoop6Consts[i];
     const int n = kLoop6Rows[set][i];
@@ -7364,7 +7364,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[198], face[226], face[260], ..., face[257]
+  // 6 x face: face[198], face[226], face[229], ..., face[288]
   for (int i = 0; i < kLoop7Count[set]; ++i) {
     const double* const k = kLoop7Consts[i];
     const int n = kLoop7Rows[set][i];
@@ -7556,7 +7556,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[262], face[264], face[284], ..., face[285]
+  // 8 x face: face[233], face[253], face[262], ..., face[286]
   for (int i = 0; i < kLoop8Count[set]; ++i) {
     const double* const k = kLoop8Consts[i];
     const int n = kLoop8Rows[set][i];
@@ -7961,7 +7961,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[266], face[268], face[280], ..., face[283]
+  // 8 x face: face[265], face[266], face[267], ..., face[283]
   for (int i = 0; i < kLoop10Count[set]; ++i) {
     const double* const k = kLoop10Consts[i];
     const int n = kLoop10Rows[set][i];
@@ -8144,7 +8144,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[270], face[278], face[271], face[277]
+  // 4 x face: face[270], face[271], face[277], face[278]
   for (int i = 0; i < kLoop11Count[set]; ++i) {
     const double* const k = kLoop11Consts[i];
     const int n = kLoop11Rows[set][i];
@@ -8355,7 +8355,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 5 x face: face[272], face[274], face[276], ..., face[275]
+  // 5 x face: face[272], face[273], face[274], ..., face[276]
   for (int i = 0; i < kLoop12Count[set]; ++i) {
     const double* const k = kLoop12Consts[i];
     const int n = kLoop12Rows[set][i];
@@ -8672,7 +8672,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[326], face[338], face[299], ..., face[383]
+  // 10 x face: face[299], face[300], face[326], ..., face[383]
   for (int i = 0; i < kLoop14Count[set]; ++i) {
     const double* const k = kLoop14Consts[i];
     const int n = kLoop14Rows[set][i];
@@ -8818,7 +8818,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[320], face[321], face[301], ..., face[377]
+  // 12 x face: face[301], face[302], face[316], ..., face[377]
   for (int i = 0; i < kLoop15Count[set]; ++i) {
     const double* const k = kLoop15Consts[i];
     const int n = kLoop15Rows[set][i];
@@ -10393,7 +10393,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[330], face[334], face[329], ..., face[372]
+  // 10 x face: face[329], face[330], face[334], ..., face[372]
   for (int i = 0; i < kLoop24Count[set]; ++i) {
     const double* const k = kLoop24Consts[i];
     const int n = kLoop24Rows[set][i];
@@ -10559,7 +10559,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[332], face[331], face[333], ..., face[369]
+  // 6 x face: face[331], face[332], face[333], ..., face[369]
   for (int i = 0; i < kLoop25Count[set]; ++i) {
     const double* const k = kLoop25Consts[i];
     const int n = kLoop25Rows[set][i];
@@ -10713,7 +10713,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 58 x face: face[386], face[410], face[446], ..., face[622]
+  // 58 x face: face[385], face[386], face[410], ..., face[622]
   for (int i = 0; i < kLoop26Count[set]; ++i) {
     const double* const k = kLoop26Consts[i];
     const int n = kLoop26Rows[set][i];
@@ -10885,7 +10885,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[388], face[408], face[387], ..., face[439]
+  // 6 x face: face[387], face[388], face[408], ..., face[439]
   for (int i = 0; i < kLoop27Count[set]; ++i) {
     const double* const k = kLoop27Consts[i];
     const int n = kLoop27Rows[set][i];
@@ -11074,7 +11074,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 18 x face: face[390], face[392], face[404], ..., face[438]
+  // 18 x face: face[389], face[390], face[391], ..., face[438]
   for (int i = 0; i < kLoop28Count[set]; ++i) {
     const double* const k = kLoop28Consts[i];
     const int n = kLoop28Rows[set][i];
@@ -11243,7 +11243,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[394], face[402], face[395], face[401]
+  // 4 x face: face[394], face[395], face[401], face[402]
   for (int i = 0; i < kLoop29Count[set]; ++i) {
     const double* const k = kLoop29Consts[i];
     const int n = kLoop29Rows[set][i];
@@ -11421,7 +11421,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 100 x face: face[396], face[398], face[400], ..., face[675]
+  // 100 x face: face[396], face[397], face[398], ..., face[675]
   for (int i = 0; i < kLoop30Count[set]; ++i) {
     const double* const k = kLoop30Consts[i];
     const int n = kLoop30Rows[set][i];
@@ -11585,7 +11585,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 50 x face: face[450], face[452], face[464], ..., face[618]
+  // 50 x face: face[424], face[434], face[449], ..., face[618]
   for (int i = 0; i < kLoop31Count[set]; ++i) {
     const double* const k = kLoop31Consts[i];
     const int n = kLoop31Rows[set][i];
@@ -12149,7 +12149,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[628], face[630], face[650], ..., face[684]
+  // 16 x face: face[627], face[628], face[629], ..., face[684]
   for (int i = 0; i < kLoop34Count[set]; ++i) {
     const double* const k = kLoop34Consts[i];
     const int n = kLoop34Rows[set][i];
@@ -12335,7 +12335,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[632], face[648], face[631], ..., face[680]
+  // 12 x face: face[631], face[632], face[633], ..., face[680]
   for (int i = 0; i < kLoop35Count[set]; ++i) {
     const double* const k = kLoop35Consts[i];
     const int n = kLoop35Rows[set][i];
@@ -13136,7 +13136,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[688], face[690], face[710], ..., face[768]
+  // 16 x face: face[687], face[688], face[689], ..., face[768]
   for (int i = 0; i < kLoop39Count[set]; ++i) {
     const double* const k = kLoop39Consts[i];
     const int n = kLoop39Rows[set][i];
@@ -13323,7 +13323,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[692], face[708], face[691], ..., face[709]
+  // 6 x face: face[691], face[692], face[693], ..., face[709]
   for (int i = 0; i < kLoop40Count[set]; ++i) {
     const double* const k = kLoop40Consts[i];
     const int n = kLoop40Rows[set][i];
@@ -13480,7 +13480,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[694], face[706], face[695], face[705]
+  // 4 x face: face[694], face[695], face[705], face[706]
   for (int i = 0; i < kLoop41Count[set]; ++i) {
     const double* const k = kLoop41Consts[i];
     const int n = kLoop41Rows[set][i];
@@ -13657,7 +13657,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[696], face[698], face[700], ..., face[758]
+  // 21 x face: face[696], face[697], face[698], ..., face[759]
   for (int i = 0; i < kLoop42Count[set]; ++i) {
     const double* const k = kLoop42Consts[i];
     const int n = kLoop42Rows[set][i];
@@ -13827,7 +13827,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[745], face[769], face[717], ..., face[791]
+  // 10 x face: face[717], face[743], face[744], ..., face[791]
   for (int i = 0; i < kLoop43Count[set]; ++i) {
     const double* const k = kLoop43Consts[i];
     const int n = kLoop43Rows[set][i];
@@ -14059,7 +14059,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[749], face[814], face[721], ..., face[838]
+  // 21 x face: face[721], face[722], face[723], ..., face[838]
   for (int i = 0; i < kLoop44Count[set]; ++i) {
     const double* const k = kLoop44Consts[i];
     const int n = kLoop44Rows[set][i];
@@ -14249,7 +14249,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[751], face[724], face[725], face[752]
+  // 4 x face: face[724], face[725], face[751], face[752]
   for (int i = 0; i < kLoop45Count[set]; ++i) {
     const double* const k = kLoop45Consts[i];
     const int n = kLoop45Rows[set][i];
@@ -14459,7 +14459,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[753], face[726], face[754]
+  // 3 x face: face[726], face[753], face[754]
   for (int i = 0; i < kLoop46Count[set]; ++i) {
     const double* const k = kLoop46Consts[i];
     const int n = kLoop46Rows[set][i];
@@ -14660,7 +14660,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[761], face[734], face[760]
+  // 3 x face: face[734], face[760], face[761]
   for (int i = 0; i < kLoop47Count[set]; ++i) {
     const double* const k = kLoop47Consts[i];
     const int n = kLoop47Rows[set][i];
@@ -14859,7 +14859,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[763], face[735], face[736], face[762]
+  // 4 x face: face[735], face[736], face[762], face[763]
   for (int i = 0; i < kLoop48Count[set]; ++i) {
     const double* const k = kLoop48Consts[i];
     const int n = kLoop48Rows[set][i];
@@ -15069,7 +15069,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[765], face[815], face[737], ..., face[839]
+  // 21 x face: face[737], face[738], face[739], ..., face[839]
   for (int i = 0; i < kLoop49Count[set]; ++i) {
     const double* const k = kLoop49Consts[i];
     const int n = kLoop49Rows[set][i];
@@ -16263,7 +16263,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[812], face[780], face[811]
+  // 3 x face: face[780], face[811], face[812]
   for (int i = 0; i < kLoop55Count[set]; ++i) {
     const double* const k = kLoop55Consts[i];
     const int n = kLoop55Rows[set][i];
@@ -16518,7 +16518,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[817], face[789], face[818]
+  // 3 x face: face[789], face[817], face[818]
   for (int i = 0; i < kLoop56Count[set]; ++i) {
     const double* const k = kLoop56Consts[i];
     const int n = kLoop56Rows[set][i];
@@ -16775,7 +16775,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 38 x face: face[810], face[819], face[892], ..., face[1068]
+  // 38 x face: face[809], face[810], face[819], ..., face[1068]
   for (int i = 0; i < kLoop57Count[set]; ++i) {
     const double* const k = kLoop57Consts[i];
     const int n = kLoop57Rows[set][i];
@@ -17001,7 +17001,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[844], face[813], face[827], ..., face[846]
+  // 6 x face: face[813], face[827], face[840], ..., face[846]
   for (int i = 0; i < kLoop58Count[set]; ++i) {
     const double* const k = kLoop58Consts[i];
     const int n = kLoop58Rows[set][i];
@@ -17238,7 +17238,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[845], face[816], face[828], ..., face[847]
+  // 6 x face: face[816], face[828], face[841], ..., face[847]
   for (int i = 0; i < kLoop59Count[set]; ++i) {
     const double* const k = kLoop59Consts[i];
     const int n = kLoop59Rows[set][i];
@@ -17478,7 +17478,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[896], face[848], face[850], ..., face[932]
+  // 21 x face: face[848], face[850], face[852], ..., face[932]
   for (int i = 0; i < kLoop60Count[set]; ++i) {
     const double* const k = kLoop60Consts[i];
     const int n = kLoop60Rows[set][i];
@@ -17710,7 +17710,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[897], face[849], face[851], ..., face[946]
+  // 21 x face: face[849], face[851], face[853], ..., face[946]
   for (int i = 0; i < kLoop61Count[set]; ++i) {
     const double* const k = kLoop61Consts[i];
     const int n = kLoop61Rows[set][i];
@@ -18384,7 +18384,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 77 x face: face[864], face[935], face[937], ..., face[1093]
+  // 77 x face: face[860], face[861], face[864], ..., face[1094]
   for (int i = 0; i < kLoop64Count[set]; ++i) {
     const double* const k = kLoop64Consts[i];
     const int n = kLoop64Rows[set][i];
@@ -18575,7 +18575,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[894], face[867], face[868], face[912]
+  // 4 x face: face[867], face[868], face[894], face[912]
   for (int i = 0; i < kLoop65Count[set]; ++i) {
     const double* const k = kLoop65Consts[i];
     const int n = kLoop65Rows[set][i];
@@ -18825,7 +18825,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[899], face[873], face[874], face[923]
+  // 4 x face: face[873], face[874], face[899], face[923]
   for (int i = 0; i < kLoop66Count[set]; ++i) {
     const double* const k = kLoop66Consts[i];
     const int n = kLoop66Rows[set][i];
@@ -19076,7 +19076,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 66 x face: face[931], face[933], face[945], ..., face[1089]
+  // 66 x face: face[930], face[931], face[933], ..., face[1089]
   for (int i = 0; i < kLoop67Count[set]; ++i) {
     const double* const k = kLoop67Consts[i];
     const int n = kLoop67Rows[set][i];
@@ -19511,9 +19511,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   }
 }
 
-// EvaluatePrepared (and Evaluate) with a null jacobian.
+// EvaluatePrepared with a null jacobian.
 void EvaluatePreparedPositions(const double* prep, const double* q,
-                               double* positions, int set) {
+                               double* positions) {
   // Shared by every iteration of the loop below.
   const double m11 = prep[kPrepFlat + 0];
   const double rot_3 = q[7];
@@ -19562,10 +19562,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 22 x face: face[835], face[0], face[1], ..., face[834]
-  for (int i = 0; i < kLoop0Count[set]; ++i) {
+  // 22 x face: face[0], face[1], face[2], ..., face[835]
+  for (int i = 0; i < 22; ++i) {
     const double* const k = kLoop0Consts[i];
-    const int n = kLoop0Rows[set][i];
+    const int n = kLoop0Node[i];
     double* const pos = positions + 3 * n;
     const double t26 = k[1] * m11;
     const double t27 = k[5] + t26;
@@ -19601,9 +19601,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 12 x face: face[13], face[14], face[30], ..., face[83]
-  for (int i = 0; i < kLoop1Count[set]; ++i) {
+  for (int i = 0; i < 12; ++i) {
     const double* const k = kLoop1Consts[i];
-    const int n = kLoop1Rows[set][i];
+    const int n = kLoop1Node[i];
     double* const pos = positions + 3 * n;
     const double t27 = t26 * k[3];
     const double m00 = 1.0 + t27;
@@ -19639,10 +19639,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 53 x face: face[36], face[38], face[40], ..., face[77]
-  for (int i = 0; i < kLoop2Count[set]; ++i) {
+  // 53 x face: face[15], face[16], face[17], ..., face[77]
+  for (int i = 0; i < 53; ++i) {
     const double* const k = kLoop2Consts[i];
-    const int n = kLoop2Rows[set][i];
+    const int n = kLoop2Node[i];
     double* const pos = positions + 3 * n;
     const double t27 = k[1] * m11;
     const double face_shape_face_height_y = k[3] + t27;
@@ -19679,9 +19679,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 6 x face: face[34], face[54], face[57], ..., face[79]
-  for (int i = 0; i < kLoop3Count[set]; ++i) {
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop3Consts[i];
-    const int n = kLoop3Rows[set][i];
+    const int n = kLoop3Node[i];
     double* const pos = positions + 3 * n;
     const double t27 = brow * k[7];
     const double face_brow_raise_z = k[2] + t27;
@@ -19722,10 +19722,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 46 x face: face[84], face[86], face[106], ..., face[287]
-  for (int i = 0; i < kLoop4Count[set]; ++i) {
+  // 46 x face: face[84], face[85], face[86], ..., face[287]
+  for (int i = 0; i < 46; ++i) {
     const double* const k = kLoop4Consts[i];
-    const int n = kLoop4Rows[set][i];
+    const int n = kLoop4Node[i];
     double* const pos = positions + 3 * n;
     const double t28 = t26 * k[3];
     const double m00 = 1.0 + t28;
@@ -19764,10 +19764,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 104 x face: face[88], face[90], face[92], ..., face[247]
-  for (int i = 0; i < kLoop5Count[set]; ++i) {
+  // 104 x face: face[87], face[88], face[89], ..., face[247]
+  for (int i = 0; i < 104; ++i) {
     const double* const k = kLoop5Consts[i];
-    const int n = kLoop5Rows[set][i];
+    const int n = kLoop5Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop5 + kPrepLoop5Stride * i;
     const double t28 = brow * k[8];
@@ -19804,10 +19804,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 36 x face: face[384], face[412], face[444], ..., face[623]
-  for (int i = 0; i < kLoop6Count[set]; ++i) {
+  // 36 x face: face[109], face[110], face[138], ..., face[623]
+  for (int i = 0; i < 36; ++i) {
     const double* const k = kLoop6Consts[i];
-    const int n = kLoop6Rows[set][i];
+    const int n = kLoop6Node[i];
     double* const pos = positions + 3 * n;
     const double t28 = k[0] * m00;
     const double face_shape_face_width_x = t28 + k[3];
@@ -19843,10 +19843,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[198], face[226], face[260], ..., face[257]
-  for (int i = 0; i < kLoop7Count[set]; ++i) {
+  // 6 x face: face[198], face[226], face[229], ..., face[288]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop7Consts[i];
-    const int n = kLoop7Rows[set][i];
+    const int n = kLoop7Node[i];
     double* const pos = positions + 3 * n;
     const double t28 = brow * k[7];
     const double face_brow_raise_z = k[2] + t28;
@@ -19885,10 +19885,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[262], face[264], face[284], ..., face[285]
-  for (int i = 0; i < kLoop8Count[set]; ++i) {
+  // 8 x face: face[233], face[253], face[262], ..., face[286]
+  for (int i = 0; i < 8; ++i) {
     const double* const k = kLoop8Consts[i];
-    const int n = kLoop8Rows[set][i];
+    const int n = kLoop8Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop8 + kPrepLoop8Stride * i;
     const double t28 = t27 * k[6];
@@ -19930,9 +19930,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 12 x face: face[234], face[235], face[236], ..., face[279]
-  for (int i = 0; i < kLoop9Count[set]; ++i) {
+  for (int i = 0; i < 12; ++i) {
     const double* const k = kLoop9Consts[i];
-    const int n = kLoop9Rows[set][i];
+    const int n = kLoop9Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop9 + kPrepLoop9Stride * i;
     const double t28 = brow * k[10];
@@ -19975,10 +19975,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[266], face[268], face[280], ..., face[283]
-  for (int i = 0; i < kLoop10Count[set]; ++i) {
+  // 8 x face: face[265], face[266], face[267], ..., face[283]
+  for (int i = 0; i < 8; ++i) {
     const double* const k = kLoop10Consts[i];
-    const int n = kLoop10Rows[set][i];
+    const int n = kLoop10Node[i];
     double* const pos = positions + 3 * n;
     const double t29 = brow * k[5];
     const double face_brow_raise_z = k[1] + t29;
@@ -20019,10 +20019,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[270], face[278], face[271], face[277]
-  for (int i = 0; i < kLoop11Count[set]; ++i) {
+  // 4 x face: face[270], face[271], face[277], face[278]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop11Consts[i];
-    const int n = kLoop11Rows[set][i];
+    const int n = kLoop11Node[i];
     double* const pos = positions + 3 * n;
     const double t29 = nose_length * k[7];
     const double face_shape_nose_length_z = k[1] + t29;
@@ -20070,10 +20070,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 5 x face: face[272], face[274], face[276], ..., face[275]
-  for (int i = 0; i < kLoop12Count[set]; ++i) {
+  // 5 x face: face[272], face[273], face[274], ..., face[276]
+  for (int i = 0; i < 5; ++i) {
     const double* const k = kLoop12Consts[i];
-    const int n = kLoop12Rows[set][i];
+    const int n = kLoop12Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_nose_length_z = k[1] + t30;
     const double t31 = brow * k[4];
@@ -20109,9 +20109,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 32 x face: face[289], face[290], face[291], ..., face[376]
-  for (int i = 0; i < kLoop13Count[set]; ++i) {
+  for (int i = 0; i < 32; ++i) {
     const double* const k = kLoop13Consts[i];
-    const int n = kLoop13Rows[set][i];
+    const int n = kLoop13Node[i];
     double* const pos = positions + 3 * n;
     const double t31 = k[0] * m00_2;
     const double face_shape_eye_spacing_x = t31 + k[4];
@@ -20141,10 +20141,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[326], face[338], face[299], ..., face[383]
-  for (int i = 0; i < kLoop14Count[set]; ++i) {
+  // 10 x face: face[299], face[300], face[326], ..., face[383]
+  for (int i = 0; i < 10; ++i) {
     const double* const k = kLoop14Consts[i];
-    const int n = kLoop14Rows[set][i];
+    const int n = kLoop14Node[i];
     double* const pos = positions + 3 * n;
     const double t31 = k[0] * m00;
     const double face_shape_face_width_x = t31 + k[3];
@@ -20175,10 +20175,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[320], face[321], face[301], ..., face[377]
-  for (int i = 0; i < kLoop15Count[set]; ++i) {
+  // 12 x face: face[301], face[302], face[316], ..., face[377]
+  for (int i = 0; i < 12; ++i) {
     const double* const k = kLoop15Consts[i];
-    const int n = kLoop15Rows[set][i];
+    const int n = kLoop15Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop15 + kPrepLoop15Stride * i;
     const double t31 = k[2] * r02;
@@ -20221,9 +20221,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[303], face[315]
-  for (int i = 0; i < kLoop16Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop16Consts[i];
-    const int n = kLoop16Rows[set][i];
+    const int n = kLoop16Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00;
     const double t39 = face_shape_face_width_x * r00;
@@ -20261,9 +20261,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[304], face[314]
-  for (int i = 0; i < kLoop17Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop17Consts[i];
-    const int n = kLoop17Rows[set][i];
+    const int n = kLoop17Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00_3;
     const double t47 = face_shape_face_width_x * r00;
@@ -20303,9 +20303,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[305], face[313]
-  for (int i = 0; i < kLoop18Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop18Consts[i];
-    const int n = kLoop18Rows[set][i];
+    const int n = kLoop18Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00_4;
     const double face_shape_eye_spacing_x = face_shape_face_width_x * m00_5;
@@ -20332,9 +20332,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 4 x face: face[306], face[307], face[311], face[312]
-  for (int i = 0; i < kLoop19Count[set]; ++i) {
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop19Consts[i];
-    const int n = kLoop19Rows[set][i];
+    const int n = kLoop19Node[i];
     double* const pos = positions + 3 * n;
     const double t55 = nose_length * k[7];
     const double face_shape_nose_length_z = k[1] + t55;
@@ -20380,9 +20380,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 3 x face: face[308], face[309], face[310]
-  for (int i = 0; i < kLoop20Count[set]; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop20Consts[i];
-    const int n = kLoop20Rows[set][i];
+    const int n = kLoop20Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_nose_length_z = k[1] + t55;
     const double t56 = brow * k[3];
@@ -20427,9 +20427,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[324], face[325]
-  for (int i = 0; i < kLoop21Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop21Consts[i];
-    const int n = kLoop21Rows[set][i];
+    const int n = kLoop21Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_eye_spacing_x = k[0] * m00_2;
     const double t62 = face_shape_eye_spacing_x * r00;
@@ -20453,9 +20453,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 4 x face: face[327], face[337], face[356], face[380]
-  for (int i = 0; i < kLoop22Count[set]; ++i) {
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop22Consts[i];
-    const int n = kLoop22Rows[set][i];
+    const int n = kLoop22Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00_3;
     const double t62 = face_shape_face_width_x * r00;
@@ -20486,9 +20486,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 6 x face: face[328], face[336], face[357], ..., face[379]
-  for (int i = 0; i < kLoop23Count[set]; ++i) {
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop23Consts[i];
-    const int n = kLoop23Rows[set][i];
+    const int n = kLoop23Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop23 + kPrepLoop23Stride * i;
     const double t62 = k[2] * r02;
@@ -20518,10 +20518,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[330], face[334], face[329], ..., face[372]
-  for (int i = 0; i < kLoop24Count[set]; ++i) {
+  // 10 x face: face[329], face[330], face[334], ..., face[372]
+  for (int i = 0; i < 10; ++i) {
     const double* const k = kLoop24Consts[i];
-    const int n = kLoop24Rows[set][i];
+    const int n = kLoop24Node[i];
     double* const pos = positions + 3 * n;
     const double t62 = nose_length * k[8];
     const double face_shape_nose_length_z_2 = k[2] + t62;
@@ -20557,10 +20557,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[332], face[331], face[333], ..., face[369]
-  for (int i = 0; i < kLoop25Count[set]; ++i) {
+  // 6 x face: face[331], face[332], face[333], ..., face[369]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop25Consts[i];
-    const int n = kLoop25Rows[set][i];
+    const int n = kLoop25Node[i];
     double* const pos = positions + 3 * n;
     const double t62 = nose_length * k[4];
     const double face_shape_nose_length_z_2 = k[2] + t62;
@@ -20593,10 +20593,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 58 x face: face[386], face[410], face[446], ..., face[622]
-  for (int i = 0; i < kLoop26Count[set]; ++i) {
+  // 58 x face: face[385], face[386], face[410], ..., face[622]
+  for (int i = 0; i < 58; ++i) {
     const double* const k = kLoop26Consts[i];
-    const int n = kLoop26Rows[set][i];
+    const int n = kLoop26Node[i];
     double* const pos = positions + 3 * n;
     const double t62 = t26 * k[3];
     const double m00_6 = 1.0 + t62;
@@ -20632,10 +20632,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[388], face[408], face[387], ..., face[439]
-  for (int i = 0; i < kLoop27Count[set]; ++i) {
+  // 6 x face: face[387], face[388], face[408], ..., face[439]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop27Consts[i];
-    const int n = kLoop27Rows[set][i];
+    const int n = kLoop27Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop27 + kPrepLoop27Stride * i;
     const double t62 = t27 * k[6];
@@ -20668,10 +20668,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 18 x face: face[390], face[392], face[404], ..., face[438]
-  for (int i = 0; i < kLoop28Count[set]; ++i) {
+  // 18 x face: face[389], face[390], face[391], ..., face[438]
+  for (int i = 0; i < 18; ++i) {
     const double* const k = kLoop28Consts[i];
-    const int n = kLoop28Rows[set][i];
+    const int n = kLoop28Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop28 + kPrepLoop28Stride * i;
     const double t62 = eye_spacing * k[6];
@@ -20709,10 +20709,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[394], face[402], face[395], face[401]
-  for (int i = 0; i < kLoop29Count[set]; ++i) {
+  // 4 x face: face[394], face[395], face[401], face[402]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop29Consts[i];
-    const int n = kLoop29Rows[set][i];
+    const int n = kLoop29Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y = k[2] + t62;
     const double t63 = eye_spacing * k[3];
@@ -20751,10 +20751,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 100 x face: face[396], face[398], face[400], ..., face[675]
-  for (int i = 0; i < kLoop30Count[set]; ++i) {
+  // 100 x face: face[396], face[397], face[398], ..., face[675]
+  for (int i = 0; i < 100; ++i) {
     const double* const k = kLoop30Consts[i];
-    const int n = kLoop30Rows[set][i];
+    const int n = kLoop30Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop30 + kPrepLoop30Stride * i;
     const double t63 = nose_length * k[8];
@@ -20785,10 +20785,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 50 x face: face[450], face[452], face[464], ..., face[618]
-  for (int i = 0; i < kLoop31Count[set]; ++i) {
+  // 50 x face: face[424], face[434], face[449], ..., face[618]
+  for (int i = 0; i < 50; ++i) {
     const double* const k = kLoop31Consts[i];
-    const int n = kLoop31Rows[set][i];
+    const int n = kLoop31Node[i];
     double* const pos = positions + 3 * n;
     const double t63 = t27 * k[3];
     const double m11_2 = 1.0 + t63;
@@ -20845,9 +20845,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[624], face[625]
-  for (int i = 0; i < kLoop32Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop32Consts[i];
-    const int n = kLoop32Rows[set][i];
+    const int n = kLoop32Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00;
     const double t78 = face_shape_face_width_x * r00;
@@ -20883,9 +20883,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[626], face[654]
-  for (int i = 0; i < kLoop33Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop33Consts[i];
-    const int n = kLoop33Rows[set][i];
+    const int n = kLoop33Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_width_x = k[0] * m00;
     const double face_shape_jaw_width_x = face_shape_face_width_x * m00_6;
@@ -20911,10 +20911,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[628], face[630], face[650], ..., face[684]
-  for (int i = 0; i < kLoop34Count[set]; ++i) {
+  // 16 x face: face[627], face[628], face[629], ..., face[684]
+  for (int i = 0; i < 16; ++i) {
     const double* const k = kLoop34Consts[i];
-    const int n = kLoop34Rows[set][i];
+    const int n = kLoop34Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop34 + kPrepLoop34Stride * i;
     const double t84 = t27 * k[6];
@@ -20950,10 +20950,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[632], face[648], face[631], ..., face[680]
-  for (int i = 0; i < kLoop35Count[set]; ++i) {
+  // 12 x face: face[631], face[632], face[633], ..., face[680]
+  for (int i = 0; i < 12; ++i) {
     const double* const k = kLoop35Consts[i];
-    const int n = kLoop35Rows[set][i];
+    const int n = kLoop35Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop35 + kPrepLoop35Stride * i;
     const double t85 = t84 * k[6];
@@ -20988,9 +20988,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 6 x face: face[634], face[646], face[665], ..., face[677]
-  for (int i = 0; i < kLoop36Count[set]; ++i) {
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop36Consts[i];
-    const int n = kLoop36Rows[set][i];
+    const int n = kLoop36Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop36 + kPrepLoop36Stride * i;
     const double t85 = nose_length * k[9];
@@ -21028,9 +21028,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 4 x face: face[655], face[656], face[657], face[685]
-  for (int i = 0; i < kLoop37Count[set]; ++i) {
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop37Consts[i];
-    const int n = kLoop37Rows[set][i];
+    const int n = kLoop37Node[i];
     double* const pos = positions + 3 * n;
     const double t85 = t27 * k[4];
     const double m11_2 = 1.0 + t85;
@@ -21081,9 +21081,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 4 x face: face[686], face[714], face[715], face[716]
-  for (int i = 0; i < kLoop38Count[set]; ++i) {
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop38Consts[i];
-    const int n = kLoop38Rows[set][i];
+    const int n = kLoop38Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t85 = face_shape_face_height_y_2 + 30.0;
@@ -21130,10 +21130,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[688], face[690], face[710], ..., face[768]
-  for (int i = 0; i < kLoop39Count[set]; ++i) {
+  // 16 x face: face[687], face[688], face[689], ..., face[768]
+  for (int i = 0; i < 16; ++i) {
     const double* const k = kLoop39Consts[i];
-    const int n = kLoop39Rows[set][i];
+    const int n = kLoop39Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop39 + kPrepLoop39Stride * i;
     const double t85 = k[2] * r02;
@@ -21167,10 +21167,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[692], face[708], face[691], ..., face[709]
-  for (int i = 0; i < kLoop40Count[set]; ++i) {
+  // 6 x face: face[691], face[692], face[693], ..., face[709]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop40Consts[i];
-    const int n = kLoop40Rows[set][i];
+    const int n = kLoop40Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[2] + t85;
     const double t86 = t84 * k[3];
@@ -21205,10 +21205,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[694], face[706], face[695], face[705]
-  for (int i = 0; i < kLoop41Count[set]; ++i) {
+  // 4 x face: face[694], face[695], face[705], face[706]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop41Consts[i];
-    const int n = kLoop41Rows[set][i];
+    const int n = kLoop41Node[i];
     double* const pos = positions + 3 * n;
     const double t86 = nose_length * k[6];
     const double face_shape_nose_length_z_2 = k[1] + t86;
@@ -21246,10 +21246,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[696], face[698], face[700], ..., face[758]
-  for (int i = 0; i < kLoop42Count[set]; ++i) {
+  // 21 x face: face[696], face[697], face[698], ..., face[759]
+  for (int i = 0; i < 21; ++i) {
     const double* const k = kLoop42Consts[i];
-    const int n = kLoop42Rows[set][i];
+    const int n = kLoop42Node[i];
     double* const pos = positions + 3 * n;
     const double t86 = k[1] * m11;
     const double face_shape_face_height_y_2 = k[3] + t86;
@@ -21286,10 +21286,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[745], face[769], face[717], ..., face[791]
-  for (int i = 0; i < kLoop43Count[set]; ++i) {
+  // 10 x face: face[717], face[743], face[744], ..., face[791]
+  for (int i = 0; i < 10; ++i) {
     const double* const k = kLoop43Consts[i];
-    const int n = kLoop43Rows[set][i];
+    const int n = kLoop43Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop43 + kPrepLoop43Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -21336,10 +21336,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[749], face[814], face[721], ..., face[838]
-  for (int i = 0; i < kLoop44Count[set]; ++i) {
+  // 21 x face: face[721], face[722], face[723], ..., face[838]
+  for (int i = 0; i < 21; ++i) {
     const double* const k = kLoop44Consts[i];
-    const int n = kLoop44Rows[set][i];
+    const int n = kLoop44Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = t84 * k[3];
@@ -21380,10 +21380,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[751], face[724], face[725], face[752]
-  for (int i = 0; i < kLoop45Count[set]; ++i) {
+  // 4 x face: face[724], face[725], face[751], face[752]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop45Consts[i];
-    const int n = kLoop45Rows[set][i];
+    const int n = kLoop45Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = t84 * k[3];
@@ -21427,10 +21427,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[753], face[726], face[754]
-  for (int i = 0; i < kLoop46Count[set]; ++i) {
+  // 3 x face: face[726], face[753], face[754]
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop46Consts[i];
-    const int n = kLoop46Rows[set][i];
+    const int n = kLoop46Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = nose_length * k[3];
@@ -21474,10 +21474,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[761], face[734], face[760]
-  for (int i = 0; i < kLoop47Count[set]; ++i) {
+  // 3 x face: face[734], face[760], face[761]
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop47Consts[i];
-    const int n = kLoop47Rows[set][i];
+    const int n = kLoop47Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = nose_length * k[3];
@@ -21519,10 +21519,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[763], face[735], face[736], face[762]
-  for (int i = 0; i < kLoop48Count[set]; ++i) {
+  // 4 x face: face[735], face[736], face[762], face[763]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop48Consts[i];
-    const int n = kLoop48Rows[set][i];
+    const int n = kLoop48Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = t84 * k[3];
@@ -21566,10 +21566,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[765], face[815], face[737], ..., face[839]
-  for (int i = 0; i < kLoop49Count[set]; ++i) {
+  // 21 x face: face[737], face[738], face[739], ..., face[839]
+  for (int i = 0; i < 21; ++i) {
     const double* const k = kLoop49Consts[i];
-    const int n = kLoop49Rows[set][i];
+    const int n = kLoop49Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t86 = t84 * k[3];
@@ -21614,9 +21614,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[747], face[781]
-  for (int i = 0; i < kLoop50Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop50Consts[i];
-    const int n = kLoop50Rows[set][i];
+    const int n = kLoop50Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[0] * m11;
     const double t86 = t84 * k[2];
@@ -21661,9 +21661,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 2 x face: face[767], face[788]
-  for (int i = 0; i < kLoop51Count[set]; ++i) {
+  for (int i = 0; i < 2; ++i) {
     const double* const k = kLoop51Consts[i];
-    const int n = kLoop51Rows[set][i];
+    const int n = kLoop51Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[0] * m11;
     const double t86 = t84 * k[2];
@@ -21710,9 +21710,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 6 x face: face[771], face[772], face[805], ..., face[882]
-  for (int i = 0; i < kLoop52Count[set]; ++i) {
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop52Consts[i];
-    const int n = kLoop52Rows[set][i];
+    const int n = kLoop52Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = face_shape_face_height_y_2 + 30.0;
@@ -21756,9 +21756,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 3 x face: face[775], face[801], face[831]
-  for (int i = 0; i < kLoop53Count[set]; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop53Consts[i];
-    const int n = kLoop53Rows[set][i];
+    const int n = kLoop53Node[i];
     double* const pos = positions + 3 * n;
     const double t89 = k[1] * m11;
     const double face_shape_face_height_y_2 = k[3] + t89;
@@ -21796,9 +21796,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 3 x face: face[776], face[802], face[832]
-  for (int i = 0; i < kLoop54Count[set]; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop54Consts[i];
-    const int n = kLoop54Rows[set][i];
+    const int n = kLoop54Node[i];
     double* const pos = positions + 3 * n;
     const double t89 = k[1] * m11;
     const double face_shape_face_height_y_2 = k[3] + t89;
@@ -21838,10 +21838,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[812], face[780], face[811]
-  for (int i = 0; i < kLoop55Count[set]; ++i) {
+  // 3 x face: face[780], face[811], face[812]
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop55Consts[i];
-    const int n = kLoop55Rows[set][i];
+    const int n = kLoop55Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop55 + kPrepLoop55Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -21894,10 +21894,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[817], face[789], face[818]
-  for (int i = 0; i < kLoop56Count[set]; ++i) {
+  // 3 x face: face[789], face[817], face[818]
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop56Consts[i];
-    const int n = kLoop56Rows[set][i];
+    const int n = kLoop56Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop56 + kPrepLoop56Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -21949,10 +21949,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 38 x face: face[810], face[819], face[892], ..., face[1068]
-  for (int i = 0; i < kLoop57Count[set]; ++i) {
+  // 38 x face: face[809], face[810], face[819], ..., face[1068]
+  for (int i = 0; i < 38; ++i) {
     const double* const k = kLoop57Consts[i];
-    const int n = kLoop57Rows[set][i];
+    const int n = kLoop57Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop57 + kPrepLoop57Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -21994,10 +21994,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[844], face[813], face[827], ..., face[846]
-  for (int i = 0; i < kLoop58Count[set]; ++i) {
+  // 6 x face: face[813], face[827], face[840], ..., face[846]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop58Consts[i];
-    const int n = kLoop58Rows[set][i];
+    const int n = kLoop58Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_right * k[6];
@@ -22051,10 +22051,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[845], face[816], face[828], ..., face[847]
-  for (int i = 0; i < kLoop59Count[set]; ++i) {
+  // 6 x face: face[816], face[828], face[841], ..., face[847]
+  for (int i = 0; i < 6; ++i) {
     const double* const k = kLoop59Consts[i];
-    const int n = kLoop59Rows[set][i];
+    const int n = kLoop59Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_left * k[6];
@@ -22108,10 +22108,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[896], face[848], face[850], ..., face[932]
-  for (int i = 0; i < kLoop60Count[set]; ++i) {
+  // 21 x face: face[848], face[850], face[852], ..., face[932]
+  for (int i = 0; i < 21; ++i) {
     const double* const k = kLoop60Consts[i];
-    const int n = kLoop60Rows[set][i];
+    const int n = kLoop60Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_right * k[6];
@@ -22162,10 +22162,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[897], face[849], face[851], ..., face[946]
-  for (int i = 0; i < kLoop61Count[set]; ++i) {
+  // 21 x face: face[849], face[851], face[853], ..., face[946]
+  for (int i = 0; i < 21; ++i) {
     const double* const k = kLoop61Consts[i];
-    const int n = kLoop61Rows[set][i];
+    const int n = kLoop61Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_left * k[6];
@@ -22216,9 +22216,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 3 x face: face[858], face[885], face[904]
-  for (int i = 0; i < kLoop62Count[set]; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop62Consts[i];
-    const int n = kLoop62Rows[set][i];
+    const int n = kLoop62Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_right * k[4];
@@ -22266,9 +22266,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 3 x face: face[859], face[886], face[905]
-  for (int i = 0; i < kLoop63Count[set]; ++i) {
+  for (int i = 0; i < 3; ++i) {
     const double* const k = kLoop63Consts[i];
-    const int n = kLoop63Rows[set][i];
+    const int n = kLoop63Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = smile_left * k[4];
@@ -22314,10 +22314,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 77 x face: face[864], face[935], face[937], ..., face[1093]
-  for (int i = 0; i < kLoop64Count[set]; ++i) {
+  // 77 x face: face[860], face[861], face[864], ..., face[1094]
+  for (int i = 0; i < 77; ++i) {
     const double* const k = kLoop64Consts[i];
-    const int n = kLoop64Rows[set][i];
+    const int n = kLoop64Node[i];
     double* const pos = positions + 3 * n;
     const double t89 = k[1] * m11;
     const double t90 = k[4] + t89;
@@ -22363,10 +22363,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[894], face[867], face[868], face[912]
-  for (int i = 0; i < kLoop65Count[set]; ++i) {
+  // 4 x face: face[867], face[868], face[894], face[912]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop65Consts[i];
-    const int n = kLoop65Rows[set][i];
+    const int n = kLoop65Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop65 + kPrepLoop65Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -22416,10 +22416,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[899], face[873], face[874], face[923]
-  for (int i = 0; i < kLoop66Count[set]; ++i) {
+  // 4 x face: face[873], face[874], face[899], face[923]
+  for (int i = 0; i < 4; ++i) {
     const double* const k = kLoop66Consts[i];
-    const int n = kLoop66Rows[set][i];
+    const int n = kLoop66Node[i];
     double* const pos = positions + 3 * n;
     const double* const pb = prep + kPrepLoop66 + kPrepLoop66Stride * i;
     const double face_shape_face_height_y_2 = k[1] * m11;
@@ -22467,10 +22467,10 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 66 x face: face[931], face[933], face[945], ..., face[1089]
-  for (int i = 0; i < kLoop67Count[set]; ++i) {
+  // 66 x face: face[930], face[931], face[933], ..., face[1089]
+  for (int i = 0; i < 66; ++i) {
     const double* const k = kLoop67Consts[i];
-    const int n = kLoop67Rows[set][i];
+    const int n = kLoop67Node[i];
     double* const pos = positions + 3 * n;
     const double t89 = k[1] * m11;
     const double face_shape_face_height_y_2 = k[3] + t89;
@@ -22520,9 +22520,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
   // 12 x face: face[954], face[976], face[977], ..., face[1028]
-  for (int i = 0; i < kLoop68Count[set]; ++i) {
+  for (int i = 0; i < 12; ++i) {
     const double* const k = kLoop68Consts[i];
-    const int n = kLoop68Rows[set][i];
+    const int n = kLoop68Node[i];
     double* const pos = positions + 3 * n;
     const double face_shape_face_height_y_2 = k[1] * m11;
     const double t89 = face_shape_face_height_y_2 + 30.0;
@@ -22582,7 +22582,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 104 x face: face[88], face[90], face[92], ..., face[247]
+  // 104 x face: face[87], face[88], face[89], ..., face[247]
   for (int i = 0; i < kLoop5Count[set]; ++i) {
     const double* const k = kLoop5Consts[i];
     double* const pb = prep + kPrepLoop5 + kPrepLoop5Stride * i;
@@ -22607,7 +22607,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[262], face[264], face[284], ..., face[285]
+  // 8 x face: face[233], face[253], face[262], ..., face[286]
   for (int i = 0; i < kLoop8Count[set]; ++i) {
     const double* const k = kLoop8Consts[i];
     double* const pb = prep + kPrepLoop8 + kPrepLoop8Stride * i;
@@ -22668,7 +22668,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[320], face[321], face[301], ..., face[377]
+  // 12 x face: face[301], face[302], face[316], ..., face[377]
   for (int i = 0; i < kLoop15Count[set]; ++i) {
     const double* const k = kLoop15Consts[i];
     double* const pb = prep + kPrepLoop15 + kPrepLoop15Stride * i;
@@ -22736,7 +22736,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[388], face[408], face[387], ..., face[439]
+  // 6 x face: face[387], face[388], face[408], ..., face[439]
   for (int i = 0; i < kLoop27Count[set]; ++i) {
     const double* const k = kLoop27Consts[i];
     double* const pb = prep + kPrepLoop27 + kPrepLoop27Stride * i;
@@ -22758,7 +22758,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 18 x face: face[390], face[392], face[404], ..., face[438]
+  // 18 x face: face[389], face[390], face[391], ..., face[438]
   for (int i = 0; i < kLoop28Count[set]; ++i) {
     const double* const k = kLoop28Consts[i];
     double* const pb = prep + kPrepLoop28 + kPrepLoop28Stride * i;
@@ -22780,7 +22780,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 100 x face: face[396], face[398], face[400], ..., face[675]
+  // 100 x face: face[396], face[397], face[398], ..., face[675]
   for (int i = 0; i < kLoop30Count[set]; ++i) {
     const double* const k = kLoop30Consts[i];
     double* const pb = prep + kPrepLoop30 + kPrepLoop30Stride * i;
@@ -22817,7 +22817,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[628], face[630], face[650], ..., face[684]
+  // 16 x face: face[627], face[628], face[629], ..., face[684]
   for (int i = 0; i < kLoop34Count[set]; ++i) {
     const double* const k = kLoop34Consts[i];
     double* const pb = prep + kPrepLoop34 + kPrepLoop34Stride * i;
@@ -22841,7 +22841,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[632], face[648], face[631], ..., face[680]
+  // 12 x face: face[631], face[632], face[633], ..., face[680]
   for (int i = 0; i < kLoop35Count[set]; ++i) {
     const double* const k = kLoop35Consts[i];
     double* const pb = prep + kPrepLoop35 + kPrepLoop35Stride * i;
@@ -22917,7 +22917,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[688], face[690], face[710], ..., face[768]
+  // 16 x face: face[687], face[688], face[689], ..., face[768]
   for (int i = 0; i < kLoop39Count[set]; ++i) {
     const double* const k = kLoop39Consts[i];
     double* const pb = prep + kPrepLoop39 + kPrepLoop39Stride * i;
@@ -22944,7 +22944,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[745], face[769], face[717], ..., face[791]
+  // 10 x face: face[717], face[743], face[744], ..., face[791]
   for (int i = 0; i < kLoop43Count[set]; ++i) {
     const double* const k = kLoop43Consts[i];
     double* const pb = prep + kPrepLoop43 + kPrepLoop43Stride * i;
@@ -23000,7 +23000,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[812], face[780], face[811]
+  // 3 x face: face[780], face[811], face[812]
   for (int i = 0; i < kLoop55Count[set]; ++i) {
     const double* const k = kLoop55Consts[i];
     double* const pb = prep + kPrepLoop55 + kPrepLoop55Stride * i;
@@ -23020,7 +23020,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[817], face[789], face[818]
+  // 3 x face: face[789], face[817], face[818]
   for (int i = 0; i < kLoop56Count[set]; ++i) {
     const double* const k = kLoop56Consts[i];
     double* const pb = prep + kPrepLoop56 + kPrepLoop56Stride * i;
@@ -23039,7 +23039,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 38 x face: face[810], face[819], face[892], ..., face[1068]
+  // 38 x face: face[809], face[810], face[819], ..., face[1068]
   for (int i = 0; i < kLoop57Count[set]; ++i) {
     const double* const k = kLoop57Consts[i];
     double* const pb = prep + kPrepLoop57 + kPrepLoop57Stride * i;
@@ -23065,7 +23065,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[894], face[867], face[868], face[912]
+  // 4 x face: face[867], face[868], face[894], face[912]
   for (int i = 0; i < kLoop65Count[set]; ++i) {
     const double* const k = kLoop65Consts[i];
     double* const pb = prep + kPrepLoop65 + kPrepLoop65Stride * i;
@@ -23085,7 +23085,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[899], face[873], face[874], face[923]
+  // 4 x face: face[873], face[874], face[899], face[923]
   for (int i = 0; i < kLoop66Count[set]; ++i) {
     const double* const k = kLoop66Consts[i];
     double* const pb = prep + kPrepLoop66 + kPrepLoop66Stride * i;
@@ -23173,7 +23173,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 22 x face: face[835], face[0], face[1], ..., face[834]
+  // 22 x face: face[0], face[1], face[2], ..., face[835]
   for (int i = 0; i < kLoop0Count[set]; ++i) {
     const double* const k = kLoop0Consts[i];
     const int n = kLoop0Rows[set][i];
@@ -23251,7 +23251,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 53 x face: face[36], face[38], face[40], ..., face[77]
+  // 53 x face: face[15], face[16], face[17], ..., face[77]
   for (int i = 0; i < kLoop2Count[set]; ++i) {
     const double* const k = kLoop2Consts[i];
     const int n = kLoop2Rows[set][i];
@@ -23331,7 +23331,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 46 x face: face[84], face[86], face[106], ..., face[287]
+  // 46 x face: face[84], face[85], face[86], ..., face[287]
   for (int i = 0; i < kLoop4Count[set]; ++i) {
     const double* const k = kLoop4Consts[i];
     const int n = kLoop4Rows[set][i];
@@ -23373,7 +23373,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 104 x face: face[88], face[90], face[92], ..., face[247]
+  // 104 x face: face[87], face[88], face[89], ..., face[247]
   for (int i = 0; i < kLoop5Count[set]; ++i) {
     const double* const k = kLoop5Consts[i];
     const int n = kLoop5Rows[set][i];
@@ -23417,7 +23417,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 36 x face: face[384], face[412], face[444], ..., face[623]
+  // 36 x face: face[109], face[110], face[138], ..., face[623]
   for (int i = 0; i < kLoop6Count[set]; ++i) {
     const double* const k = kLoop6Consts[i];
     const int n = kLoop6Rows[set][i];
@@ -23456,7 +23456,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[198], face[226], face[260], ..., face[257]
+  // 6 x face: face[198], face[226], face[229], ..., face[288]
   for (int i = 0; i < kLoop7Count[set]; ++i) {
     const double* const k = kLoop7Consts[i];
     const int n = kLoop7Rows[set][i];
@@ -23501,7 +23501,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[262], face[264], face[284], ..., face[285]
+  // 8 x face: face[233], face[253], face[262], ..., face[286]
   for (int i = 0; i < kLoop8Count[set]; ++i) {
     const double* const k = kLoop8Consts[i];
     const int n = kLoop8Rows[set][i];
@@ -23601,7 +23601,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 8 x face: face[266], face[268], face[280], ..., face[283]
+  // 8 x face: face[265], face[266], face[267], ..., face[283]
   for (int i = 0; i < kLoop10Count[set]; ++i) {
     const double* const k = kLoop10Consts[i];
     const int n = kLoop10Rows[set][i];
@@ -23645,7 +23645,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[270], face[278], face[271], face[277]
+  // 4 x face: face[270], face[271], face[277], face[278]
   for (int i = 0; i < kLoop11Count[set]; ++i) {
     const double* const k = kLoop11Consts[i];
     const int n = kLoop11Rows[set][i];
@@ -23696,7 +23696,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 5 x face: face[272], face[274], face[276], ..., face[275]
+  // 5 x face: face[272], face[273], face[274], ..., face[276]
   for (int i = 0; i < kLoop12Count[set]; ++i) {
     const double* const k = kLoop12Consts[i];
     const int n = kLoop12Rows[set][i];
@@ -23767,7 +23767,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[326], face[338], face[299], ..., face[383]
+  // 10 x face: face[299], face[300], face[326], ..., face[383]
   for (int i = 0; i < kLoop14Count[set]; ++i) {
     const double* const k = kLoop14Consts[i];
     const int n = kLoop14Rows[set][i];
@@ -23801,7 +23801,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[320], face[321], face[301], ..., face[377]
+  // 12 x face: face[301], face[302], face[316], ..., face[377]
   for (int i = 0; i < kLoop15Count[set]; ++i) {
     const double* const k = kLoop15Consts[i];
     const int n = kLoop15Rows[set][i];
@@ -24162,7 +24162,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[330], face[334], face[329], ..., face[372]
+  // 10 x face: face[329], face[330], face[334], ..., face[372]
   for (int i = 0; i < kLoop24Count[set]; ++i) {
     const double* const k = kLoop24Consts[i];
     const int n = kLoop24Rows[set][i];
@@ -24201,7 +24201,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[332], face[331], face[333], ..., face[369]
+  // 6 x face: face[331], face[332], face[333], ..., face[369]
   for (int i = 0; i < kLoop25Count[set]; ++i) {
     const double* const k = kLoop25Consts[i];
     const int n = kLoop25Rows[set][i];
@@ -24237,7 +24237,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:122  face[i] = affine(face[i], mat3((1 + (face_width - 1) * w,...
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 58 x face: face[386], face[410], face[446], ..., face[622]
+  // 58 x face: face[385], face[386], face[410], ..., face[622]
   for (int i = 0; i < kLoop26Count[set]; ++i) {
     const double* const k = kLoop26Consts[i];
     const int n = kLoop26Rows[set][i];
@@ -24276,7 +24276,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[388], face[408], face[387], ..., face[439]
+  // 6 x face: face[387], face[388], face[408], ..., face[439]
   for (int i = 0; i < kLoop27Count[set]; ++i) {
     const double* const k = kLoop27Consts[i];
     const int n = kLoop27Rows[set][i];
@@ -24318,7 +24318,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 18 x face: face[390], face[392], face[404], ..., face[438]
+  // 18 x face: face[389], face[390], face[391], ..., face[438]
   for (int i = 0; i < kLoop28Count[set]; ++i) {
     const double* const k = kLoop28Consts[i];
     const int n = kLoop28Rows[set][i];
@@ -24365,7 +24365,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:149  face[i] = affine(face[i], mat3((1 + eye_spacing * w / (2 *...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[394], face[402], face[395], face[401]
+  // 4 x face: face[394], face[395], face[401], face[402]
   for (int i = 0; i < kLoop29Count[set]; ++i) {
     const double* const k = kLoop29Consts[i];
     const int n = kLoop29Rows[set][i];
@@ -24407,7 +24407,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 100 x face: face[396], face[398], face[400], ..., face[675]
+  // 100 x face: face[396], face[397], face[398], ..., face[675]
   for (int i = 0; i < kLoop30Count[set]; ++i) {
     const double* const k = kLoop30Consts[i];
     const int n = kLoop30Rows[set][i];
@@ -24447,7 +24447,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:33  mesh face = obj("face.obj");
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 50 x face: face[450], face[452], face[464], ..., face[618]
+  // 50 x face: face[424], face[434], face[449], ..., face[618]
   for (int i = 0; i < kLoop31Count[set]; ++i) {
     const double* const k = kLoop31Consts[i];
     const int n = kLoop31Rows[set][i];
@@ -24581,7 +24581,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[628], face[630], face[650], ..., face[684]
+  // 16 x face: face[627], face[628], face[629], ..., face[684]
   for (int i = 0; i < kLoop34Count[set]; ++i) {
     const double* const k = kLoop34Consts[i];
     const int n = kLoop34Rows[set][i];
@@ -24622,7 +24622,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 12 x face: face[632], face[648], face[631], ..., face[680]
+  // 12 x face: face[631], face[632], face[633], ..., face[680]
   for (int i = 0; i < kLoop35Count[set]; ++i) {
     const double* const k = kLoop35Consts[i];
     const int n = kLoop35Rows[set][i];
@@ -24812,7 +24812,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 16 x face: face[688], face[690], face[710], ..., face[768]
+  // 16 x face: face[687], face[688], face[689], ..., face[768]
   for (int i = 0; i < kLoop39Count[set]; ++i) {
     const double* const k = kLoop39Consts[i];
     const int n = kLoop39Rows[set][i];
@@ -24854,7 +24854,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[692], face[708], face[691], ..., face[709]
+  // 6 x face: face[691], face[692], face[693], ..., face[709]
   for (int i = 0; i < kLoop40Count[set]; ++i) {
     const double* const k = kLoop40Consts[i];
     const int n = kLoop40Rows[set][i];
@@ -24892,7 +24892,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[694], face[706], face[695], face[705]
+  // 4 x face: face[694], face[695], face[705], face[706]
   for (int i = 0; i < kLoop41Count[set]; ++i) {
     const double* const k = kLoop41Consts[i];
     const int n = kLoop41Rows[set][i];
@@ -24933,7 +24933,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[696], face[698], face[700], ..., face[758]
+  // 21 x face: face[696], face[697], face[698], ..., face[759]
   for (int i = 0; i < kLoop42Count[set]; ++i) {
     const double* const k = kLoop42Consts[i];
     const int n = kLoop42Rows[set][i];
@@ -24973,7 +24973,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 10 x face: face[745], face[769], face[717], ..., face[791]
+  // 10 x face: face[717], face[743], face[744], ..., face[791]
   for (int i = 0; i < kLoop43Count[set]; ++i) {
     const double* const k = kLoop43Consts[i];
     const int n = kLoop43Rows[set][i];
@@ -25028,7 +25028,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[749], face[814], face[721], ..., face[838]
+  // 21 x face: face[721], face[722], face[723], ..., face[838]
   for (int i = 0; i < kLoop44Count[set]; ++i) {
     const double* const k = kLoop44Consts[i];
     const int n = kLoop44Rows[set][i];
@@ -25072,7 +25072,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[751], face[724], face[725], face[752]
+  // 4 x face: face[724], face[725], face[751], face[752]
   for (int i = 0; i < kLoop45Count[set]; ++i) {
     const double* const k = kLoop45Consts[i];
     const int n = kLoop45Rows[set][i];
@@ -25119,7 +25119,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[753], face[726], face[754]
+  // 3 x face: face[726], face[753], face[754]
   for (int i = 0; i < kLoop46Count[set]; ++i) {
     const double* const k = kLoop46Consts[i];
     const int n = kLoop46Rows[set][i];
@@ -25166,7 +25166,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[761], face[734], face[760]
+  // 3 x face: face[734], face[760], face[761]
   for (int i = 0; i < kLoop47Count[set]; ++i) {
     const double* const k = kLoop47Consts[i];
     const int n = kLoop47Rows[set][i];
@@ -25211,7 +25211,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:158  face[i] = face[i] + (nose_length * w) * nose_dir;
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[763], face[735], face[736], face[762]
+  // 4 x face: face[735], face[736], face[762], face[763]
   for (int i = 0; i < kLoop48Count[set]; ++i) {
     const double* const k = kLoop48Consts[i];
     const int n = kLoop48Rows[set][i];
@@ -25258,7 +25258,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[765], face[815], face[737], ..., face[839]
+  // 21 x face: face[737], face[738], face[739], ..., face[839]
   for (int i = 0; i < kLoop49Count[set]; ++i) {
     const double* const k = kLoop49Consts[i];
     const int n = kLoop49Rows[set][i];
@@ -25532,7 +25532,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[812], face[780], face[811]
+  // 3 x face: face[780], face[811], face[812]
   for (int i = 0; i < kLoop55Count[set]; ++i) {
     const double* const k = kLoop55Consts[i];
     const int n = kLoop55Rows[set][i];
@@ -25593,7 +25593,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 3 x face: face[817], face[789], face[818]
+  // 3 x face: face[789], face[817], face[818]
   for (int i = 0; i < kLoop56Count[set]; ++i) {
     const double* const k = kLoop56Consts[i];
     const int n = kLoop56Rows[set][i];
@@ -25653,7 +25653,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 38 x face: face[810], face[819], face[892], ..., face[1068]
+  // 38 x face: face[809], face[810], face[819], ..., face[1068]
   for (int i = 0; i < kLoop57Count[set]; ++i) {
     const double* const k = kLoop57Consts[i];
     const int n = kLoop57Rows[set][i];
@@ -25703,7 +25703,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[844], face[813], face[827], ..., face[846]
+  // 6 x face: face[813], face[827], face[840], ..., face[846]
   for (int i = 0; i < kLoop58Count[set]; ++i) {
     const double* const k = kLoop58Consts[i];
     const int n = kLoop58Rows[set][i];
@@ -25760,7 +25760,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 6 x face: face[845], face[816], face[828], ..., face[847]
+  // 6 x face: face[816], face[828], face[841], ..., face[847]
   for (int i = 0; i < kLoop59Count[set]; ++i) {
     const double* const k = kLoop59Consts[i];
     const int n = kLoop59Rows[set][i];
@@ -25817,7 +25817,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[896], face[848], face[850], ..., face[932]
+  // 21 x face: face[848], face[850], face[852], ..., face[932]
   for (int i = 0; i < kLoop60Count[set]; ++i) {
     const double* const k = kLoop60Consts[i];
     const int n = kLoop60Rows[set][i];
@@ -25871,7 +25871,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 21 x face: face[897], face[849], face[851], ..., face[946]
+  // 21 x face: face[849], face[851], face[853], ..., face[946]
   for (int i = 0; i < kLoop61Count[set]; ++i) {
     const double* const k = kLoop61Consts[i];
     const int n = kLoop61Rows[set][i];
@@ -26023,7 +26023,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:132  face[i] = affine(face[i], mat3((1, 0, 0), (0, 1 + (face_he...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 77 x face: face[864], face[935], face[937], ..., face[1093]
+  // 77 x face: face[860], face[861], face[864], ..., face[1094]
   for (int i = 0; i < kLoop64Count[set]; ++i) {
     const double* const k = kLoop64Consts[i];
     const int n = kLoop64Rows[set][i];
@@ -26072,7 +26072,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:184  face[i] = face[i] + (smile_right * w) * (-smile_dx, smile_...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[894], face[867], face[868], face[912]
+  // 4 x face: face[867], face[868], face[894], face[912]
   for (int i = 0; i < kLoop65Count[set]; ++i) {
     const double* const k = kLoop65Consts[i];
     const int n = kLoop65Rows[set][i];
@@ -26130,7 +26130,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:178  face[i] = face[i] + (smile_left * w) * (smile_dx, smile_dy...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 4 x face: face[899], face[873], face[874], face[923]
+  // 4 x face: face[873], face[874], face[899], face[923]
   for (int i = 0; i < kLoop66Count[set]; ++i) {
     const double* const k = kLoop66Consts[i];
     const int n = kLoop66Rows[set][i];
@@ -26186,7 +26186,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
   // face.dag:140  face[i] = affine(face[i], mat3((1 + (jaw_width - 1) * w, 0...
   // face.dag:193  face[i] = rotate(face[i], axis: (1, 0, 0), angle: jaw_angl...
   // face.dag:202  face[i] = transform(face[i], rotation: rotation(quat(rot[0...
-  // 66 x face: face[931], face[933], face[945], ..., face[1089]
+  // 66 x face: face[930], face[931], face[933], ..., face[1089]
   for (int i = 0; i < kLoop67Count[set]; ++i) {
     const double* const k = kLoop67Consts[i];
     const int n = kLoop67Rows[set][i];
@@ -26326,7 +26326,7 @@ void Face::EvaluatePrepared(const Prepared& prepared, const double* q,
                             double* positions, double* jacobian) {
   const double* const prep = prepared.values.data();
   if (jacobian == nullptr) {
-    EvaluatePreparedPositions(prep, q, positions, kSetAll);
+    EvaluatePreparedPositions(prep, q, positions);
   } else {
     EvaluatePreparedJacobian(prep, q, positions, jacobian, false, kSetAll);
   }
