@@ -31,7 +31,9 @@ def test_output_is_deterministic():
         b = generate(m).files
         assert a == b
         for text in a.values():
-            assert "/work/" not in text and "/tmp/" not in text   # no absolute paths
+            # no absolute paths: neither the checkout's nor the acceptance inputs' folder
+            root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+            assert os.path.dirname(root) + os.sep not in text and "/tmp/" not in text
 
 
 def evil_model() -> ir.Model:
