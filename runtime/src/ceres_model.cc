@@ -17,6 +17,15 @@ std::vector<int> AllNodes(const Model& model) {
 
 // Writes rows x P of q-ordered Jacobian `jq` (row-major) into the per-block
 // Jacobians that Ceres asked for, every entry (zeros included), scaled.
+// Room for a point's 3 x P Jacobian rows, or nullptr when no Jacobian is wanted: one
+// buffer per thread, since Ceres evaluates every residual block many times per solve.
+double* PointJacobianBuffer(int P, double** jacobians) {
+  if (jacobians == nullptr) return nullptr;
+  thread_local std::vector<double> buffer;
+  buffer.resize(3 * static_cast<size_t>(P));
+  return buffer.data();
+}
+
 void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq,
                      int rows, double scale, double** jacobians) {
   if (jacobians == nullptr) return;
@@ -316,13 +325,11 @@ bool PointResidual3D::Evaluate(double const* const* parameters,
                                double* residuals, double** jacobians) const {
   const int P = cache_->model().num_params();
   double position[3];
-  std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->PointAt(parameters, point_, position,
-                       jacobians ? jq.data() : nullptr))
-    return false;
+  double* const jq = PointJacobianBuffer(P, jacobians);
+  if (!cache_->PointAt(parameters, point_, position, jq)) return false;
   for (int a = 0; a < 3; ++a)
     residuals[a] = weight_ * (position[a] - target_[a]);
-  SplitIntoBlocks(*cache_, jq.data(), 3, weight_, jacobians);
+  SplitIntoBlocks(*cache_, jq, 3, weight_, jacobians);
   return true;
 }
 
@@ -388,10 +395,8 @@ bool ProjectionResidual::Evaluate(double const* const* parameters,
                                   double* residuals, double** jacobians) const {
   const int P = cache_->model().num_params();
   double position[3];
-  std::vector<double> jq(jacobians != nullptr ? 3 * P : 0);
-  if (!cache_->PointAt(parameters, point_, position,
-                       jacobians ? jq.data() : nullptr))
-    return false;
+  double* const jq = PointJacobianBuffer(P, jacobians);
+  if (!cache_->PointAt(parameters, point_, position, jq)) return false;
   Eigen::Vector2d pixel;
   Eigen::Matrix<double, 2, 3> d_pixel;
   if (!camera_.Project(Eigen::Vector3d(position[0], position[1], position[2]),
@@ -404,7 +409,7 @@ bool ProjectionResidual::Evaluate(double const* const* parameters,
   // d r / d q = weight * (d pixel / d p) (d p / d q)
   const Eigen::Map<
       const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>>
-      jp(jq.data(), 3, P);
+      jp(jq, 3, P);
   const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> jr =
       d_pixel * jp;
   SplitIntoBlocks(*cache_, jr.data(), 2, weight_, jacobians);
