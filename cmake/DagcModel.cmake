@@ -1,10 +1,12 @@
-# dagc_add_model(<target> MODEL <file.dag> [NAMESPACE <ns>] [OUTPUT_DIR <dir>])
+# dagc_add_model(<target> MODEL <file.dag> [NAMESPACE <ns>] [OUTPUT_DIR <dir>]
+#                [OPTIONS <dagc compile option>...])
 #
 # Compiles a .dag model with `dagc compile` into <dir>/<model>.h and <dir>/<model>.cc
 # (<model> is the name on the file's `model` line; <dir> defaults to
 # ${CMAKE_CURRENT_BINARY_DIR}/dagc/<target>) and builds them into the static library
 # <target>. Linking <target> gives `#include "<model>.h"` and the struct
 # <ns>::<CamelCaseModel> (default namespace dag_models); see spec/generated-api.md.
+# OPTIONS are passed on to `dagc compile` (e.g. `--stream-bytes 0`, spec/cli.md).
 #
 # The code is regenerated exactly when one of its inputs changes: dagc writes a depfile
 # listing the model, its imports, meshes and weight files, and dagc's own sources and
@@ -24,7 +26,7 @@ if(POLICY CMP0116)
 endif()
 
 function(dagc_add_model target)
-  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "MODEL;NAMESPACE;OUTPUT_DIR" "")
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "MODEL;NAMESPACE;OUTPUT_DIR" "OPTIONS")
   if(ARG_UNPARSED_ARGUMENTS)
     message(FATAL_ERROR "dagc_add_model: unknown arguments: ${ARG_UNPARSED_ARGUMENTS}")
   endif()
@@ -64,7 +66,7 @@ function(dagc_add_model target)
   add_custom_command(
     OUTPUT "${header}" "${source}"
     COMMAND "${DAGC}" compile "${model_file}" -o "${ARG_OUTPUT_DIR}"
-            --namespace "${ARG_NAMESPACE}" --depfile "${depfile}"
+            --namespace "${ARG_NAMESPACE}" --depfile "${depfile}" ${ARG_OPTIONS}
     DEPENDS "${model_file}" "${DAGC}"
     ${depfile_args}
     COMMENT "dagc: ${model} (${ARG_MODEL}) -> ${model}.h, ${model}.cc"

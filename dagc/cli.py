@@ -148,9 +148,14 @@ def cmd_compile(args) -> int:
     if args.verbose:
         log(f"front end: {len(m.nodes)} nodes, {len(m.scalars)} scalars "
             f"({time.perf_counter() - t0:.2f} s)")
+    options = backend.Options()
+    if args.stream_bytes is not None:
+        if args.stream_bytes < -1:
+            raise UsageError("--stream-bytes must be a size in bytes, or -1 (never)")
+        options = backend.Options(stream_bytes=args.stream_bytes)
     try:
         files = backend.compile_model(m, args.output, namespace=args.namespace,
-                                      verbose=args.verbose, log=log)
+                                      verbose=args.verbose, log=log, options=options)
     except backend.EmitError as e:
         raise UsageError(str(e)) from None
     if args.depfile:
@@ -231,6 +236,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("-o", "--output", required=True, metavar="DIR")
     c.add_argument("--namespace", default="dag_models")
     c.add_argument("--depfile")
+    c.add_argument("--stream-bytes", type=int, default=None, metavar="BYTES",
+                   help="write the Jacobian with non-temporal stores when the dense "
+                        "Jacobian is larger than this (default 33554432, 32 MiB; "
+                        "-1: never)")
     c.add_argument("-v", "--verbose", action="store_true")
     c.set_defaults(fn=cmd_compile)
 

@@ -256,6 +256,14 @@ class Emitter:
             f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
             f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
             f"order)")))
+        m = self.model
+        size = 3 * len(m.outputs) * m.num_params * 8
+        limit = self.prog.options.stream_bytes
+        self.reports.append(("stores", (
+            f"dense Jacobian {size / 1e6:.1f} MB: " +
+            ("written with non-temporal stores (over " if full.streams else
+             "ordinary stores (streamed over ") +
+            (f"{limit:,} bytes)" if limit >= 0 else "never streamed)"))))
         self.stats = {"ops_after": prep.ops + full.ops,
                       "ops_positions": self.kernels["EvaluatePositions"].ops,
                       "ops_prepare": prep.ops, "ops_prepared_evaluate": full.ops}
@@ -354,9 +362,12 @@ class Emitter:
         code = [x for k in kernels for x in k.preamble] + self._prep_buffer()
         code += [x for k in kernels for it in k.items for x in it.lines + it.head + it.pre]
         code += [x for f in lod_funcs for x in f["pos_dups"]]
+        stream = any(k.streams for k in kernels)
         includes = ["cmath"]        # HUGE_VAL, std::sin, ...
+        if stream:
+            includes += ["cstdint", "cstring"]
         for header, uses in (("algorithm", ("std::min(", "std::max(")),
-                             ("cstring", ("std::memset(", "std::memcpy(")),
+                             ("cstring", () if stream else ("std::memset(", "std::memcpy(")),
                              ("memory", ("std::unique_ptr",))):
             if any(u in x for x in code for u in uses):
                 includes.append(header)
@@ -385,6 +396,7 @@ class Emitter:
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
             "multi": self.sets.multi, "includes": sorted(includes),
             "scratch_size": prog.scratch_size,
+            "stream": stream, "stream_mb": f"{3 * N * P * 8 / 1e6:.0f}",
         }
 
 

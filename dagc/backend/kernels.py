@@ -16,6 +16,11 @@ the set needs (from tables), a straight-line node is skipped when the set does n
 it — and only the values their stores reach (positions, Jacobian entries when wanted,
 scratch entries other units read). A value that several straight-line nodes or loops
 share is computed for every set.
+Streamed stores: when the model's dense Jacobian is larger than `Options.stream_bytes`
+(it cannot stay in the caches), each node's Jacobian entries are written in pairs with
+`StreamPair` (non-temporal stores, which skip the read for ownership of ordinary stores,
+and half as many store instructions as one per entry), and the kernel ends with
+`StreamFence`.
 Scheduling: units run in the program's order (every root before its readers, source
 order otherwise), loop iterations in output order; inside a unit the values are ordered
 depth-first from the stores (a value right before its first use, each node's results
@@ -37,7 +42,7 @@ from .program import FlatUnit, LoopUnit, Program
 # Names the generated functions use themselves; model names never take them.
 RESERVED = {"q", "positions", "jacobian", "scratch", "scratch_storage", "prep", "prepared",
             "i", "j", "n", "k", "sparse", "std", "pos", "jac", "jo", "out", "pb", "t",
-            "HUGE_VAL"}
+            "StreamOne", "StreamPair", "StreamFence", "HUGE_VAL"}
 _LOCAL_PATTERN = re.compile(r"^(in|ps|jac)\d+$|^k[A-Z]|^t\d+$")
 
 # A static per-node value of at most this many operations (from tables and shared static
@@ -101,6 +106,17 @@ def _zero_lines(arr: str, first: int, runs: list) -> list:
     """Writes the structural zeros of a node's dense Jacobian block (at `arr + first`)."""
     return [f"std::memset({arr}{f' + {first + o}' if first + o else ''}, 0, "
             f"{f'{n} * ' if n > 1 else ''}sizeof(double));" for o, n in runs]
+
+
+def _stream_lines(arr: str, first: int, values: list) -> list:
+    """Non-temporal stores of `values` (C++ texts) to `arr + first` onwards, in pairs."""
+    def at(o):
+        return f"{arr} + {first + o}" if first + o else arr
+    out = [f"StreamPair({at(o)}, {values[o]}, {values[o + 1]});"
+           for o in range(0, len(values) - 1, 2)]
+    if len(values) % 2:
+        out.append(f"StreamOne({at(len(values) - 1)}, {values[-1]});")
+    return out
 
 
 def _spread(g, order: list) -> int:
@@ -179,6 +195,16 @@ class Kernel:
     distance: tuple = (0, 0, 0)                 # see KernelBuilder._measure
     ops_by_set: list = field(default_factory=list)     # operations per output set
     roots_by_set: list = field(default_factory=list)   # roots computed per output set
+    epilogue: list = field(default_factory=list)       # after the items
+    streams: bool = False                              # writes with StreamStore
+
+
+def streams_jacobian(prog: Program) -> bool:
+    """Whether the model's Jacobian kernels write with non-temporal stores (its dense
+    Jacobian is larger than Options.stream_bytes)."""
+    limit = prog.options.stream_bytes if prog.options is not None else -1
+    size = 3 * len(prog.model.outputs) * prog.model.num_params * 8
+    return limit >= 0 and size > limit
 
 
 class OutputSets:
@@ -320,6 +346,7 @@ class KernelBuilder:
         self.ops_by_set = [0] * self.sets.count
         self.roots_by_set = [set() for _ in range(self.sets.count)]
         self.owner: dict = {}          # multi: flat value -> flat unit using it only, or "*"
+        self.stream = spec.jac and self.mode != "prepare" and streams_jacobian(prog)
         self.row_start = None
         if spec.sparse:
             self.row_start = [0]
@@ -602,12 +629,25 @@ class KernelBuilder:
         """The Jacobian stores of one node, [(value text, dense index, CSR index)] into
         `arr`: dense, also the structural zeros of its rows (from `arr + first`); with the
         layout chosen at run time, CSR or dense."""
-        dense = [f"{arr}[{d}] = {x};" for x, d, _ in stores]
-        dense += _zero_lines(arr, first, zero_runs(entries, self.params))
+        P3 = 3 * self.params
+        if self.stream and P3:
+            # the node's entries in pairs, streamed (dense: its 3 rows with their zeros)
+            row = ["0.0"] * P3
+            for x, d, _ in stores:
+                row[d - first] = x
+            dense = _stream_lines(arr, first, row)
+            base = min((c for _, _, c in stores), default=0)
+            csr = _stream_lines(arr, base, [x for x, _, _ in sorted(stores, key=lambda s: s[2])])
+        else:
+            dense = [f"{arr}[{d}] = {x};" for x, d, _ in stores]
+            dense += _zero_lines(arr, first, zero_runs(entries, self.params))
+            csr = [f"{arr}[{c}] = {x};" for x, _, c in stores]
         self.uses_jacobian = self.uses_jacobian or bool(dense)
         if not self.spec.sparse or not dense:
             return dense
-        return (["if (sparse) {"] + [f"  {arr}[{c}] = {x};" for x, _, c in stores] +
+        if not stores:
+            csr = []
+        return (["if (sparse) {"] + ["  " + x for x in csr] +
                 ["} else {"] + ["  " + x for x in dense] + ["}"])
 
     def _comments(self, roots: list, count: int = 0) -> list:
@@ -962,7 +1002,10 @@ class KernelBuilder:
                            for x in it.lines + it.head + it.pre + [it.guard, it.count])
             args += ", int set" if uses_set else ", int /*set*/"
         self._measure(self.g, self.flat_order)
+        streams = self.stream and self.uses_jacobian
+        epilogue = ["StreamFence();  // the streamed stores are complete"] if streams else []
         k = Kernel(spec, args, pre, self.items, self.ops_by_set[0], self.roots,
-                   ops_by_set=self.ops_by_set, roots_by_set=self.roots_by_set)
+                   ops_by_set=self.ops_by_set, roots_by_set=self.roots_by_set,
+                   epilogue=epilogue, streams=streams)
         k.distance = tuple(self.distance)
         return k

@@ -50,6 +50,12 @@ class Program:
         return [u for u in self.units if isinstance(u, LoopUnit)]
 
 
+# The default of Options.stream_bytes: past about this size the output no longer stays in
+# the caches of the machines we measure on (tests/bench/README.md), and streaming it
+# out is faster than the reads for ownership of ordinary stores.
+STREAM_BYTES = 32 << 20
+
+
 @dataclass(frozen=True)
 class Options:
     """Switches for testing the passes against each other (defaults: all on)."""
@@ -57,6 +63,9 @@ class Options:
     cse: bool = True             # hash-consing
     loop_min: int = LOOP_MIN     # smallest group emitted as a loop (0: never loop)
     schedule: str = "dfs"        # "dfs": stores in order; "reverse": stores reversed
+    # A model whose dense Jacobian (3N x P doubles) is larger than this many bytes writes
+    # its Jacobian with non-temporal stores (kernels.py, "Streamed stores"); -1: never.
+    stream_bytes: int = STREAM_BYTES
 
 
 def lod_roots(model: ir.Model, plan) -> list:

@@ -68,6 +68,7 @@ VARIANTS = {
     "no-fold": Options(fold=False),
     "no-loops": Options(loop_min=0),
     "reverse-schedule": Options(schedule="reverse"),
+    "streamed": Options(stream_bytes=0),       # non-temporal stores of the Jacobian
 }
 
 
@@ -112,7 +113,14 @@ def _check_kernel(k):
         for line in lines:
             line = line.strip()
             if line in ("if (sparse) {", "} else {", "}", "if (n >= 0) {") or \
-                    line.startswith(("std::memset", "std::copy_n", "std::unique_ptr")):
+                    line.startswith(("std::memset", "std::copy_n", "std::unique_ptr",
+                                     "StreamFence();")):
+                continue
+            stream = re.fullmatch(r"Stream(?:One|Pair)\((.*)\);", line)
+            if stream:      # non-temporal stores: its arguments are uses
+                for t in _tokens(stream.group(1)):
+                    assert t in scope, f"{k.spec.name}: {t!r} used before definition: {line}"
+                    uses[t] = uses.get(t, 0) + 1
                 continue
             m = _DEF.match(line)
             target = None
@@ -201,6 +209,44 @@ def test_face_size_kernels_are_well_formed():
     assert em.prog.loops, "expected loops"
     for k in em.kernels.values():
         _check_kernel(k)
+
+
+@pytest.mark.parametrize("seed", [3, 7])
+def test_streamed_kernels_are_well_formed(seed):
+    """With non-temporal stores: the same checks, every Jacobian entry of a node stored
+    exactly once (in pairs, the structural zeros as 0.0), and one fence per kernel."""
+    model = random_model(seed, mesh=40)
+    em = Emitter(model, options=Options(stream_bytes=0))
+    em.build()
+    P3 = 3 * model.num_params
+    for k in em.kernels.values():
+        _check_kernel(k)
+        lines = [x.strip() for it in k.items for x in it.lines]
+        if not (k.spec.jac and k.spec.mode != "prepare"):
+            assert not any(x.startswith("Stream") for x in lines), k.spec.name
+            continue
+        assert k.streams and k.epilogue == ["StreamFence();  // the streamed stores are complete"]
+        assert not any(x.startswith(("jac[", "jacobian[", "std::memset")) for x in lines)
+        # each dense block: pairs at 0, 2, 4, ... then one single when 3P is odd
+        block = []
+        for x in lines + ["} else {"]:
+            m = re.match(r"Stream(One|Pair)\((jac|jacobian)(?: \+ (\d+))?, ", x)
+            if m:
+                block.append((m.group(1), int(m.group(3) or 0)))
+            elif block:
+                starts = [o for _, o in block]
+                assert starts == list(range(starts[0], starts[0] + 2 * len(block), 2)), x
+                assert all(kind == "Pair" for kind, _ in block[:-1])
+                block = []
+
+
+def test_small_models_do_not_stream():
+    model = random_model(3, mesh=40)
+    em = Emitter(model)       # default: only a Jacobian past 32 MiB is streamed
+    em.build()
+    assert not any(k.streams for k in em.kernels.values())
+    text = em.context()
+    assert not text["stream"]
 
 
 def split_model():

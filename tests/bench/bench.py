@@ -236,8 +236,8 @@ class Bench:
 
         log(f"{model}: {nodes} nodes, {P} params; dagc compile")
         gen_dir = os.path.join(work, "dagc")
-        step = run_capped([DAGC, "compile", dag_path, "-o", gen_dir], a.time_cap, self.mem,
-                          cwd=work)
+        step = run_capped([DAGC, "compile", dag_path, "-o", gen_dir] + a.dagc_options.split(),
+                          a.time_cap, self.mem, cwd=work)
         if step["status"] != "ok":
             self.row(model, nodes, "dagc", "dense", status=step["status"],
                      generate_s=step["wall_s"], note="dagc compile: " + step["stderr"][-400:])
@@ -474,6 +474,7 @@ class Bench:
         return {"cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem, 1),
                 "os": platform.platform(), "compiler": cxx.splitlines()[0],
                 "flags": " ".join(["-std=c++17"] + self.opt),
+                "dagc_options": self.args.dagc_options,
                 "time_cap_s": self.args.time_cap, "mem_cap_gb": self.args.mem_cap_gb,
                 "load_average_at_start": os.getloadavg(),
                 "date": datetime.datetime.now().isoformat(timespec="seconds"),
@@ -507,10 +508,13 @@ class Bench:
                 if d != "face" and os.path.exists(path):
                     models.append((d, path, 0, "other"))
         if a.append and os.path.exists(os.path.join(self.out, "results.json")):
-            # keep the other models' rows of an earlier run (e.g. 1M nodes run apart)
+            # keep the rows of an earlier run that this one does not redo: other models
+            # (e.g. 1M nodes run apart), and other tools of the same models (e.g. the
+            # external generators' hour-long compiles, kept while dagc is rerun)
             with open(os.path.join(self.out, "results.json")) as f:
                 names = {m[0] for m in models}
-                self.runs = [r for r in json.load(f)["runs"] if r["model"] not in names]
+                self.runs = [r for r in json.load(f)["runs"]
+                             if r["model"] not in names or r["tool"] not in a.tools]
         for model, path, n, kind in models:
             t0 = time.monotonic()
             try:
@@ -562,8 +566,11 @@ def main(argv=None):
     p.add_argument("--external-max-nodes", type=int, default=1000000,
                    help="grid sizes from this on skip SymForce and CasADi")
     p.add_argument("--append", action="store_true",
-                   help="keep the rows of other models already in OUT/results.json")
+                   help="keep the rows of OUT/results.json of the models or tools this "
+                        "run does not redo")
     p.add_argument("--no-o0-fallback", dest="o0_fallback", action="store_false")
+    p.add_argument("--dagc-options", default="",
+                   help='more options of dagc compile, e.g. "--stream-bytes -1"')
     p.add_argument("--venv-python", default=os.path.join(ROOT, "build", "bench", "venv",
                                                          "bin", "python"))
     a = p.parse_args(argv)

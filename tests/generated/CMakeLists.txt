@@ -3,7 +3,11 @@
 # dagc_add_model; make_reference.py runs `dagc eval` at build time for each acceptance
 # case and for seeded random parameters; the tests check Evaluate, EvaluateSparse,
 # EvaluatePrepared and EvaluateLod against it (1e-9) and the Jacobians against central
-# finite differences (1e-6), and that cube_simple equals cube_ghost.
+# finite differences (1e-6), and that cube_simple equals cube_ghost. Every model is
+# compiled twice: as dagc writes it by default (namespace dag_models), and with its
+# Jacobian written by non-temporal stores, as dagc does past 32 MiB (--stream-bytes 0,
+# namespace dag_streamed, suites Streamed_<Model>); both are also checked with output
+# buffers that start 8 bytes past a 16-byte boundary.
 if(POLICY CMP0116)
   cmake_policy(SET CMP0116 NEW)
 endif()
@@ -47,7 +51,10 @@ foreach(model_file IN LISTS dag_models)
   string(REGEX REPLACE "^[ \t]*model[ \t]+([A-Za-z_][A-Za-z0-9_]*).*$" "\\1" model "${line}")
   set(lib dagc_test_model_${model})
   dagc_add_model(${lib} MODEL ${model_file})
-  list(APPEND test_libs ${lib})
+  set(streamed dagc_test_streamed_${model})
+  dagc_add_model(${streamed} MODEL ${model_file} NAMESPACE dag_streamed
+                 OPTIONS --stream-bytes 0)
+  list(APPEND test_libs ${lib} ${streamed})
 
   set(ref ${CMAKE_CURRENT_BINARY_DIR}/reference/${model}.ref)
   add_custom_command(
@@ -75,10 +82,25 @@ foreach(model_file IN LISTS dag_models)
   set(DAG_MODEL ${model})
   set(DAG_MODEL_FILE ${model_file})
   set(DAG_STRUCT ${struct})
-  set(DAG_SUITE Generated_${struct})
   set(DAG_REFERENCE ${ref})
-  configure_file(model_test.cc.in ${CMAKE_CURRENT_BINARY_DIR}/${model}_test.cc @ONLY)
-  list(APPEND test_sources ${CMAKE_CURRENT_BINARY_DIR}/${model}_test.cc)
+  # Both builds' directories are on the include path: name each header by its path.
+  foreach(variant IN ITEMS default streamed)
+    if(variant STREQUAL "default")
+      get_target_property(DAG_HEADER ${lib} DAGC_MODEL_HEADER)
+      set(DAG_NAMESPACE dag_models)
+      set(DAG_SUITE Generated_${struct})
+      set(DAG_VARIANT_NOTE "")
+      set(test_file ${CMAKE_CURRENT_BINARY_DIR}/${model}_test.cc)
+    else()
+      get_target_property(DAG_HEADER ${streamed} DAGC_MODEL_HEADER)
+      set(DAG_NAMESPACE dag_streamed)
+      set(DAG_SUITE Streamed_${struct})
+      set(DAG_VARIANT_NOTE " with --stream-bytes 0")
+      set(test_file ${CMAKE_CURRENT_BINARY_DIR}/${model}_streamed_test.cc)
+    endif()
+    configure_file(model_test.cc.in ${test_file} @ONLY)
+    list(APPEND test_sources ${test_file})
+  endforeach()
 endforeach()
 
 add_custom_target(dagc_generated_references DEPENDS ${references})

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -160,6 +161,66 @@ void CheckReference(const std::string& path, double tol = 1e-9) {
           EXPECT_EQ(lpos[3 * k + a], pos[3 * node + a]) << "lod row " << k;
         }
       }
+    }
+  }
+}
+
+// A buffer of `n` doubles (NaN) whose first entry is 8 bytes past a 16-byte boundary:
+// the generated code must not assume the caller's alignment (non-temporal stores of
+// pairs of entries need 16 bytes, and fall back to single entries).
+class Misaligned {
+ public:
+  explicit Misaligned(size_t n) : storage_(n + 3, NAN) {
+    double* p = storage_.data();
+    while (reinterpret_cast<std::uintptr_t>(p) % 16 != 8) ++p;
+    data_ = p;
+    size_ = n;
+  }
+  double* data() { return data_; }
+  std::vector<double> values() const { return std::vector<double>(data_, data_ + size_); }
+
+ private:
+  std::vector<double> storage_;
+  double* data_ = nullptr;
+  size_t size_ = 0;
+};
+
+// Evaluate, EvaluateSparse, EvaluatePrepared and EvaluateLod into misaligned buffers
+// against `dagc eval`.
+template <typename M>
+void CheckMisaligned(const std::string& path, double tol = 1e-9) {
+  const Reference ref = ReadReference(path);
+  const int P = M::kNumParams, N = M::kNumNodes, rows = 3 * N;
+  ASSERT_FALSE(ref.cases.empty());
+  for (const Case& c : ref.cases) {
+    SCOPED_TRACE(c.label);
+    Misaligned pos(rows), jac(rows * P), values(M::kJacobianNonZeros);
+    M::Evaluate(c.q.data(), pos.data(), jac.data());
+    EXPECT_TRUE(Near(pos.values(), c.pos, tol)) << "Evaluate";
+    EXPECT_TRUE(Near(jac.values(), c.jac, tol)) << "Evaluate: Jacobian";
+    Misaligned spos(rows);
+    M::EvaluateSparse(c.q.data(), spos.data(), values.data());
+    EXPECT_TRUE(Near(spos.values(), c.pos, tol)) << "EvaluateSparse";
+    std::vector<double> from_sparse(rows * P, 0.0);
+    const std::vector<double> v = values.values();
+    for (int r = 0; r < rows; ++r) {
+      for (int k = M::kJacobianRowStart[r]; k < M::kJacobianRowStart[r + 1]; ++k) {
+        from_sparse[r * P + M::kJacobianCols[k]] = v[k];
+      }
+    }
+    EXPECT_TRUE(Near(from_sparse, c.jac, tol)) << "EvaluateSparse: Jacobian";
+    typename M::Prepared prepared;
+    M::Prepare(c.q.data(), &prepared);
+    Misaligned ppos(rows), pjac(rows * P);
+    M::EvaluatePrepared(prepared, c.q.data(), ppos.data(), pjac.data());
+    EXPECT_TRUE(Near(pjac.values(), c.jac, tol)) << "EvaluatePrepared: Jacobian";
+    for (int l = 0; l < M::kNumLods; ++l) {
+      SCOPED_TRACE(M::kLodNames[l]);
+      const int n = M::kLodSizes[l];
+      Misaligned lpos(3 * n), ljac(3 * n * P);
+      M::EvaluateLod(l, c.q.data(), lpos.data(), ljac.data());
+      EXPECT_TRUE(Near(lpos.values(), c.lods[l].pos, tol)) << "EvaluateLod";
+      EXPECT_TRUE(Near(ljac.values(), c.lods[l].jac, tol)) << "EvaluateLod: Jacobian";
     }
   }
 }
