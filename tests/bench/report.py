@@ -2,7 +2,8 @@
 """Writes OUT/results.md (the table and the goals) and OUT/time_per_node.png (time per
 node against model size, one line per tool) from OUT/results.json.
 
-    report.py [OUT]        (default build/bench)
+    report.py [OUT]            (default build/bench)
+    report.py --readme [OUT]   prints the tables of tests/bench/README.md
 """
 import json
 import os
@@ -209,6 +210,66 @@ def plot(runs, path):
     return True
 
 
+def _row(runs, model, tool, variant):
+    rows = [r for r in runs if r["model"] == model and r["tool"] == tool
+            and r["variant"] == variant]
+    ok = [r for r in rows if r["status"] == "ok"]
+    return (ok or rows or [None])[0]
+
+
+def _cell(r, nodes=None):
+    """A row's time (per node when `nodes`), or why there is none."""
+    if r is None:
+        return "not run"
+    if r["status"] == "ok" and r["eval_us_median"] is not None:
+        v = r["eval_us_median"] * 1000 / nodes if nodes else r["eval_us_median"]
+        return _fmt(v)
+    if r["status"] in ("timeout", "memory"):
+        step = "generation" if r.get("compile_s") is None else "compile"
+        return f"{r['status']} ({step}, caps {r.get('time_cap_s', 0):.0f} s / {r.get('mem_cap_gb')} GB)"
+    return r["status"]
+
+
+def readme_tables(runs):
+    """The two tables of tests/bench/README.md: the face model, tool by tool, and the
+    grid family in ns per node."""
+    ref = reference(runs, "face")
+    out = ["| tool | variant | generate s | lines | compile s | eval µs median (min–max) "
+           "| × dagc | max rel diff |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in sorted((r for r in runs if r["model"] == "face"), key=_sort_key):
+        med = r["eval_us_median"]
+        ev = (f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
+              if med is not None and r["status"] == "ok" else _cell(r))
+        ratio = f"{med / ref['eval_us_median']:.2f}" if ref and med and r["status"] == "ok" else ""
+        diff = "—" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
+        out.append(f"| {r['tool']} | {r['variant']} | {_fmt(r['generate_s'])} | "
+                   f"{_fmt(r['lines'])} | {_fmt(r['compile_s'])} | {ev} | {ratio} | {diff} |")
+    cols = [("dagc", "dense"), ("dagc", "sparse"), ("dagc", "staged"), ("hand", "dense"),
+            ("store_bound", "dense"), ("store_bound", "streamed"), ("casadi", "dense"),
+            ("symforce", "dense"), ("ceres_autodiff", "dense"), ("interpreted", "dense")]
+    grids = sorted({r["model"] for r in runs if r["model"].startswith("grid_")},
+                   key=_model_key)
+    out += ["", "| nodes | " + " | ".join(f"{t} {v}" for t, v in cols) +
+            " | dagc generate + compile s | dagc lines |",
+            "|---:|" + "---:|" * (len(cols) + 2)]
+    for g in grids:
+        d = _row(runs, g, "dagc", "dense")
+        n = d["nodes"] if d else None
+        cells = []
+        for t, v in cols:
+            r = _row(runs, g, t, v)
+            o0 = _row(runs, g, t, "dense_O0")
+            cell = _cell(r, n)
+            if (r is None or r["status"] != "ok") and o0 is not None:
+                cell += f"; -O0: {_cell(o0, n)}"
+            cells.append(cell)
+        gc = (f"{d['generate_s']:.2f} + {d['compile_s']:.2f}"
+              if d and d.get("generate_s") is not None and d.get("compile_s") is not None else "")
+        out.append(f"| {_fmt(n)} | " + " | ".join(cells) +
+                   f" | {gc} | {_fmt(d['lines']) if d else ''} |")
+    return out
+
+
 def write_report(out):
     with open(os.path.join(out, "results.json")) as f:
         data = json.load(f)
@@ -238,5 +299,11 @@ def write_report(out):
 
 
 if __name__ == "__main__":
-    write_report(sys.argv[1] if len(sys.argv) > 1 else os.path.join(
+    args = sys.argv[1:]
+    out_dir = next((a for a in args if not a.startswith("--")), os.path.join(
         os.path.dirname(os.path.abspath(__file__)), "..", "..", "build", "bench"))
+    if "--readme" in args:       # print the README's tables
+        with open(os.path.join(out_dir, "results.json")) as f:
+            print("\n".join(readme_tables(json.load(f)["runs"])))
+    else:
+        write_report(out_dir)
