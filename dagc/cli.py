@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--depfile")
     c.add_argument("--stream-bytes", type=int, default=None, metavar="BYTES",
                    help="write the Jacobian with non-temporal stores when the dense "
-                        "Jacobian is larger than this (default 33554432, 32 MiB; "
+                        "Jacobian is larger than this (default 8388608, 8 MiB; "
                         "-1: never)")
     c.add_argument("-v", "--verbose", action="store_true")
     c.set_defaults(fn=cmd_compile)

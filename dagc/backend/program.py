@@ -51,9 +51,11 @@ class Program:
 
 
 # The default of Options.stream_bytes: past about this size the output no longer stays in
-# the caches of the machines we measure on (tests/bench/README.md), and streaming it
-# out is faster than the reads for ownership of ordinary stores.
-STREAM_BYTES = 32 << 20
+# the caches, and streaming it out is faster than the reads for ownership of ordinary
+# stores. Measured (tests/bench/README.md): the 10k-node grid (2.9 MB) is faster with
+# ordinary stores (14.3 against 15.5 ns per node), the 100k-node grid (29 MB) streamed
+# (17.6 against 19.2); 8 MiB is between them.
+STREAM_BYTES = 8 << 20
 
 
 @dataclass(frozen=True)

@@ -242,7 +242,7 @@ def test_streamed_kernels_are_well_formed(seed):
 
 def test_small_models_do_not_stream():
     model = random_model(3, mesh=40)
-    em = Emitter(model)       # default: only a Jacobian past 32 MiB is streamed
+    em = Emitter(model)       # default: only a Jacobian past 8 MiB is streamed
     em.build()
     assert not any(k.streams for k in em.kernels.values())
     text = em.context()

@@ -5,7 +5,7 @@
 # EvaluatePrepared and EvaluateLod against it (1e-9) and the Jacobians against central
 # finite differences (1e-6), and that cube_simple equals cube_ghost. Every model is
 # compiled twice: as dagc writes it by default (namespace dag_models), and with its
-# Jacobian written by non-temporal stores, as dagc does past 32 MiB (--stream-bytes 0,
+# Jacobian written by non-temporal stores, as dagc does past 8 MiB (--stream-bytes 0,
 # namespace dag_streamed, suites Streamed_<Model>); both are also checked with output
 # buffers that start 8 bytes past a 16-byte boundary.
 if(POLICY CMP0116)
