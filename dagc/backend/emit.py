@@ -15,7 +15,7 @@ import jinja2
 
 from .. import ir
 from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, OutputSets, SourceText,
-                      Staging, Table)
+                      Staging, Table, dense_jacobian_bytes)
 from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
                     sanitize, valid_namespace)
 from .program import LoopUnit, Options, Program, build_program
@@ -256,11 +256,9 @@ class Emitter:
             f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
             f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
             f"order)")))
-        m = self.model
-        size = 3 * len(m.outputs) * m.num_params * 8
         limit = self.prog.options.stream_bytes
         self.reports.append(("stores", (
-            f"dense Jacobian {size / 1e6:.1f} MB: " +
+            f"dense Jacobian {dense_jacobian_bytes(self.model) / 1e6:.1f} MB: " +
             ("written with non-temporal stores (over " if full.streams else
              "ordinary stores (streamed over ") +
             (f"{limit:,} bytes)" if limit >= 0 else "never streamed)"))))
@@ -364,12 +362,12 @@ class Emitter:
         code += [x for f in lod_funcs for x in f["pos_dups"]]
         stream = any(k.streams for k in kernels)
         includes = ["cmath"]        # HUGE_VAL, std::sin, ...
-        if stream:
+        if stream:                  # the StreamPair helpers: std::uintptr_t, std::memcpy
             includes += ["cstdint", "cstring"]
         for header, uses in (("algorithm", ("std::min(", "std::max(")),
-                             ("cstring", () if stream else ("std::memset(", "std::memcpy(")),
+                             ("cstring", ("std::memset(", "std::memcpy(")),
                              ("memory", ("std::unique_ptr",))):
-            if any(u in x for x in code for u in uses):
+            if header not in includes and any(u in x for x in code for u in uses):
                 includes.append(header)
         params = []
         for i, p in enumerate(m.params):
@@ -396,7 +394,8 @@ class Emitter:
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
             "multi": self.sets.multi, "includes": sorted(includes),
             "scratch_size": prog.scratch_size,
-            "stream": stream, "stream_mb": f"{3 * N * P * 8 / 1e6:.0f}",
+            "stream": stream, "stream_mb": f"{dense_jacobian_bytes(m) / 1e6:.1f}",
+            "stream_limit": f"{prog.options.stream_bytes:,}",
         }
 
 

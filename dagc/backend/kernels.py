@@ -196,15 +196,19 @@ class Kernel:
     ops_by_set: list = field(default_factory=list)     # operations per output set
     roots_by_set: list = field(default_factory=list)   # roots computed per output set
     epilogue: list = field(default_factory=list)       # after the items
-    streams: bool = False                              # writes with StreamStore
+    streams: bool = False                              # writes with StreamPair
+
+
+def dense_jacobian_bytes(model) -> int:
+    """The size of the model's dense Jacobian, (3 * nodes) x params doubles."""
+    return 3 * len(model.outputs) * model.num_params * 8
 
 
 def streams_jacobian(prog: Program) -> bool:
     """Whether the model's Jacobian kernels write with non-temporal stores (its dense
     Jacobian is larger than Options.stream_bytes)."""
     limit = prog.options.stream_bytes if prog.options is not None else -1
-    size = 3 * len(prog.model.outputs) * prog.model.num_params * 8
-    return limit >= 0 and size > limit
+    return limit >= 0 and dense_jacobian_bytes(prog.model) > limit
 
 
 class OutputSets:
@@ -645,8 +649,6 @@ class KernelBuilder:
         self.uses_jacobian = self.uses_jacobian or bool(dense)
         if not self.spec.sparse or not dense:
             return dense
-        if not stores:
-            csr = []
         return (["if (sparse) {"] + ["  " + x for x in csr] +
                 ["} else {"] + ["  " + x for x in dense] + ["}"])
 

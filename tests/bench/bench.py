@@ -89,7 +89,8 @@ def run_capped(cmd, time_cap, mem_cap_bytes, cwd=None, stdout_path=None, env=Non
         out.close()
     err.close()
     with open(err_path, errors="replace") as f:
-        stderr = f.read()
+        # notes go into the committed results: the checkout's paths relative to it
+        stderr = f.read().replace(ROOT + os.sep, "")
     if status is None:
         if rc == 0:
             status = "ok"

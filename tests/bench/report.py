@@ -117,13 +117,9 @@ def goals(runs):
                    ", ".join(f"{r['nodes']:,}: {p:.1f} ns" for r, p in zip(grid, per)) +
                    f" (max/min {spread:.2f}) — **{'met' if ok else 'missed'}** "
                    f"(flat taken as within 1.5×)")
-        store = {}      # the faster of the plain and the streamed write, per size
-        for r in runs:
-            if r["model"].startswith("grid_") and r["tool"] == "store_bound" and \
-                    r["status"] == "ok" and r["eval_us_median"] is not None:
-                old = store.get(r["nodes"])
-                if old is None or r["eval_us_median"] < old["eval_us_median"]:
-                    store[r["nodes"]] = r
+        # per size, the faster of the plain and the streamed write
+        store = {r["nodes"]: b for r in grid
+                 if (b := best(runs, r["model"], "store_bound")) is not None}
         if store:
             out.append("  - the store bound (the faster of plain and streamed stores) per "
                        "node at the same sizes: " + ", ".join(
