@@ -99,6 +99,14 @@ class Binary(Expr):
 
 
 @dataclass(frozen=True, eq=False)
+class Cond(Expr):
+    """`if c { a } else { b }`: the branch the compile-time condition picks."""
+    cond: Expr
+    then: Expr
+    orelse: Expr
+
+
+@dataclass(frozen=True, eq=False)
 class Iterable:
     loc: Location
 
@@ -137,7 +145,7 @@ class Import(Stmt):
 class ParamDecl(Stmt):
     name: str
     name_loc: Location
-    size: Optional[Expr]
+    dims: tuple          # size Exprs, () for a scalar
     kind: str
     default: Optional[Expr]
     lo: Optional[Expr]
@@ -157,7 +165,7 @@ class NodeDecl(Stmt):
     ghost: bool
     name: str
     name_loc: Location
-    size: Optional[Expr]
+    dims: tuple          # size Exprs, () for one node
     value: Optional[Expr]
 
 
@@ -165,14 +173,15 @@ class NodeDecl(Stmt):
 class FrameDecl(Stmt):
     name: str
     name_loc: Location
-    value: Expr
+    dims: tuple          # size Exprs, () for one frame
+    value: Optional[Expr]
 
 
 @dataclass(frozen=True, eq=False)
 class Assign(Stmt):
     name: str
     name_loc: Location
-    index: Optional[Expr]
+    indices: tuple       # index Exprs: `a[i][j] = ...`
     value: Expr
 
 
@@ -224,6 +233,15 @@ class LodDecl(Stmt):
     name: str
     name_loc: Location
     value: Expr
+
+
+@dataclass(frozen=True, eq=False)
+class FnDecl(Stmt):
+    """`fn NAME(a, b) = EXPR;`: a pure function, inlined at every call."""
+    name: str
+    name_loc: Location
+    params: tuple        # (name, Location) per parameter
+    body: Expr
 
 
 @dataclass(frozen=True, eq=False)

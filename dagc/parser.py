@@ -15,7 +15,7 @@ GRAMMAR_PATH = os.path.join(os.path.dirname(__file__), "grammar.lark")
 
 KEYWORDS = frozenset(
     "model import param static global local let node ghost frame mesh weights landmarks "
-    "layer for in if else triangle quad landmark lod and or not".split()
+    "layer for in if else triangle quad landmark lod and or not fn".split()
 )
 
 
@@ -127,16 +127,16 @@ class _Builder(Transformer):
 
     @v_args(meta=True)
     def param_stmt(self, meta, ch):
-        name, size, kind, default, bounds, desc = ch
+        name, dims, kind, default, bounds, desc = ch
         lo, hi = bounds if bounds is not None else (None, None)
-        return ast.ParamDecl(self._loc(meta), self._name(name), self._tloc(name), size, kind,
+        return ast.ParamDecl(self._loc(meta), self._name(name), self._tloc(name), dims, kind,
                              default, lo, hi, self._string(desc) if desc is not None else "")
 
     def param_kind(self, ch):
         return str(ch[0])
 
-    def size(self, ch):
-        return ch[0]
+    def dims(self, ch):
+        return tuple(ch)
 
     def default(self, ch):
         return ch[0]
@@ -158,7 +158,7 @@ class _Builder(Transformer):
 
     @v_args(meta=True)
     def frame_stmt(self, meta, ch):
-        return ast.FrameDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), ch[1])
+        return ast.FrameDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), ch[1], ch[2])
 
     @v_args(meta=True)
     def assign_stmt(self, meta, ch):
@@ -216,6 +216,18 @@ class _Builder(Transformer):
     @v_args(meta=True)
     def lod_stmt(self, meta, ch):
         return ast.LodDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), ch[1])
+
+    @v_args(meta=True)
+    def fn_stmt(self, meta, ch):
+        params = tuple((self._name(t), self._tloc(t)) for t in (ch[1] or ()))
+        return ast.FnDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), params, ch[2])
+
+    def fn_params(self, ch):
+        return list(ch)
+
+    @v_args(meta=True)
+    def cond_expr(self, meta, ch):
+        return ast.Cond(self._loc(meta), ch[0], ch[1], ch[2])
 
     @v_args(meta=True)
     def range_iter(self, meta, ch):

@@ -9,6 +9,7 @@ per statement so that several independent mistakes are reported together.
 from __future__ import annotations
 
 import difflib
+import itertools
 import math
 import os
 from dataclasses import dataclass, field
@@ -16,11 +17,14 @@ from typing import Optional
 
 from . import ast, data, ir
 from .diagnostics import DagError, Diagnostic, Location, Note
-from .values import (Affine, FrameV, General, Item, ListV, Mat, NodeArray, ParamArray, Pending,
+from .values import (Affine, FnV, FrameV, General, Item, ListV, Mat, NodeArray, ParamArray, Pending,
                      Quat, Sc, ScalarTable, StrV, TupleV, WeightsV, is_scalar, is_vec, type_name)
 
 ZERO3 = (0.0, 0.0, 0.0)
 MAX_LOOP_ITERATIONS = 10_000_000
+MAX_ARRAY_ELEMENTS = 10_000_000
+# Built-in constants: names that mean a number wherever no local name hides them.
+CONSTANTS = {"pi": math.pi, "true": True, "false": False}
 
 
 class Poisoned(Exception):
@@ -125,8 +129,12 @@ UNARY_FUNCS = ("sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "sqrt"
 CONST_FUNCS = ("floor", "ceil", "round")
 VARIADIC = ("mean", "min", "max")
 LOADERS = ("obj", "csv")
+# Angle units: a multiplication by a constant factor.
+UNIT_FUNCS = {"radians": math.pi / 180.0, "degrees": 180.0 / math.pi}
 ALL_FUNCS = set(BUILTIN_SIGNATURES) | set(UNARY_FUNCS) | set(CONST_FUNCS) | set(VARIADIC) | \
-    {"rotation"}
+    set(UNIT_FUNCS) | {"rotation"}
+# Methods of a frame: at/child take weights, rotate_x/_y/_z an angle.
+FRAME_METHODS = ("at", "child", "rotate_x", "rotate_y", "rotate_z")
 
 
 def _fmt(v: float) -> str:
@@ -158,6 +166,7 @@ class Elaborator:
         self.components_memo: dict = {}    # id(vector value) -> (value, its three scalars)
         self.free: dict = {}               # id(expr) -> free names
         self.invariant_keep: list = []     # keeps the keyed expressions alive
+        self.calls: list = []              # the functions being inlined, innermost last
 
     # errors ---------------------------------------------------------------------------
     def err(self, loc, msg, *notes) -> DagError:
@@ -340,9 +349,14 @@ class Elaborator:
         return Affine(lin, v.c, terms)
 
     def materialize(self, v, ctx: Ctx, loc: Location) -> Affine:
-        """A vector as an Affine form; Pending and General vectors become invented ghosts."""
+        """A vector as an Affine form; Pending and General vectors become invented ghosts.
+
+        A value becomes a node once: a `let` of a rotated point (or frame) used ten times
+        reads one ghost node, not ten copies of it."""
         if isinstance(v, Affine):
             return v
+        if v.node is not None:
+            return self.vref(v.node)
         n = self.anon_counter.get(ctx.owner, 0) + 1
         self.anon_counter[ctx.owner] = n
         var = NodeVar(None, f"{ctx.owner}~{n}", loc)
@@ -412,11 +426,19 @@ class Elaborator:
     def lookup(self, name: str, loc: Location, ctx: Ctx):
         for scope in reversed(ctx.scopes):
             if name in scope:
-                return scope[name]
+                v = scope[name]
+                if v is _FAILED:
+                    raise Poisoned()       # its definition failed and was reported
+                if isinstance(v, FnV):
+                    raise self.err(loc, f"'{name}' is a function: call it with arguments "
+                                        f"('{name}({', '.join(v.params)})')")
+                return v
         sym = self.symbols.get(name)
         if sym is None:
             if name in self.poisoned:
                 raise Poisoned()
+            if name in CONSTANTS:
+                return CONSTANTS[name]
             visible = set(self.symbols)
             for scope in ctx.scopes:
                 visible |= set(scope)
@@ -446,6 +468,10 @@ class Elaborator:
             return self.vref(sym.value.visible(ctx.layer))
         if sym.kind == "frame":
             return FrameV(*(self.vref(s.visible(ctx.layer)) for s in sym.value))
+        if sym.kind == "fn":
+            fn = sym.value
+            raise self.err(loc, f"'{name}' is a function: call it with arguments "
+                                f"('{name}({', '.join(fn.params)})')")
         return sym.value
 
     def declared(self, name: str, kind: str) -> Symbol:
@@ -455,7 +481,13 @@ class Elaborator:
             raise Poisoned()
         return sym
 
+    def check_new_name(self, name: str, loc: Location):
+        """Names a definition cannot take: the built-in constants."""
+        if name in CONSTANTS:
+            raise self.err(loc, f"'{name}' is a built-in constant and cannot be redefined")
+
     def declare(self, name: str, sym: Symbol):
+        self.check_new_name(name, sym.loc)
         prev = self.symbols.get(name)
         if prev is not None and prev.loc == sym.loc:
             raise self.err(sym.loc, f"'{name}' is declared inside a loop, so every iteration "
@@ -511,6 +543,10 @@ class Elaborator:
                 stack.extend(k.value for k in x.kwargs)
                 if isinstance(x, ast.Method):
                     stack.append(x.obj)
+                else:
+                    names.add(x.func)      # a function defined in a block sees its scopes
+            elif isinstance(x, ast.Cond):
+                stack += [x.cond, x.then, x.orelse]
             elif isinstance(x, (ast.Attr,)):
                 stack.append(x.obj)
             elif isinstance(x, ast.Index):
@@ -539,6 +575,11 @@ class Elaborator:
         if len(vals) == 3:
             return self.vec_from_items(vals)
         return TupleV(tuple(vals))
+
+    def e_Cond(self, e, ctx):
+        # Only the branch the condition picks is evaluated (the other may index out of
+        # range, say).
+        return self.eval(e.then if self.condition(e.cond, ctx) else e.orelse, ctx)
 
     def e_ListExpr(self, e, ctx):
         return ListV(tuple(self.eval(x, ctx) for x in e.items))
@@ -717,10 +758,15 @@ class Elaborator:
 
     def e_Method(self, e, ctx):
         v = self.eval(e.obj, ctx)
-        if not isinstance(v, FrameV) or e.name not in ("at", "child"):
+        if not isinstance(v, FrameV) or e.name not in FRAME_METHODS:
             if isinstance(v, FrameV):
-                raise self.err(e.loc, f"a frame has no method '{e.name}' (it has at and child)")
+                close = difflib.get_close_matches(e.name, FRAME_METHODS, n=1)
+                hint = f"; did you mean '{close[0]}'?" if close else ""
+                raise self.err(e.loc, f"a frame has no method '{e.name}' (it has at, child, "
+                                      f"rotate_x, rotate_y and rotate_z){hint}")
             raise self.err(e.loc, f"a {type_name(v)} has no method '{e.name}'")
+        if e.name.startswith("rotate_"):
+            return self.frame_rotate_own(v, e, ctx)
         if e.kwargs or len(e.args) != 3:
             raise self.err(e.loc, f"{e.name}() takes three weights u, v, w")
         w = [self.eval(a, ctx) for a in e.args]
@@ -733,6 +779,29 @@ class Elaborator:
         axes = [self.vadd(p, v.o, ctx, e.loc, -1.0) for p in (v.x, v.y, v.z)]
         return FrameV(point, *(self.vadd(point, a, ctx, e.loc) for a in axes))
 
+    def frame_rotate_own(self, f: FrameV, e, ctx):
+        """f.rotate_x(angle): f turned about its own x axis through its own origin."""
+        sig = (("angle", "scalar", None),)
+        fake = ast.Call(e.loc, e.name, e.loc, e.args, e.kwargs)
+        a = self.bind(fake, ctx, sig)
+        axis = self.vadd(getattr(f, e.name[-1]), f.o, ctx, e.loc, -1.0)
+        return self.rotate_frame(f, axis, a["angle"], f.o, ctx, e.loc)
+
+    def rotate_frame(self, f: FrameV, axis, angle, center, ctx, loc):
+        """A rotated frame. The points on the axis (the centre, and the centre plus the axis
+        vector, when they are written in these terms) do not move: they stay the nodes they
+        are, with no rotation computed."""
+        fields = {"axis": self.components(axis, ctx, loc), "angle": angle,
+                  "center": self.components(center, ctx, loc)}
+        parts = []
+        for q in f.parts():
+            d = self.components(self.vadd(q, center, ctx, loc, -1.0), ctx, loc)
+            if d == ZERO3 or d == fields["axis"]:
+                parts.append(q)
+            else:
+                parts.append(Pending("rotate", q, fields))
+        return FrameV(*parts)
+
     def frame_at(self, f: FrameV, w, ctx, loc):
         u, vv, ww = w
         w0 = self.sop("sub", self.sop("sub", self.sop("sub", 1.0, u, loc), vv, loc), ww, loc)
@@ -741,14 +810,37 @@ class Elaborator:
             acc = self.vadd(acc, self.vscale(k, p, ctx, loc), ctx, loc)
         return acc
 
+    def index_array(self, arr: NodeArray, index: ast.Expr, ctx):
+        """arr[i]: the element (a Slot, or a tuple of four Slots for a frame), or for a
+        multi-dimensional array the sub-array arr[i]."""
+        dims = arr.dims()
+        i = self.whole(index, ctx)
+        if not 0 <= i < dims[0]:
+            if len(dims) == 1:
+                what = f"it has {dims[0]} {'frames' if arr.frames else 'nodes'}"
+            else:
+                what = (f"{' x '.join(map(str, dims))} {'frames' if arr.frames else 'nodes'}"
+                        f"; the first index runs over {dims[0]}")
+            raise self.err(index.loc, f"index {i} is out of range for '{arr.name}' ({what}: "
+                                      f"0..{dims[0] - 1})")
+        if len(dims) == 1:
+            return arr.slots[i]
+        stride = len(arr.slots) // dims[0]
+        return NodeArray(f"{arr.name}[{i}]", arr.slots[i * stride:(i + 1) * stride],
+                         shape=dims[1:], frames=arr.frames)
+
+    def element_value(self, el, ctx):
+        """The value of an array element: a node, a frame, or a sub-array."""
+        if isinstance(el, NodeArray):
+            return el
+        if isinstance(el, tuple):
+            return FrameV(*(self.vref(s.visible(ctx.layer)) for s in el))
+        return self.vref(el.visible(ctx.layer))
+
     def e_Index(self, e, ctx):
         v = self.eval(e.obj, ctx)
         if isinstance(v, NodeArray):
-            i = self.whole(e.index, ctx)
-            if not 0 <= i < len(v.slots):
-                raise self.err(e.index.loc, f"index {i} is out of range for '{v.name}' (it has "
-                                            f"{len(v.slots)} nodes: 0..{len(v.slots) - 1})")
-            return self.vref(v.slots[i].visible(ctx.layer))
+            return self.element_value(self.index_array(v, e.index, ctx), ctx)
         if isinstance(v, ParamArray):
             i = self.whole(e.index, ctx)
             if not 0 <= i < v.size:
@@ -814,9 +906,21 @@ class Elaborator:
 
     def e_Call(self, e: ast.Call, ctx):
         f = e.func
-        for scope in ctx.scopes:
+        for scope in reversed(ctx.scopes):
             if f in scope:
-                raise self.err(e.func_loc, f"'{f}' is a {type_name(scope[f])}, not a function")
+                v = scope[f]
+                if v is _FAILED:
+                    raise Poisoned()
+                if isinstance(v, FnV):
+                    return self.call_fn(v, e, ctx)
+                raise self.err(e.func_loc, f"'{f}' is a {type_name(v)}, not a function")
+        if f in UNIT_FUNCS:
+            if e.kwargs or len(e.args) != 1:
+                raise self.err(e.loc, f"{f}() takes one argument")
+            v = self.eval(e.args[0], ctx)
+            if not is_scalar(v):
+                raise self.err(e.args[0].loc, f"{f}() needs a scalar, not a {type_name(v)}")
+            return self.sop("mul", v, UNIT_FUNCS[f], e.loc)
         if f in UNARY_FUNCS or f in CONST_FUNCS:
             if e.kwargs or len(e.args) != 1:
                 raise self.err(e.loc, f"{f}() takes one argument")
@@ -853,13 +957,60 @@ class Elaborator:
                                   f"{'mesh' if f == 'obj' else 'weights'} statement")
         sig = BUILTIN_SIGNATURES.get(f)
         if sig is None:
-            if f in self.symbols:
-                raise self.err(e.func_loc, f"'{f}' is a {self.symbols[f].kind}, not a function")
-            close = difflib.get_close_matches(f, sorted(ALL_FUNCS), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise self.err(e.func_loc, f"unknown function '{f}'{hint}")
+            sym = self.symbols.get(f)
+            if sym is not None and sym.kind == "fn":
+                return self.call_fn(sym.value, e, ctx)
+            if sym is not None:
+                raise self.err(e.func_loc, f"'{f}' is a {sym.kind}, not a function")
+            if f in self.poisoned:
+                raise Poisoned()
+            raise self.err(e.func_loc, f"unknown function '{f}'{self.function_hint(f, ctx)}")
         a = self.bind(e, ctx, sig)
         return getattr(self, "call_" + f)(a, e, ctx)
+
+    def function_hint(self, f: str, ctx) -> str:
+        names = set(ALL_FUNCS) | {n for n, s in self.symbols.items() if s.kind == "fn"}
+        for scope in ctx.scopes:
+            names |= {n for n, v in scope.items() if isinstance(v, FnV)}
+        close = difflib.get_close_matches(f, sorted(names), n=1)
+        return f"; did you mean '{close[0]}'?" if close else ""
+
+    def call_fn(self, fn: FnV, e: ast.Call, ctx):
+        """Inline a user function: its body with the parameters bound to the arguments."""
+        if fn in self.calls:
+            chain = " -> ".join(g.name for g in self.calls[self.calls.index(fn):])
+            raise self.err(e.func_loc, f"'{fn.name}' calls itself ({chain} -> {fn.name}); a "
+                                       "function is inlined where it is called, so it cannot "
+                                       "be recursive")
+        n = len(fn.params)
+        if len(e.args) > n:
+            raise self.err(e.args[n].loc, f"{fn.name}() takes {n} argument"
+                                          f"{'' if n == 1 else 's'} ({', '.join(fn.params)}), "
+                                          f"but {len(e.args) + len(e.kwargs)} were given")
+        got = dict(zip(fn.params, e.args))
+        for kw in e.kwargs:
+            if kw.name not in fn.params:
+                close = difflib.get_close_matches(kw.name, fn.params, n=1)
+                hint = f"; did you mean '{close[0]}'?" if close else \
+                    f" (its arguments: {', '.join(fn.params) or 'none'})"
+                raise self.err(kw.loc, f"{fn.name}() has no argument '{kw.name}'{hint}")
+            if kw.name in got:
+                raise self.err(kw.loc, f"{fn.name}() got the argument '{kw.name}' twice")
+            got[kw.name] = kw.value
+        for p in fn.params:
+            if p not in got:
+                raise self.err(e.loc, f"{fn.name}() is missing the argument '{p}'")
+        scope = {p: self.eval(got[p], ctx) for p in fn.params}
+        inner = Ctx(fn.scopes + [scope], ctx.layer, ctx.layer_name, ctx.owner)
+        self.calls.append(fn)
+        try:
+            return self.eval(fn.body, inner)
+        except DagError as err:
+            for d in err.diagnostics:
+                d.notes.append(Note(e.loc, f"in this call of '{fn.name}'"))
+            raise
+        finally:
+            self.calls.pop()
 
     def call_fixed(self, a, e, ctx):
         return self.vconst((a["x"], a["y"], a["z"]))
@@ -870,6 +1021,8 @@ class Elaborator:
         return Pending(kind, p, fields)
 
     def call_rotate(self, a, e, ctx):
+        if isinstance(a["p"], FrameV):
+            return self.rotate_frame(a["p"], a["axis"], a["angle"], a["center"], ctx, e.loc)
         fields = {"axis": self.components(a["axis"], ctx, e.loc), "angle": a["angle"],
                   "center": self.components(a["center"], ctx, e.loc)}
         return self.point_map(a["p"], "rotate", fields, ctx, e.loc)
@@ -1000,6 +1153,9 @@ class Elaborator:
 
     # iteration -------------------------------------------------------------------------------
     def iterate(self, var, var2, it, ctx):
+        self.check_new_name(var, it.loc)
+        if var2 is not None:
+            self.check_new_name(var2, it.loc)
         if isinstance(it, ast.RangeIter):
             lo = self.whole(it.lo, ctx, "a range bound")
             hi = self.whole(it.hi, ctx, "a range bound")
@@ -1018,7 +1174,7 @@ class Elaborator:
             if var2 is not None:
                 raise self.err(it.loc, f"iterating over {type_name(v)} '{v.name}' gives its "
                                        "indices: use 'for i in ...'")
-            return [{var: float(i)} for i in range(len(v.slots))]
+            return [{var: float(i)} for i in range(v.dims()[0])]
         if isinstance(v, ListV):
             if var2 is None:
                 return [{var: x} for x in v.items]
@@ -1049,11 +1205,15 @@ class Elaborator:
                 None)
 
     def materialize_affine(self, p: Affine, ctx, loc):
+        got = getattr(p, "node", None)
+        if got is not None:
+            return got
         n = self.anon_counter.get(ctx.owner, 0) + 1
         self.anon_counter[ctx.owner] = n
         var = NodeVar(None, f"{ctx.owner}~{n}", loc)
         var.dep = self.dep_of(p, ctx, loc)
         self.invented.append(var)
+        p.node = var
         return var
 
     def define_var(self, var: NodeVar, v, ctx, loc):
@@ -1062,22 +1222,32 @@ class Elaborator:
                                 "'frame NAME = ...')")
         if not is_vec(v):
             raise self.err(loc, f"a node needs a vec3, but this is a {type_name(v)}")
-        var.dep = self.dep_of(v, ctx, loc)
+        if isinstance(v, (Pending, General)):
+            if v.node is not None:
+                # Already computed by another node: this one copies it.
+                var.dep = ("linear", {"terms": [(v.node, 1.0)], "c": ZERO3}, None)
+            else:
+                var.dep = self.dep_of(v, ctx, loc)
+                v.node = var
+        else:
+            var.dep = self.dep_of(v, ctx, loc)
         var.loc = loc
 
-    def define_base(self, slot: Slot, value, ctx, loc):
+    def define_base(self, slot: Slot, value, ctx, loc, shown: str = None):
         if slot.def_loc is not None:
-            raise self.err(loc, f"'{slot.name}' is already defined; outside a layer a node is "
-                                "defined once", Note(slot.def_loc, "first defined here"))
+            what = "frame" if shown else "node"
+            raise self.err(loc, f"'{shown or slot.name}' is already defined; outside a layer a "
+                                f"{what} is defined once", Note(slot.def_loc, "first defined here"))
         ctx = Ctx(ctx.scopes, ctx.layer, ctx.layer_name, slot.name)
         self.define_var(slot.base, value, ctx, loc)
         slot.def_loc = loc
 
-    def assign_in_layer(self, slot: Slot, value, ctx, loc):
+    def assign_in_layer(self, slot: Slot, value, ctx, loc, shown: str = None):
         # Layers run in order, so a node assigned in this layer has it as its last version.
         if slot.versions and slot.versions[-1].layer == ctx.layer:
-            raise self.err(loc, f"'{slot.name}' is assigned more than once in layer "
-                                f"'{ctx.layer_name}'; a layer assigns a node at most once",
+            what = "frame" if shown else "node"
+            raise self.err(loc, f"'{shown or slot.name}' is assigned more than once in layer "
+                                f"'{ctx.layer_name}'; a layer assigns a {what} at most once",
                            Note(slot.versions[-1].loc, "first assigned here"))
         var = NodeVar(slot, ctx.layer_name, loc, ctx.layer)
         inner = Ctx(ctx.scopes, ctx.layer, ctx.layer_name, f"{slot.name}@{ctx.layer_name}")
@@ -1099,18 +1269,56 @@ class Elaborator:
         elif isinstance(stmt, ast.NodeDecl):
             self.declare_node(stmt, ctx)
         elif isinstance(stmt, ast.FrameDecl):
-            self.declare_frame(stmt)
+            self.declare_frame(stmt, ctx)
         elif isinstance(stmt, ast.DataDecl) and stmt.what in ("mesh", "weights"):
             self.declare_data(stmt, ctx)
+        elif isinstance(stmt, ast.FnDecl):
+            self.declare(stmt.name, Symbol("fn", stmt.name_loc, self.make_fn(stmt, ctx)))
+
+    def make_fn(self, st: ast.FnDecl, ctx) -> FnV:
+        if st.name in ALL_FUNCS or st.name in LOADERS:
+            raise self.err(st.name_loc, f"'{st.name}' is a built-in function and cannot be "
+                                        "redefined")
+        seen = set()
+        for p, loc in st.params:
+            self.check_new_name(p, loc)
+            if p in seen:
+                raise self.err(loc, f"'{st.name}' has two parameters named '{p}'")
+            seen.add(p)
+        return FnV(st.name, tuple(p for p, _ in st.params), st.body, list(ctx.scopes), st.loc)
+
+    def array_shape(self, dims, ctx, what: str, noun: str) -> tuple:
+        """The compile-time dimensions of an array declaration."""
+        shape = []
+        for d in dims:
+            n = self.whole(d, ctx, f"{what} size")
+            if n < 1:
+                raise self.err(d.loc, f"{what} needs at least one {noun}")
+            shape.append(n)
+        total = math.prod(shape)
+        if total > MAX_ARRAY_ELEMENTS:
+            raise self.err(dims[0].loc, f"this array has {total} elements; at most "
+                                        f"{MAX_ARRAY_ELEMENTS} are allowed")
+        return tuple(shape)
+
+    @staticmethod
+    def element_names(name: str, shape: tuple):
+        """name[0][0], name[0][1], ...: every element of an array, row-major."""
+        for idx in itertools.product(*(range(n) for n in shape)):
+            yield name + "".join(f"[{i}]" for i in idx)
 
     def declare_param(self, s: ast.ParamDecl, ctx):
         if s.name in self.symbols:
             self.declare(s.name, Symbol("param", s.name_loc))   # raises: already defined
         size = None
-        if s.size is not None:
-            size = self.whole(s.size, ctx, "a parameter array size")
+        if len(s.dims) > 1:
+            raise self.err(s.dims[1].loc, "a parameter array has one dimension (the parameter "
+                                          "vector is flat: declare 'param "
+                                          f"{s.name}[N]' and index it 'i * n + j')")
+        if s.dims:
+            size = self.whole(s.dims[0], ctx, "a parameter array size")
             if size < 1:
-                raise self.err(s.size.loc, "a parameter array needs at least one element")
+                raise self.err(s.dims[0].loc, "a parameter array needs at least one element")
         n = size or 1
         defaults = [0.0] * n
         if s.default is not None:
@@ -1155,24 +1363,35 @@ class Elaborator:
     def declare_node(self, s: ast.NodeDecl, ctx):
         if s.name in self.symbols:
             self.declare(s.name, Symbol("node", s.name_loc))
-        if s.size is not None:
-            n = self.whole(s.size, ctx, "a node array size")
-            if n < 1:
-                raise self.err(s.size.loc, "a node array needs at least one node")
+        if s.dims:
+            shape = self.array_shape(s.dims, ctx, "a node array", "node")
             if s.value is not None:
                 raise self.err(s.value.loc, "a node array is declared without a value; define "
                                             "its nodes one by one, e.g. in a for loop")
-            arr = NodeArray(s.name, [])
-            arr.slots = [self.new_slot(f"{s.name}[{i}]", not s.ghost, s.name_loc, arr)
-                         for i in range(n)]
+            arr = NodeArray(s.name, [], shape=shape)
+            arr.slots = [self.new_slot(n, not s.ghost, s.name_loc, arr)
+                         for n in self.element_names(s.name, shape)]
             self.declare(s.name, Symbol("nodearray", s.name_loc, arr))
         else:
             slot = self.new_slot(s.name, not s.ghost, s.name_loc)
             self.declare(s.name, Symbol("node", s.name_loc, slot))
 
-    def declare_frame(self, s: ast.FrameDecl):
+    def declare_frame(self, s: ast.FrameDecl, ctx):
         if s.name in self.symbols:
             self.declare(s.name, Symbol("frame", s.name_loc))
+        if s.dims:
+            shape = self.array_shape(s.dims, ctx, "a frame array", "frame")
+            if s.value is not None:
+                raise self.err(s.value.loc, "a frame array is declared without a value; define "
+                                            "its frames one by one, e.g. in a for loop")
+            arr = NodeArray(s.name, [], shape=shape, frames=True)
+            arr.slots = [tuple(self.new_slot(f"{n}.{p}", False, s.name_loc, arr) for p in "oxyz")
+                         for n in self.element_names(s.name, shape)]
+            self.declare(s.name, Symbol("nodearray", s.name_loc, arr))
+            return
+        if s.value is None:
+            raise self.err(s.loc, f"a frame is declared with its value ('frame {s.name} = "
+                                  f"frame(...);') or as an array ('frame {s.name}[N];')")
         slots = [self.new_slot(f"{s.name}.{p}", False, s.name_loc) for p in "oxyz"]
         self.declare(s.name, Symbol("frame", s.name_loc, slots))
 
@@ -1227,7 +1446,7 @@ class Elaborator:
 
     def run_block(self, stmts, ctx: Ctx):
         for st in stmts:
-            if isinstance(st, ast.Let):
+            if isinstance(st, (ast.Let, ast.FnDecl)):
                 ok = self.guard(self.local_let, st, ctx, poison=st.name)
                 if not ok:
                     ctx.scopes[-1][st.name] = _FAILED
@@ -1235,9 +1454,14 @@ class Elaborator:
                 self.guard(self.stmt, st, ctx)
 
     def local_let(self, st, ctx):
+        """A `let` or `fn` inside a block: visible in the rest of the block."""
         scope = ctx.scopes[-1]
         if st.name in scope and scope[st.name] is not _FAILED:
             raise self.err(st.name_loc, f"'{st.name}' is already defined in this block")
+        self.check_new_name(st.name, st.name_loc)
+        if isinstance(st, ast.FnDecl):
+            scope[st.name] = self.make_fn(st, ctx)
+            return
         scope[st.name] = self.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, st.name))
 
     def stmt(self, st, ctx: Ctx):
@@ -1249,6 +1473,9 @@ class Elaborator:
         sym = self.symbols.get(st.name)
         if sym is not None and sym.kind == "let":
             self.symbol_value(sym, st.name, st.name_loc, ctx)
+
+    def s_FnDecl(self, st, ctx, top):
+        pass                      # top level: declared beforehand; blocks: see run_block
 
     def s_ParamDecl(self, st, ctx, top):
         if not top:
@@ -1271,14 +1498,16 @@ class Elaborator:
 
     def s_FrameDecl(self, st, ctx, top):
         if not top:
-            self.declare_frame(st)
+            self.declare_frame(st, ctx)
+        if st.dims:
+            return
         slots = self.declared(st.name, "frame").value
         value = self.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, st.name))
         if not isinstance(value, FrameV):
             raise self.err(st.value.loc, f"a frame needs a frame value (frame(...), f.child(...), "
                                          f"rotate(f, ...)), not a {type_name(value)}")
         for slot, part in zip(slots, value.parts()):
-            self.define_base(slot, part, ctx, st.loc)
+            self.define_base(slot, part, ctx, st.loc, st.name)
 
     def s_DataDecl(self, st, ctx, top):
         if st.what == "landmarks":
@@ -1294,9 +1523,12 @@ class Elaborator:
             raise self.err(k.loc, f"csv() of landmarks takes no '{k.name}': the table has the "
                                   "columns name and index")
         arr = self.lookup(st.name, st.name_loc, ctx)
-        if not isinstance(arr, NodeArray):
-            raise self.err(st.name_loc, f"landmarks are read onto a mesh or node array, and "
-                                        f"'{st.name}' is a {type_name(arr)}")
+        if not isinstance(arr, NodeArray) or arr.frames or len(arr.dims()) > 1:
+            what = type_name(arr)
+            if isinstance(arr, NodeArray) and not arr.frames:
+                what = "node array of " + " x ".join(map(str, arr.dims()))
+            raise self.err(st.name_loc, f"landmarks are read onto a mesh or a one-dimensional "
+                                        f"node array, and '{st.name}' is a {what}")
         for name, idx, line in data.read_landmarks(full, e.args[0].loc):
             row = Location(full, line, 1)
             if not 0 <= idx < len(arr.slots):
@@ -1319,35 +1551,50 @@ class Elaborator:
         target = self.lookup(st.name, st.name_loc, Ctx(ctx.scopes, None))
         sym = self.symbols.get(st.name)
         slots = None
+        shown = st.name
         if isinstance(target, NodeArray):
-            if st.index is None:
-                raise self.err(st.name_loc, f"'{st.name}' is a node array: assign its elements "
-                                            f"('{st.name}[i] = ...')")
-            i = self.whole(st.index, ctx)
-            if not 0 <= i < len(target.slots):
-                raise self.err(st.index.loc, f"index {i} is out of range for '{st.name}' (it "
-                                             f"has {len(target.slots)} nodes: "
-                                             f"0..{len(target.slots) - 1})")
-            slots = [target.slots[i]]
-        elif sym is not None and sym.kind == "node" and st.index is None:
-            slots = [sym.value]
-        elif sym is not None and sym.kind == "frame" and st.index is None:
-            slots = sym.value
+            noun = "frame" if target.frames else "node"
+            if not st.indices:
+                brackets = "".join(f"[{c}]" for c in "ijk"[:len(target.dims())])
+                raise self.err(st.name_loc, f"'{st.name}' is a {noun} array: assign its "
+                                            f"elements ('{st.name}{brackets} = ...')")
+            el = target
+            for ix in st.indices:
+                if not isinstance(el, NodeArray):
+                    n = len(target.dims())
+                    raise self.err(ix.loc, f"'{st.name}' has {n} dimension{'s' if n > 1 else ''}"
+                                           f", so it takes {n} ind{'ices' if n > 1 else 'ex'}")
+                el = self.index_array(el, ix, ctx)
+            if isinstance(el, NodeArray):
+                dims = el.dims()
+                brackets = "".join(f"[{c}]" for c in "ijk"[:len(dims)])
+                raise self.err(st.name_loc, f"'{el.name}' is an array of "
+                                            f"{' x '.join(map(str, dims))} {noun}s: assign its "
+                                            f"elements ('{el.name}{brackets} = ...')")
+            is_frame = target.frames
+            slots = list(el) if is_frame else [el]
+            shown = slots[0].name.rsplit(".", 1)[0] if is_frame else slots[0].name
+        elif sym is not None and sym.kind in ("node", "frame") and not st.indices:
+            is_frame = sym.kind == "frame"
+            slots = list(sym.value) if is_frame else [sym.value]
+        elif sym is not None and sym.kind in ("node", "frame"):
+            raise self.err(st.indices[0].loc, f"'{st.name}' is a {sym.kind}, not an array: "
+                                              "it takes no index")
         else:
             raise self.err(st.name_loc, f"cannot assign to '{st.name}': it is a "
                                         f"{sym.kind if sym else type_name(target)}, not a node")
         value = self.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, slots[0].name))
         parts = [value]
-        if sym is not None and sym.kind == "frame":
+        if is_frame:
             if not isinstance(value, FrameV):
-                raise self.err(st.value.loc, f"'{st.name}' is a frame, and this is a "
+                raise self.err(st.value.loc, f"'{shown}' is a frame, and this is a "
                                              f"{type_name(value)}")
             parts = list(value.parts())
         for slot, part in zip(slots, parts):
             if ctx.layer is None:
-                self.define_base(slot, part, ctx, st.loc)
+                self.define_base(slot, part, ctx, st.loc, shown if is_frame else None)
             else:
-                self.assign_in_layer(slot, part, ctx, st.loc)
+                self.assign_in_layer(slot, part, ctx, st.loc, shown if is_frame else None)
 
     def s_Layer(self, st, ctx, top):
         if ctx.layer is not None:
@@ -1460,7 +1707,10 @@ class Elaborator:
         if not self.errors:       # after another error, an undefined node is its echo
             for slot in self.slots:
                 if slot.def_loc is None:
-                    self.errors.append(Diagnostic(slot.decl_loc, f"'{slot.name}' is declared but "
+                    name = slot.name
+                    if slot.array is not None and slot.array.frames:
+                        name = name.rsplit(".", 1)[0]      # a frame's node: name the frame
+                    self.errors.append(Diagnostic(slot.decl_loc, f"'{name}' is declared but "
                                                                  "never defined"))
                     if slot.array is not None:
                         break     # one report per array

@@ -49,6 +49,7 @@ class Affine:
     lin: dict                      # ref -> weight (refs: NodeVar or Slot objects)
     c: tuple = (0.0, 0.0, 0.0)
     terms: list = field(default_factory=list)    # [(sid, (l1, l2, l3))]
+    node = None                    # the invented ghost made for it, once one was needed
 
     def is_const(self) -> bool:
         return not self.lin and not self.terms
@@ -65,6 +66,9 @@ class Affine:
 @dataclass
 class General:
     items: tuple                   # three Items
+    # The node this value was made into, once one was needed (see Elaborator.materialize):
+    # a value used many times (a `let`) becomes one invented ghost, not one per use.
+    node = None
 
 
 @dataclass
@@ -73,6 +77,7 @@ class Pending:
     kind: str                      # rotate transform affine scale
     p: object                      # a vector value
     fields: dict                   # axis/angle/center/R/M/t/s -> Item or tuple of Items
+    node = None                    # as General.node
 
 
 Vec = Union[Affine, General, Pending]
@@ -124,9 +129,30 @@ class ParamArray:
 
 @dataclass
 class NodeArray:
+    """An array of nodes or of frames, of one or more dimensions (`node skin[5][3][8];`).
+
+    `slots` holds the elements row-major: a Slot per node, or a tuple of four Slots
+    (o, x, y, z) per frame. Indexing the first dimension of a multi-dimensional array
+    gives the sub-array `name[i]` (a view of the same slots)."""
     name: str
     slots: list
     mesh: bool = False
+    shape: tuple = ()              # the dimensions; () for one dimension of len(slots)
+    frames: bool = False
+
+    def dims(self) -> tuple:
+        return self.shape or (len(self.slots),)
+
+
+@dataclass
+class FnV:
+    """A function `fn name(a, b) = body;`: inlined at each call, its body evaluated with
+    the parameters bound to the arguments, in the scopes where it was defined."""
+    name: str
+    params: tuple                  # parameter names
+    body: object                   # ast.Expr
+    scopes: list                   # the enclosing block scopes at the definition
+    loc: object
 
 
 @dataclass
@@ -157,7 +183,9 @@ def type_name(v) -> str:
     if isinstance(v, ParamArray):
         return "parameter array"
     if isinstance(v, NodeArray):
-        return "mesh" if v.mesh else "node array"
+        return "mesh" if v.mesh else "frame array" if v.frames else "node array"
+    if isinstance(v, FnV):
+        return "function"
     if isinstance(v, WeightsV):
         return "weights"
     return type(v).__name__

@@ -27,7 +27,29 @@ TOKENS = ["model", "import", "param", "static", "global", "local", "let", "node"
           '"patch.obj"', '"x.csv"', "fixed(0, 0, 0)", "rotate", "transform", "affine", "scale",
           "rotation(quat(0, 0, 0, 0))", "normalize((0, 0, 0))", "frame(origin: (0, 0, 0))",
           "sqrt(-1)", "log(0)", "/*", "*/", "//", '"', "\\", "\n", "mean()", "lerp", "cross",
-          "0..100000", "[face[i] for i in 0..3]", "csv", "obj"]
+          "0..100000", "[face[i] for i in 0..3]", "csv", "obj", "fn", "fn g(x) = g(x);",
+          "angle(1)", "angle", "pi", "true", ".rotate_x(0.5)", "[2]", "[0][1]",
+          "if true { 1 } else { 2 }", "if", "frame jj[2][2];", "joint[1]"]
+
+# Besides the acceptance models: one of the articulated constructs (frame arrays, functions,
+# conditional expressions).
+ARTICULATED = """model hand;
+param raw[6] : global = 100 in [0, 255];
+param gain[6] : static = 0.01;
+fn angle(k) = gain[k] * (raw[k] - 40);
+let seg = [0.045, 0.028, 0.02];
+frame palm = frame(origin: (0, 0, 0));
+frame joint[2][3];
+node tip[2][3];
+for f in 0..2 {
+  for k in 0..3 {
+    let base = if k == 0 { palm.child(0.02 * f, 0.09, 0) } else { joint[f][k - 1].child(0, seg[k - 1], 0) };
+    joint[f][k] = base.rotate_x(angle(3 * f + k));
+    tip[f][k] = joint[f][k].at(0, 0.01, 0.004);
+  }
+}
+triangle tip[0][0], tip[0][1], tip[0][2];
+"""
 
 
 def mutate(rng, text):
@@ -77,6 +99,7 @@ def test_mutated_models_give_a_model_or_a_diagnostic(tmp_path):
         for f in sorted(os.listdir(d)):
             if f.endswith(".dag"):
                 sources.append(open(os.path.join(d, f)).read())
+    sources.append(ARTICULATED)
     rng = random.Random(SEED)
     outcomes = {"model": 0, "diagnostic": 0}
     old = signal.signal(signal.SIGALRM, _alarm)

@@ -98,7 +98,7 @@ def test_vector_algebra(tmp_path):
         node dn = fixed(0, 0, 0) + (dot(a, b), norm(b), b.y) ;
         node sv = s * (a - b) / 2;
         node neg = -b;
-        node fn = (sin(s), cos(s) ^ 2, atan2(s, 2) + min(s, 0.5) + max(s, 0.1) + clamp(s, 0, 0.6));
+        node fs = (sin(s), cos(s) ^ 2, atan2(s, 2) + min(s, 0.5) + max(s, 0.1) + clamp(s, 0, 0.6));
         """)
     pos, q = positions(m, s=0.9)
     a = np.array([1, 2, 3.0])
