@@ -1,5 +1,7 @@
 #include "dag/model.h"
 
+#include <algorithm>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <unordered_set>
@@ -70,6 +72,7 @@ Model::Model(ModelDescription description)
     for (int node : lod.nodes)
       CheckNode(d.name, "lod '" + lod.name + "'", node, n);
   }
+  static_params_ = ParamsOfKind(ParamKind::kStatic);
 }
 
 int Model::FindParam(std::string_view name) const {
@@ -126,33 +129,152 @@ void Model::EvaluateLod(int lod, const double* q, double* positions,
 
 void Model::EvaluateNodes(const std::vector<int>& nodes, const double* q,
                           double* positions, double* jacobian) const {
+  EvaluateAllAndGather(nodes, positions, jacobian,
+                       [&](double* all_positions, double* all_jacobian) {
+                         Evaluate(q, all_positions, all_jacobian);
+                       });
+}
+
+void Model::CheckNodeIndices(const std::vector<int>& nodes) const {
   const int n = num_nodes();
-  const int p = num_params();
   for (int node : nodes) {
     if (node < 0 || node >= n) {
       throw std::out_of_range("model '" + name() + "' has no normal node " +
                               std::to_string(node));
     }
   }
-  if (nodes.empty()) return;
-  // One buffer per thread: the tracker evaluates a subset every solver
-  // iteration.
-  thread_local std::vector<double> all_positions;
-  thread_local std::vector<double> all_jacobian;
-  all_positions.resize(3 * static_cast<size_t>(n));
-  if (jacobian != nullptr) all_jacobian.resize(3 * static_cast<size_t>(n) * p);
-  Evaluate(q, all_positions.data(), jacobian ? all_jacobian.data() : nullptr);
+}
+
+void Model::GatherRows(const std::vector<int>& nodes,
+                       const double* all_positions, const double* all_jacobian,
+                       double* positions, double* jacobian) const {
+  const size_t p = static_cast<size_t>(num_params());
   for (size_t k = 0; k < nodes.size(); ++k) {
     const size_t node = static_cast<size_t>(nodes[k]);
-    for (int axis = 0; axis < 3; ++axis) {
-      positions[3 * k + axis] = all_positions[3 * node + axis];
-      if (jacobian != nullptr) {
-        const double* src = all_jacobian.data() + (3 * node + axis) * p;
-        double* dst = jacobian + (3 * k + axis) * p;
-        for (int j = 0; j < p; ++j) dst[j] = src[j];
-      }
+    std::copy(all_positions + 3 * node, all_positions + 3 * node + 3,
+              positions + 3 * k);
+    if (jacobian != nullptr) {
+      const double* src = all_jacobian + 3 * node * p;
+      std::copy(src, src + 3 * p, jacobian + 3 * k * p);
     }
   }
+}
+
+// One buffer per thread: the tracker evaluates a subset every solver
+// iteration.
+std::vector<double>& Model::ThreadPositions() {
+  thread_local std::vector<double> buffer;
+  return buffer;
+}
+
+std::vector<double>& Model::ThreadJacobian() {
+  thread_local std::vector<double> buffer;
+  return buffer;
+}
+
+std::unique_ptr<PreparedState> Model::NewPreparedState() const {
+  std::unique_ptr<PreparedState> state = MakePreparedState();
+  if (state == nullptr || state->model_ != this) {
+    throw std::logic_error("model '" + name() +
+                           "': MakePreparedState made no state of its own");
+  }
+  return state;
+}
+
+void Model::CheckState(const PreparedState& state, bool must_be_prepared,
+                       const char* who) const {
+  if (state.model_ != this) {
+    throw std::invalid_argument(std::string(who) + ": model '" + name() +
+                                "' got a state made by model '" +
+                                state.model_->name() + "'");
+  }
+  if (must_be_prepared && !state.prepared_) {
+    throw std::invalid_argument(std::string(who) + ": model '" + name() +
+                                "': the state is not prepared (call Prepare)");
+  }
+}
+
+void Model::Prepare(const double* q, PreparedState* state) const {
+  if (state == nullptr) {
+    throw std::invalid_argument("Prepare: model '" + name() + "': no state");
+  }
+  CheckState(*state, false, "Prepare");
+  state->prepared_ = false;  // until DoPrepare has succeeded
+  state->static_values_.resize(static_params_.size());
+  for (size_t k = 0; k < static_params_.size(); ++k) {
+    state->static_values_[k] = q[static_params_[k]];
+  }
+  DoPrepare(q, state);
+  state->prepared_ = true;
+}
+
+void Model::EvaluatePrepared(const PreparedState& state, const double* q,
+                             double* positions, double* jacobian) const {
+  CheckState(state, true, "EvaluatePrepared");
+  DoEvaluatePrepared(state, q, positions, jacobian);
+}
+
+void Model::EvaluatePreparedNodes(const PreparedState& state,
+                                  const std::vector<int>& nodes,
+                                  const double* q, double* positions,
+                                  double* jacobian) const {
+  CheckState(state, true, "EvaluatePreparedNodes");
+  DoEvaluatePreparedNodes(state, nodes, q, positions, jacobian);
+}
+
+void Model::EvaluatePreparedLod(const PreparedState& state, int lod,
+                                const double* q, double* positions,
+                                double* jacobian) const {
+  CheckState(state, true, "EvaluatePreparedLod");
+  DoEvaluatePreparedLod(state, lod, q, positions, jacobian);
+}
+
+namespace {
+
+// The base PreparedState has a protected constructor: the default state.
+class StaticValuesState final : public PreparedState {
+ public:
+  explicit StaticValuesState(const Model& model) : PreparedState(model) {}
+};
+
+}  // namespace
+
+std::unique_ptr<PreparedState> Model::MakePreparedState() const {
+  return std::make_unique<StaticValuesState>(*this);
+}
+
+void Model::DoPrepare(const double* /*q*/, PreparedState* /*state*/) const {}
+
+const double* Model::MergeStaticValues(const PreparedState& state,
+                                       const double* q) const {
+  thread_local std::vector<double> merged;
+  const size_t p = static_cast<size_t>(num_params());
+  if (q != merged.data()) {
+    merged.resize(p);
+    std::copy(q, q + p, merged.begin());
+  }
+  for (size_t k = 0; k < static_params_.size(); ++k) {
+    merged[static_params_[k]] = state.static_values()[k];
+  }
+  return merged.data();
+}
+
+void Model::DoEvaluatePrepared(const PreparedState& state, const double* q,
+                               double* positions, double* jacobian) const {
+  Evaluate(MergeStaticValues(state, q), positions, jacobian);
+}
+
+void Model::DoEvaluatePreparedNodes(const PreparedState& state,
+                                    const std::vector<int>& nodes,
+                                    const double* q, double* positions,
+                                    double* jacobian) const {
+  EvaluateNodes(nodes, MergeStaticValues(state, q), positions, jacobian);
+}
+
+void Model::DoEvaluatePreparedLod(const PreparedState& state, int lod,
+                                  const double* q, double* positions,
+                                  double* jacobian) const {
+  EvaluateLod(lod, MergeStaticValues(state, q), positions, jacobian);
 }
 
 Evaluation Model::EvaluateAt(const std::vector<double>& q,

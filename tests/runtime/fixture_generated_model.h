@@ -89,6 +89,27 @@ struct FixtureArm {
   }
 };
 
+// FixtureArm with the staged evaluation of a generated model: Prepare keeps the
+// static len, EvaluatePrepared evaluates with it. Counts its calls, to see that
+// dag::GeneratedModel and the Ceres cache use them.
+struct FixtureStagedArm : FixtureArm {
+  struct Prepared {
+    double len = 0.0;
+  };
+  static inline int prepare_calls = 0;
+  static inline int evaluate_prepared_calls = 0;
+  static void Prepare(const double* q, Prepared* prepared) {
+    ++prepare_calls;
+    prepared->len = q[0];
+  }
+  static void EvaluatePrepared(const Prepared& prepared, const double* q,
+                               double* positions, double* jacobian) {
+    ++evaluate_prepared_calls;
+    const double merged[3] = {prepared.len, q[1], q[2]};
+    Evaluate(merged, positions, jacobian);
+  }
+};
+
 // The minimal shape: no kinds, bounds, lods, triangles or landmarks (zero-count
 // arrays omitted), to check that the adapter copes with what a generator may
 // leave out. One node: p = (x, 0, 0).

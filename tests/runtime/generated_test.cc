@@ -106,6 +106,29 @@ TEST_P(GeneratedModelTest, JacobianMatchesFiniteDifferences) {
                                                    model->DefaultParams());
 }
 
+// Model::Prepare / EvaluatePrepared* equal Evaluate* for the generated code
+// (its own Prepare) and for the interpreter of the same model (the static
+// values kept), on random shapes and random poses and expressions.
+TEST_P(GeneratedModelTest, StagedEvaluationEqualsEvaluate) {
+  const std::unique_ptr<dag::Model> generated =
+      dag::ModelRegistry::Global().Create(GetParam());
+  const std::unique_ptr<dag::Model> interpreted = dag::LoadIr(
+      std::string(DAG_ACCEPTANCE_IR_DIR) + "/" + GetParam() + ".json");
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  auto random_params = [&] {
+    std::vector<double> q = generated->DefaultParams();
+    for (double& x : q) x += jitter(rng) * std::max(1.0, std::fabs(x));
+    return q;
+  };
+  for (int trial = 0; trial < 3; ++trial) {
+    const std::vector<double> shape = random_params();
+    const std::vector<double> q = random_params();
+    dag_test::ExpectStagedMatchesEvaluate(*generated, shape, q, 0.0);
+    dag_test::ExpectStagedMatchesEvaluate(*interpreted, shape, q, 0.0);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Models, GeneratedModelTest,
                          ::testing::ValuesIn(RegisteredModels()),
                          [](const ::testing::TestParamInfo<std::string>& info) {

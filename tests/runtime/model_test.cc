@@ -108,6 +108,65 @@ TEST(GeneratedModelTest, SparseValuesFollowThePattern) {
   EXPECT_EQ(dense, all.jacobian);
 }
 
+TEST(StagedEvaluationTest, AGeneratedModelRunsItsOwnPrepare) {
+  using dag_test_fixtures::FixtureStagedArm;
+  const dag::GeneratedModel<FixtureStagedArm> model("staged_arm");
+  const int prepares = FixtureStagedArm::prepare_calls;
+  const int evaluations = FixtureStagedArm::evaluate_prepared_calls;
+  dag_test::ExpectStagedMatchesEvaluate(model, {2.5, -1.0, 3.0},
+                                        {0.7, 0.4, 0.9}, 0.0);
+  EXPECT_EQ(FixtureStagedArm::prepare_calls, prepares + 1);
+  // EvaluatePrepared and EvaluatePreparedNodes, with and without a Jacobian;
+  // the lod goes through EvaluateLod.
+  EXPECT_EQ(FixtureStagedArm::evaluate_prepared_calls, evaluations + 4);
+}
+
+TEST(StagedEvaluationTest, OtherModelsKeepTheStaticValues) {
+  const dag::GeneratedModel<FixtureArm> arm("fixture_arm");
+  dag_test::ExpectStagedMatchesEvaluate(arm, {2.5, -1.0, 3.0}, {0.7, 0.4, 0.9},
+                                        0.0);
+  const dag::GeneratedModel<FixturePoint> point("fixture_point");  // no static
+  dag_test::ExpectStagedMatchesEvaluate(point, {1.0}, {-2.0}, 0.0);
+  const auto interpreted = dag::LoadIr(dag_test::DataPath("all_kinds.json"));
+  std::vector<double> shape = interpreted->DefaultParams();
+  shape[0] = 1.25;
+  std::vector<double> q = interpreted->DefaultParams();
+  q[8] = 0.3;
+  q[5] = -0.2;
+  dag_test::ExpectStagedMatchesEvaluate(*interpreted, shape, q, 0.0);
+  std::unique_ptr<dag::PreparedState> state = interpreted->NewPreparedState();
+  interpreted->Prepare(shape.data(), state.get());
+  EXPECT_EQ(state->static_values(), std::vector<double>{1.25});
+}
+
+TEST(StagedEvaluationTest, MisusedStatesAreErrors) {
+  using dag_test_fixtures::FixtureStagedArm;
+  const dag::GeneratedModel<FixtureStagedArm> model("staged_arm");
+  const dag::GeneratedModel<FixtureStagedArm> other("other_arm");
+  const std::vector<double> q = model.DefaultParams();
+  double positions[9];
+  std::unique_ptr<dag::PreparedState> state = model.NewPreparedState();
+  EXPECT_THROW(model.EvaluatePrepared(*state, q.data(), positions, nullptr),
+               std::invalid_argument);  // not prepared
+  EXPECT_THROW(other.Prepare(q.data(), state.get()), std::invalid_argument);
+  EXPECT_THROW(model.Prepare(q.data(), nullptr), std::invalid_argument);
+  model.Prepare(q.data(), state.get());
+  EXPECT_THROW(other.EvaluatePrepared(*state, q.data(), positions, nullptr),
+               std::invalid_argument);
+  EXPECT_THROW(
+      other.EvaluatePreparedNodes(*state, {0}, q.data(), positions, nullptr),
+      std::invalid_argument);
+  EXPECT_THROW(
+      other.EvaluatePreparedLod(*state, 0, q.data(), positions, nullptr),
+      std::invalid_argument);
+  EXPECT_THROW(
+      model.EvaluatePreparedNodes(*state, {3}, q.data(), positions, nullptr),
+      std::out_of_range);
+  EXPECT_THROW(
+      model.EvaluatePreparedLod(*state, 1, q.data(), positions, nullptr),
+      std::out_of_range);
+}
+
 TEST(ModelRegistryTest, CreatesRegisteredModelsByName) {
   const std::vector<std::string> names = dag::ModelRegistry::Global().Names();
   EXPECT_NE(std::find(names.begin(), names.end(), "fixture_arm"), names.end());

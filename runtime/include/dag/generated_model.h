@@ -8,14 +8,19 @@
 // kJacobianCols, EvaluateSparse. Optional members (used when present):
 // kParamKinds ("static"/"global"/"local"; without it every parameter is
 // global), kParamLower / kParamUpper (+-HUGE_VAL when unbounded), kNumLods /
-// kLodNames / kLodSizes / kLodNodes / EvaluateLod, and kModelName. Arrays of a
-// zero count are never read, so a generator may omit them.
+// kLodNames / kLodSizes / kLodNodes / EvaluateLod, kModelName, and the staged
+// evaluation Prepared / Prepare / EvaluatePrepared (Model::Prepare and
+// Model::EvaluatePrepared then run them; T::Prepared is held as it is, in the
+// state the model makes). Arrays of a zero count are never read, so a
+// generator may omit them.
 #ifndef DAG_GENERATED_MODEL_H_
 #define DAG_GENERATED_MODEL_H_
 
+#include <memory>
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include "dag/model.h"
 
@@ -48,6 +53,28 @@ struct HasModelName : std::false_type {};
 template <typename T>
 struct HasModelName<T, std::void_t<decltype(std::string(T::kModelName))>>
     : std::true_type {};
+
+template <typename T, typename = void>
+struct HasStagedEvaluation : std::false_type {};
+template <typename T>
+struct HasStagedEvaluation<
+    T, std::void_t<typename T::Prepared,
+                   decltype(T::Prepare(
+                       static_cast<const double*>(nullptr),
+                       static_cast<typename T::Prepared*>(nullptr))),
+                   decltype(T::EvaluatePrepared(
+                       std::declval<const typename T::Prepared&>(),
+                       static_cast<const double*>(nullptr),
+                       static_cast<double*>(nullptr),
+                       static_cast<double*>(nullptr)))>> : std::true_type {};
+
+// The state of a generated model with a staged evaluation: its Prepared.
+template <typename T>
+class GeneratedPreparedState final : public PreparedState {
+ public:
+  explicit GeneratedPreparedState(const Model& model) : PreparedState(model) {}
+  typename T::Prepared prepared{};
+};
 
 template <typename T>
 std::string GeneratedModelName(std::string name) {
@@ -152,7 +179,63 @@ class GeneratedModel final : public Model {
     T::EvaluateSparse(q, positions, jacobian_values);
   }
 
+ protected:
+  // With T's staged evaluation: T::Prepare and T::EvaluatePrepared. Without,
+  // the defaults of Model (the static values kept, Evaluate in full). A lod
+  // keeps Model's default either way: T::EvaluateLod computes only what the
+  // lod needs, less than a whole EvaluatePrepared.
+  std::unique_ptr<PreparedState> MakePreparedState() const override {
+    if constexpr (internal::HasStagedEvaluation<T>::value) {
+      return std::make_unique<internal::GeneratedPreparedState<T>>(*this);
+    } else {
+      return Model::MakePreparedState();
+    }
+  }
+
+  void DoPrepare(const double* q, PreparedState* state) const override {
+    if constexpr (internal::HasStagedEvaluation<T>::value) {
+      T::Prepare(q, &Staged(*state).prepared);
+    } else {
+      Model::DoPrepare(q, state);
+    }
+  }
+
+  void DoEvaluatePrepared(const PreparedState& state, const double* q,
+                          double* positions, double* jacobian) const override {
+    if constexpr (internal::HasStagedEvaluation<T>::value) {
+      T::EvaluatePrepared(Staged(state).prepared, q, positions, jacobian);
+    } else {
+      Model::DoEvaluatePrepared(state, q, positions, jacobian);
+    }
+  }
+
+  void DoEvaluatePreparedNodes(const PreparedState& state,
+                               const std::vector<int>& nodes, const double* q,
+                               double* positions,
+                               double* jacobian) const override {
+    if constexpr (internal::HasStagedEvaluation<T>::value) {
+      const typename T::Prepared& prepared = Staged(state).prepared;
+      EvaluateAllAndGather(nodes, positions, jacobian,
+                           [&](double* all_positions, double* all_jacobian) {
+                             T::EvaluatePrepared(prepared, q, all_positions,
+                                                 all_jacobian);
+                           });
+    } else {
+      Model::DoEvaluatePreparedNodes(state, nodes, q, positions, jacobian);
+    }
+  }
+
  private:
+  // Model::Prepare and EvaluatePrepared have checked that the state is this
+  // model's, so it is the one MakePreparedState made.
+  static internal::GeneratedPreparedState<T>& Staged(PreparedState& state) {
+    return static_cast<internal::GeneratedPreparedState<T>&>(state);
+  }
+  static const internal::GeneratedPreparedState<T>& Staged(
+      const PreparedState& state) {
+    return static_cast<const internal::GeneratedPreparedState<T>&>(state);
+  }
+
   JacobianPattern pattern_;
 };
 

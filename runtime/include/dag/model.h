@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -73,6 +74,39 @@ struct Evaluation {
   std::vector<double> positions;  // 3 per node
   std::vector<double>
       jacobian;  // (3 * nodes) x num_params, row-major; may be empty
+};
+
+class Model;
+
+// What a model computes from its static parameters alone (the person's shape),
+// made once by Model::Prepare and then read by every Model::EvaluatePrepared
+// call (tracking: pose and expression change every frame, the shape does not).
+// Opaque: each implementation keeps what it needs (the generated struct's
+// Prepared, or the static values themselves). Made by Model::NewPreparedState
+// for one model; used with another model it is a std::invalid_argument. Not
+// copyable; read-only during EvaluatePrepared, so several threads may share
+// one.
+class PreparedState {
+ public:
+  virtual ~PreparedState() = default;
+  PreparedState(const PreparedState&) = delete;
+  PreparedState& operator=(const PreparedState&) = delete;
+
+  const Model& model() const { return *model_; }
+  // False until Prepare has filled it.
+  bool prepared() const { return prepared_; }
+  // The values of the static parameters Prepare saw, in the order of
+  // Model::ParamsOfKind(ParamKind::kStatic).
+  const std::vector<double>& static_values() const { return static_values_; }
+
+ protected:
+  explicit PreparedState(const Model& model) : model_(&model) {}
+
+ private:
+  friend class Model;
+  const Model* model_;
+  bool prepared_ = false;
+  std::vector<double> static_values_;
 };
 
 class Model {
@@ -144,17 +178,114 @@ class Model {
   Evaluation EvaluateAt(const std::vector<double>& q,
                         bool with_jacobian = true) const;
 
+  // Staged evaluation (tracking). What depends only on the static parameters
+  // is computed once by Prepare; EvaluatePrepared then computes the rest for
+  // each new value of the global and local parameters:
+  //
+  //   std::unique_ptr<dag::PreparedState> state = model->NewPreparedState();
+  //   model->Prepare(q.data(), state.get());   // reads only static q[i]
+  //   for (...) {                              // every frame
+  //     update_pose_and_expression(&q);
+  //     model->EvaluatePrepared(*state, q.data(), positions, jacobian);
+  //   }
+  //
+  // Prepare reads only the static entries of q. EvaluatePrepared reads only
+  // the global and local ones and writes exactly what Evaluate writes for the
+  // static values Prepare saw, including the Jacobian's static columns
+  // (`jacobian` may be null). EvaluatePreparedNodes and EvaluatePreparedLod
+  // are the same for EvaluateNodes and EvaluateLod. Re-run Prepare when a
+  // static parameter changes. A compiled model runs its own Prepare /
+  // EvaluatePrepared; other models keep the static values and evaluate in
+  // full. The three EvaluatePrepared functions throw std::invalid_argument
+  // for a state made by another model or not prepared yet, and the errors of
+  // their unstaged counterparts.
+  std::unique_ptr<PreparedState> NewPreparedState() const;
+  // Throws std::invalid_argument for a state made by another model.
+  void Prepare(const double* q, PreparedState* state) const;
+  void EvaluatePrepared(const PreparedState& state, const double* q,
+                        double* positions, double* jacobian) const;
+  void EvaluatePreparedNodes(const PreparedState& state,
+                             const std::vector<int>& nodes, const double* q,
+                             double* positions, double* jacobian) const;
+  void EvaluatePreparedLod(const PreparedState& state, int lod,
+                           const double* q, double* positions,
+                           double* jacobian) const;
+
  protected:
   // Checks the description (indices in range, bounds ordered, names unique);
   // throws std::invalid_argument naming the offending entry.
   explicit Model(ModelDescription description);
 
+  // The staged evaluation's implementation, called after the checks (the
+  // state is this model's and, but for DoPrepare, prepared; the nodes and the
+  // lod are not checked yet). The defaults keep the static values in a plain
+  // PreparedState and evaluate the whole q -- the state's static values, the
+  // caller's global and local ones -- with Evaluate, EvaluateNodes and
+  // EvaluateLod. An implementation that overrides one of them overrides
+  // MakePreparedState and DoPrepare too.
+  virtual std::unique_ptr<PreparedState> MakePreparedState() const;
+  // Fills `state` (made by MakePreparedState) from the static entries of q;
+  // state->static_values() are already set.
+  virtual void DoPrepare(const double* q, PreparedState* state) const;
+  virtual void DoEvaluatePrepared(const PreparedState& state, const double* q,
+                                  double* positions, double* jacobian) const;
+  virtual void DoEvaluatePreparedNodes(const PreparedState& state,
+                                       const std::vector<int>& nodes,
+                                       const double* q, double* positions,
+                                       double* jacobian) const;
+  virtual void DoEvaluatePreparedLod(const PreparedState& state, int lod,
+                                     const double* q, double* positions,
+                                     double* jacobian) const;
+
+  // q with its static entries replaced by the state's, in a buffer of this
+  // thread that is valid until the next call on this thread.
+  const double* MergeStaticValues(const PreparedState& state,
+                                  const double* q) const;
+  // Throws std::out_of_range for a node index outside [0, num_nodes()).
+  void CheckNodeIndices(const std::vector<int>& nodes) const;
+  // Evaluates every node with evaluate_all(all_positions, all_jacobian) into
+  // buffers of this thread and copies the rows of `nodes` (checked first) into
+  // positions and jacobian (null: no Jacobian): EvaluateNodes for models that
+  // cannot cull.
+  template <typename EvaluateAll>
+  void EvaluateAllAndGather(const std::vector<int>& nodes, double* positions,
+                            double* jacobian,
+                            const EvaluateAll& evaluate_all) const;
+
  private:
+  void CheckState(const PreparedState& state, bool must_be_prepared,
+                  const char* who) const;
+  void GatherRows(const std::vector<int>& nodes, const double* all_positions,
+                  const double* all_jacobian, double* positions,
+                  double* jacobian) const;
+  // Per-thread buffers for the whole model's positions and Jacobian.
+  static std::vector<double>& ThreadPositions();
+  static std::vector<double>& ThreadJacobian();
+
   ModelDescription description_;
+  std::vector<int> static_params_;
 };
 
 // True when all n values are finite.
 bool AllFinite(const double* values, int n);
+
+template <typename EvaluateAll>
+void Model::EvaluateAllAndGather(const std::vector<int>& nodes,
+                                 double* positions, double* jacobian,
+                                 const EvaluateAll& evaluate_all) const {
+  CheckNodeIndices(nodes);
+  if (nodes.empty()) return;
+  std::vector<double>& all_positions = ThreadPositions();
+  std::vector<double>& all_jacobian = ThreadJacobian();
+  all_positions.resize(3 * static_cast<size_t>(num_nodes()));
+  if (jacobian != nullptr) {
+    all_jacobian.resize(3 * static_cast<size_t>(num_nodes()) * num_params());
+  }
+  evaluate_all(all_positions.data(),
+               jacobian != nullptr ? all_jacobian.data() : nullptr);
+  GatherRows(nodes, all_positions.data(), all_jacobian.data(), positions,
+             jacobian);
+}
 
 }  // namespace dag
 
