@@ -1,7 +1,9 @@
 #include "dag/ceres_model.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -15,10 +17,9 @@ std::vector<int> AllNodes(const Model& model) {
   return nodes;
 }
 
-// Writes rows x P of q-ordered Jacobian `jq` (row-major) into the per-block
-// Jacobians that Ceres asked for, every entry (zeros included), scaled.
-// Room for a point's 3 x P Jacobian rows, or nullptr when no Jacobian is wanted: one
-// buffer per thread, since Ceres evaluates every residual block many times per solve.
+// Room for a point's 3 x P Jacobian rows, or nullptr when no Jacobian is
+// wanted: one buffer per thread, since Ceres evaluates every residual block
+// many times per solve (allocated on a thread's first use only).
 double* PointJacobianBuffer(int P, double** jacobians) {
   if (jacobians == nullptr) return nullptr;
   thread_local std::vector<double> buffer;
@@ -26,23 +27,49 @@ double* PointJacobianBuffer(int P, double** jacobians) {
   return buffer.data();
 }
 
-void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* jq,
-                     int rows, double scale, double** jacobians) {
+// Writes scale * left * jq into the per-block Jacobians that Ceres asked for:
+// jq is a point's 3 x P Jacobian (row-major, q's columns), left a rows x 3
+// matrix (row-major; nullptr: the identity, rows == 3). Every parameter is in
+// exactly one block at one offset, so every entry of each block is written.
+void SplitIntoBlocks(const ModelEvaluationCache& cache, const double* left,
+                     const double* jq, int rows, double scale,
+                     double** jacobians) {
   if (jacobians == nullptr) return;
   const int P = cache.model().num_params();
-  for (int b = 0; b < cache.num_blocks(); ++b) {
-    if (jacobians[b] == nullptr) continue;
-    std::fill(jacobians[b], jacobians[b] + rows * cache.block_sizes()[b], 0.0);
-  }
   for (int j = 0; j < P; ++j) {
-    double* block = jacobians[cache.BlockOfParam(j)];
+    const int b = cache.BlockOfParam(j);
+    double* block = jacobians[b];
     if (block == nullptr) continue;
-    const int size = cache.block_sizes()[cache.BlockOfParam(j)];
+    const int size = cache.block_sizes()[b];
     const int offset = cache.OffsetOfParam(j);
-    for (int r = 0; r < rows; ++r)
-      block[r * size + offset] = scale * jq[r * P + j];
+    for (int r = 0; r < rows; ++r) {
+      const double v = left == nullptr
+                           ? jq[r * P + j]
+                           : left[3 * r] * jq[j] + left[3 * r + 1] * jq[P + j] +
+                                 left[3 * r + 2] * jq[2 * P + j];
+      block[r * size + offset] = scale * v;
+    }
   }
 }
+
+// An evaluation of one cache's nodes by one thread, at parameter values the
+// cache does not hold (GradientChecker, Problem::Evaluate without the
+// callback). Kept per thread, so that residual blocks on several threads
+// never write shared memory; its buffers grow once.
+struct ThreadEvaluation {
+  std::uint64_t cache_id = 0;  // ModelEvaluationCache::id_; 0: none yet
+  bool has_jacobian = false;
+  std::vector<double> q;
+  std::vector<double> positions;
+  std::vector<double> jacobian;
+};
+
+ThreadEvaluation& ThisThreadEvaluation() {
+  thread_local ThreadEvaluation evaluation;
+  return evaluation;
+}
+
+std::atomic<std::uint64_t> next_cache_id{1};
 
 void CheckPointInCache(const ModelEvaluationCache& cache,
                        const SurfacePoint& point, const char* who) {
@@ -103,7 +130,16 @@ ModelEvaluationCache::ModelEvaluationCache(const Model& model,
     block_sizes_.push_back(static_cast<int>(storage_[kind].size()));
     block_kinds_.push_back(static_cast<ParamKind>(kind));
   }
+  static_params_ = model.ParamsOfKind(ParamKind::kStatic);
+  if (!static_params_.empty()) prepared_ = model.NewPreparedState();
+  cached_q_.resize(P);
   SetNodes(std::move(nodes));
+}
+
+void ModelEvaluationCache::Renew() {
+  id_ = next_cache_id.fetch_add(1);
+  valid_ = false;
+  has_jacobian_ = false;
 }
 
 double* ModelEvaluationCache::block(ParamKind kind) {
@@ -119,10 +155,8 @@ void ModelEvaluationCache::ShareBlock(ParamKind kind, double* storage) {
   }
   for (int b = 0; b < num_blocks(); ++b) {
     if (block_kinds_[b] != kind) continue;
-    std::lock_guard<std::mutex> lock(mutex_);
     block_pointers_[b] = storage;
-    valid_ = false;
-    has_jacobian_ = false;
+    Renew();
     return;
   }
   throw std::invalid_argument("ModelEvaluationCache::ShareBlock: model '" +
@@ -154,8 +188,8 @@ int ModelEvaluationCache::SlotOfNode(int node) const {
 }
 
 void ModelEvaluationCache::SetNodes(std::vector<int> nodes) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  slot_of_node_.assign(model_.num_nodes(), -1);
+  // Checked into a new table first: a bad node leaves the cache as it was.
+  std::vector<int> slot_of_node(model_.num_nodes(), -1);
   for (size_t k = 0; k < nodes.size(); ++k) {
     const int node = nodes[k];
     if (node < 0 || node >= model_.num_nodes()) {
@@ -163,68 +197,130 @@ void ModelEvaluationCache::SetNodes(std::vector<int> nodes) {
                                   model_.name() + "' has no normal node " +
                                   std::to_string(node));
     }
-    if (slot_of_node_[node] >= 0) {
+    if (slot_of_node[node] >= 0) {
       throw std::invalid_argument("ModelEvaluationCache: node " +
                                   std::to_string(node) + " listed twice");
     }
-    slot_of_node_[node] = static_cast<int>(k);
+    slot_of_node[node] = static_cast<int>(k);
   }
-  nodes_ = std::move(nodes);
-  lod_ = -1;
+  int lod = -1;
   for (size_t l = 0; l < model_.lods().size(); ++l) {
-    if (!nodes_.empty() && model_.lods()[l].nodes == nodes_)
-      lod_ = static_cast<int>(l);
+    if (!nodes.empty() && model_.lods()[l].nodes == nodes)
+      lod = static_cast<int>(l);
   }
-  valid_ = false;
-  has_jacobian_ = false;
+  const size_t P = static_cast<size_t>(model_.num_params());
+  positions_.resize(3 * nodes.size());
+  if (!jacobian_.empty()) jacobian_.resize(3 * nodes.size() * P);
+  slot_of_node_ = std::move(slot_of_node);
+  nodes_ = std::move(nodes);
+  lod_ = lod;
+  Renew();
 }
 
-void ModelEvaluationCache::EvaluateLocked(const std::vector<double>& q,
-                                          bool with_jacobian) {
-  const size_t P = static_cast<size_t>(model_.num_params());
-  positions_.resize(3 * nodes_.size());
-  jacobian_.resize(with_jacobian ? 3 * nodes_.size() * P : 0);
-  double* jacobian = with_jacobian ? jacobian_.data() : nullptr;
-  if (lod_ >= 0) {
-    model_.EvaluateLod(lod_, q.data(), positions_.data(), jacobian);
-  } else if (!nodes_.empty()) {
-    model_.EvaluateNodes(nodes_, q.data(), positions_.data(), jacobian);
+bool ModelEvaluationCache::SameParams(const double* q,
+                                      double const* const* parameters) const {
+  const int P = model_.num_params();
+  for (int j = 0; j < P; ++j) {
+    if (parameters[param_block_[j]][param_offset_[j]] != q[j]) return false;
   }
-  cached_q_ = q;
-  valid_ = true;
-  has_jacobian_ = with_jacobian;
+  return true;
+}
+
+bool ModelEvaluationCache::PreparedFor(const double* q) const {
+  if (prepared_ == nullptr || !prepared_->prepared()) return false;
+  const std::vector<double>& values = prepared_->static_values();
+  for (size_t k = 0; k < static_params_.size(); ++k) {
+    if (q[static_params_[k]] != values[k]) return false;
+  }
+  return true;
+}
+
+void ModelEvaluationCache::EvaluateNodesAt(const double* q, double* positions,
+                                           double* jacobian) const {
+  if (nodes_.empty()) return;
+  if (PreparedFor(q)) {
+    if (lod_ >= 0) {
+      model_.EvaluatePreparedLod(*prepared_, lod_, q, positions, jacobian);
+    } else {
+      model_.EvaluatePreparedNodes(*prepared_, nodes_, q, positions, jacobian);
+    }
+  } else if (lod_ >= 0) {
+    model_.EvaluateLod(lod_, q, positions, jacobian);
+  } else {
+    model_.EvaluateNodes(nodes_, q, positions, jacobian);
+  }
   ++evaluations_;
 }
 
 void ModelEvaluationCache::PrepareForEvaluation(bool evaluate_jacobians,
                                                 bool /*new_evaluation_point*/) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  // The values decide rather than Ceres' flag alone: the cache may have been
-  // evaluated elsewhere (GradientChecker, Problem::Evaluate) since the last
-  // call.
-  const std::vector<double> q = Params();
-  if (!valid_ || q != cached_q_ || (evaluate_jacobians && !has_jacobian_)) {
-    EvaluateLocked(q, evaluate_jacobians);
+  // The values decide rather than Ceres' flag alone: the blocks may have been
+  // set elsewhere (SetParams, GradientChecker, Problem::Evaluate) since the
+  // last call.
+  const double* const* parameters = block_pointers_.data();
+  if (valid_ && SameParams(cached_q_.data(), parameters) &&
+      (has_jacobian_ || !evaluate_jacobians)) {
+    return;
   }
+  for (int j = 0; j < model_.num_params(); ++j)
+    cached_q_[j] = parameters[param_block_[j]][param_offset_[j]];
+  valid_ = false;  // until the evaluation has succeeded
+  const double* q = cached_q_.data();
+  if (evaluate_jacobians && prepared_ != nullptr && !PreparedFor(q)) {
+    model_.Prepare(q, prepared_.get());
+    ++preparations_;
+  }
+  if (evaluate_jacobians) {
+    jacobian_.resize(3 * nodes_.size() *
+                     static_cast<size_t>(model_.num_params()));
+  }
+  EvaluateNodesAt(q, positions_.data(),
+                  evaluate_jacobians ? jacobian_.data() : nullptr);
+  valid_ = true;
+  has_jacobian_ = evaluate_jacobians;
+}
+
+void ModelEvaluationCache::Lookup(double const* const* parameters, int slot,
+                                  bool with_jacobian, const double** position,
+                                  const double** jacobian) const {
+  const size_t P = static_cast<size_t>(model_.num_params());
+  const size_t row = 3 * static_cast<size_t>(slot);
+  if (valid_ && (has_jacobian_ || !with_jacobian) &&
+      SameParams(cached_q_.data(), parameters)) {
+    *position = positions_.data() + row;
+    *jacobian = with_jacobian ? jacobian_.data() + row * P : nullptr;
+    return;
+  }
+  ThreadEvaluation& mine = ThisThreadEvaluation();
+  if (mine.cache_id != id_ || (with_jacobian && !mine.has_jacobian) ||
+      !SameParams(mine.q.data(), parameters)) {
+    mine.cache_id = 0;  // until the evaluation has succeeded
+    mine.q.resize(P);
+    for (size_t j = 0; j < P; ++j)
+      mine.q[j] = parameters[param_block_[j]][param_offset_[j]];
+    mine.positions.resize(3 * nodes_.size());
+    mine.jacobian.resize(with_jacobian ? 3 * nodes_.size() * P : 0);
+    EvaluateNodesAt(mine.q.data(), mine.positions.data(),
+                    with_jacobian ? mine.jacobian.data() : nullptr);
+    mine.cache_id = id_;
+    mine.has_jacobian = with_jacobian;
+  }
+  *position = mine.positions.data() + row;
+  *jacobian = with_jacobian ? mine.jacobian.data() + row * P : nullptr;
 }
 
 bool ModelEvaluationCache::NodeAt(double const* const* parameters, int node,
-                                  double* position, double* jacobian) {
+                                  double* position, double* jacobian) const {
   const int slot = SlotOfNode(node);
   if (slot < 0) return false;
   const int P = model_.num_params();
-  std::vector<double> q(P);
-  for (int j = 0; j < P; ++j)
-    q[j] = parameters[param_block_[j]][param_offset_[j]];
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!valid_ || q != cached_q_ || (jacobian != nullptr && !has_jacobian_)) {
-    EvaluateLocked(q, jacobian != nullptr);
-  }
-  std::copy(&positions_[3 * slot], &positions_[3 * slot] + 3, position);
+  const double* p = nullptr;
+  const double* j = nullptr;
+  Lookup(parameters, slot, jacobian != nullptr, &p, &j);
+  std::copy(p, p + 3, position);
   if (!AllFinite(position, 3)) return false;
   if (jacobian != nullptr) {
-    const double* src = jacobian_.data() + (3 * static_cast<size_t>(slot) * P);
-    std::copy(src, src + 3 * P, jacobian);
+    std::copy(j, j + 3 * P, jacobian);
     if (!AllFinite(jacobian, 3 * P)) return false;
   }
   return true;
@@ -239,20 +335,22 @@ bool ModelEvaluationCache::Contains(const SurfacePoint& point) const {
 
 bool ModelEvaluationCache::PointAt(double const* const* parameters,
                                    const SurfacePoint& point, double* position,
-                                   double* jacobian) {
+                                   double* jacobian) const {
   const int P = model_.num_params();
-  double p[3];
-  std::vector<double> j(jacobian != nullptr ? 3 * P : 0);
   std::fill(position, position + 3, 0.0);
   if (jacobian != nullptr) std::fill(jacobian, jacobian + 3 * P, 0.0);
   for (int k = 0; k < 3; ++k) {
     const double w = point.weights[k];
     if (w == 0.0) continue;
-    if (!NodeAt(parameters, point.nodes[k], p, jacobian ? j.data() : nullptr)) {
-      return false;
-    }
+    const int slot = SlotOfNode(point.nodes[k]);
+    if (slot < 0) return false;
+    const double* p = nullptr;
+    const double* j = nullptr;
+    Lookup(parameters, slot, jacobian != nullptr, &p, &j);
+    if (!AllFinite(p, 3)) return false;
     for (int a = 0; a < 3; ++a) position[a] += w * p[a];
     if (jacobian == nullptr) continue;
+    if (!AllFinite(j, 3 * P)) return false;
     for (int e = 0; e < 3 * P; ++e) jacobian[e] += w * j[e];
   }
   return true;
@@ -329,7 +427,7 @@ bool PointResidual3D::Evaluate(double const* const* parameters,
   if (!cache_->PointAt(parameters, point_, position, jq)) return false;
   for (int a = 0; a < 3; ++a)
     residuals[a] = weight_ * (position[a] - target_[a]);
-  SplitIntoBlocks(*cache_, jq, 3, weight_, jacobians);
+  SplitIntoBlocks(*cache_, nullptr, jq, 3, weight_, jacobians);
   return true;
 }
 
@@ -353,22 +451,15 @@ NodePairResidual::NodePairResidual(ModelEvaluationCache* cache, int node_a,
 
 bool NodePairResidual::Evaluate(double const* const* parameters,
                                 double* residuals, double** jacobians) const {
+  // p_a - p_b as the surface point a - b (weights 1 and -1).
+  const SurfacePoint difference{{{node_a_, node_b_, node_a_}},
+                                {{1.0, -1.0, 0.0}}};
   const int P = cache_->model().num_params();
-  double a[3], b[3];
-  std::vector<double> ja(jacobians != nullptr ? 3 * P : 0);
-  std::vector<double> jb(ja.size());
-  if (!cache_->NodeAt(parameters, node_a_, a,
-                      jacobians ? ja.data() : nullptr) ||
-      !cache_->NodeAt(parameters, node_b_, b,
-                      jacobians ? jb.data() : nullptr)) {
-    return false;
-  }
-  for (int k = 0; k < 3; ++k) {
-    residuals[k] = weight_ * (a[k] - b[k] - offset_[k]);
-  }
-  if (jacobians == nullptr) return true;
-  for (size_t k = 0; k < ja.size(); ++k) ja[k] -= jb[k];
-  SplitIntoBlocks(*cache_, ja.data(), 3, weight_, jacobians);
+  double d[3];
+  double* const jd = PointJacobianBuffer(P, jacobians);
+  if (!cache_->PointAt(parameters, difference, d, jd)) return false;
+  for (int k = 0; k < 3; ++k) residuals[k] = weight_ * (d[k] - offset_[k]);
+  SplitIntoBlocks(*cache_, nullptr, jd, 3, weight_, jacobians);
   return true;
 }
 
@@ -407,12 +498,8 @@ bool ProjectionResidual::Evaluate(double const* const* parameters,
   residuals[1] = weight_ * (pixel.y() - observed_.y());
   if (jacobians == nullptr) return true;
   // d r / d q = weight * (d pixel / d p) (d p / d q)
-  const Eigen::Map<
-      const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>>
-      jp(jq, 3, P);
-  const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> jr =
-      d_pixel * jp;
-  SplitIntoBlocks(*cache_, jr.data(), 2, weight_, jacobians);
+  const Eigen::Matrix<double, 2, 3, Eigen::RowMajor> left = d_pixel;
+  SplitIntoBlocks(*cache_, left.data(), jq, 2, weight_, jacobians);
   return true;
 }
 

@@ -21,6 +21,14 @@ target_compile_definitions(dag_runtime_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
 gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
 
+# Its own program: it replaces the global operator new to count allocations.
+add_executable(dag_runtime_alloc_tests ceres_alloc_test.cc)
+target_link_libraries(dag_runtime_alloc_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
+target_compile_options(dag_runtime_alloc_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(dag_runtime_alloc_tests PRIVATE
+  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
+gtest_discover_tests(dag_runtime_alloc_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
+
 # The acceptance cases through the interpreter. The IR is written by `dagc ir` at
 # test time (fixture tests), so a dagc that is still being written never breaks
 # the build; the acceptance files are read in place from ../shared/acceptance.

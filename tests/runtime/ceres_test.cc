@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "dag/dag.h"
@@ -486,6 +487,231 @@ TEST(CeresModelTest, FeaturesOnTheSurfaceRecoverTheMotion) {
   ASSERT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
   EXPECT_NEAR(cache.Params()[5], after[5], 1e-7);
   EXPECT_NEAR(cache.Params()[6], after[6], 1e-7);
+}
+
+}  // namespace
+
+namespace {
+
+// Fits a and bend of an arm to the points of `truth`, len held constant unless
+// `free_shape`; returns the solution. The arm's EvaluatePrepared counts calls.
+template <typename Arm>
+std::vector<double> SolveArm(const std::vector<double>& truth, bool free_shape,
+                             int* preparations = nullptr) {
+  const dag::GeneratedModel<Arm> model("arm");
+  const dag::Evaluation target = model.EvaluateAt(truth);
+  const double len = free_shape ? 1.0 : truth[0];
+  dag::ModelEvaluationCache cache(model, {len, 0.1, 0.0});
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  if (!free_shape) cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
+  for (int node = 0; node < model.num_nodes(); ++node) {
+    problem.AddResidualBlock(
+        new dag::PointResidual3D(
+            &cache, node,
+            Eigen::Vector3d(target.positions[3 * node],
+                            target.positions[3 * node + 1],
+                            target.positions[3 * node + 2])),
+        nullptr, cache.blocks());
+  }
+  dag::SetBoundsFromModel(&problem, cache);
+  ceres::Solver::Options options;
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  EXPECT_TRUE(summary.IsSolutionUsable()) << summary.FullReport();
+  EXPECT_LT(summary.final_cost, 1e-20) << summary.BriefReport();
+  if (preparations != nullptr) *preparations = cache.preparations();
+  return cache.Params();
+}
+
+// With the static block held constant the cache prepares once and evaluates
+// every later point through EvaluatePrepared; the answer is the unstaged one.
+TEST(CeresModelTest, TheCachePreparesOnceForAHeldShape) {
+  using dag_test_fixtures::FixtureArm;
+  using dag_test_fixtures::FixtureStagedArm;
+  const std::vector<double> truth = {1.7, 0.8, 0.35};
+  const int prepares = FixtureStagedArm::prepare_calls;
+  const int evaluations = FixtureStagedArm::evaluate_prepared_calls;
+  int preparations = 0;
+  const std::vector<double> staged =
+      SolveArm<FixtureStagedArm>(truth, false, &preparations);
+  EXPECT_EQ(preparations, 1);
+  EXPECT_EQ(FixtureStagedArm::prepare_calls, prepares + 1);
+  EXPECT_GT(FixtureStagedArm::evaluate_prepared_calls, evaluations + 2);
+  EXPECT_EQ(staged, SolveArm<FixtureArm>(truth, false));
+  EXPECT_EQ(staged[0], truth[0]);
+  EXPECT_NEAR(staged[1], truth[1], 1e-9);
+  EXPECT_NEAR(staged[2], truth[2], 1e-9);
+
+  // A free shape: prepared again whenever it moved; still the unstaged answer.
+  const std::vector<double> free_staged =
+      SolveArm<FixtureStagedArm>(truth, true, &preparations);
+  EXPECT_GT(preparations, 1);
+  EXPECT_EQ(free_staged, SolveArm<FixtureArm>(truth, true));
+  EXPECT_NEAR(free_staged[0], truth[0], 1e-9);
+}
+
+TEST(CeresModelTest, StagedModelResidualsPassTheGradientChecker) {
+  // The checker moves the static parameter too: the cache must not answer
+  // with what it prepared for another shape.
+  const dag::GeneratedModel<dag_test_fixtures::FixtureStagedArm> model("arm");
+  dag::ModelEvaluationCache cache(model, {1.5, 0.3, 0.2});
+  cache.PrepareForEvaluation(true, true);
+  EXPECT_EQ(cache.preparations(), 1);
+  const dag::PointResidual3D point(&cache, 2, Eigen::Vector3d(1.0, 1.0, 0.0));
+  ExpectGradientCheckPasses(point, cache);
+  const dag::ProjectionResidual projection(&cache, 1, Camera(),
+                                           Eigen::Vector2d(320.0, 240.0));
+  ExpectGradientCheckPasses(projection, cache);
+}
+
+// The point fit of SolvesPoseAndExpressionFromPoints with `threads` threads,
+// with the cache as the problem's evaluation callback or without (then every
+// thread evaluates the model itself).
+ceres::Solver::Summary SolvePointFit(int threads, bool with_callback,
+                                     std::vector<double>* solution) {
+  const auto model = AllKinds();
+  std::vector<double> truth = model->DefaultParams();
+  truth[5] += 0.05;
+  truth[7] -= 0.1;
+  truth[8] = 0.55;
+  truth[9] = -0.15;
+  truth[2] += 0.05;
+  const dag::Evaluation target = model->EvaluateAt(truth);
+  std::vector<double> start = model->DefaultParams();
+  start[0] = truth[0];
+  dag::ModelEvaluationCache cache(*model, start);
+  ceres::Problem::Options problem_options;
+  if (with_callback) problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  cache.HoldKindConstant(&problem, dag::ParamKind::kStatic);
+  for (int node = 0; node < model->num_nodes(); ++node) {
+    if (model->node_names()[node] == "free") continue;
+    for (int copy = 0; copy < 8; ++copy) {  // enough blocks for every thread
+      problem.AddResidualBlock(
+          new dag::PointResidual3D(
+              &cache, node,
+              Eigen::Vector3d(target.positions[3 * node],
+                              target.positions[3 * node + 1],
+                              target.positions[3 * node + 2])),
+          nullptr, cache.blocks());
+    }
+  }
+  dag::SetBoundsFromModel(&problem, cache);
+  ceres::Solver::Options options;
+  options.num_threads = threads;
+  options.max_num_iterations = 100;
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  *solution = cache.Params();
+  return summary;
+}
+
+TEST(CeresModelTest, SeveralThreadsGiveTheAnswerOfOne) {
+  for (bool with_callback : {true, false}) {
+    std::vector<double> one, four;
+    const ceres::Solver::Summary s1 = SolvePointFit(1, with_callback, &one);
+    const ceres::Solver::Summary s4 = SolvePointFit(4, with_callback, &four);
+    ASSERT_TRUE(s1.IsSolutionUsable()) << s1.FullReport();
+    ASSERT_TRUE(s4.IsSolutionUsable()) << s4.FullReport();
+    // Ceres uses at most as many threads as the machine has cores.
+    EXPECT_GE(s4.num_threads_used, 2);
+    EXPECT_LT(s4.final_cost, 1e-20) << s4.BriefReport();
+    ASSERT_EQ(one.size(), four.size());
+    // The quaternion q[0..3] (parameters 1-4) is normalised by the model, so
+    // its length is free: compare the rotation it stands for.
+    const double n1 = std::sqrt(one[1] * one[1] + one[2] * one[2] +
+                                one[3] * one[3] + one[4] * one[4]);
+    const double n4 = std::sqrt(four[1] * four[1] + four[2] * four[2] +
+                                four[3] * four[3] + four[4] * four[4]);
+    for (size_t j = 0; j < one.size(); ++j) {
+      const bool quaternion = j >= 1 && j <= 4;
+      // Ceres sums the gradient thread by thread, in another order than one
+      // thread does: the steps differ in their last bits, the solutions (both
+      // at a cost under 1e-20) by less than the solver's accuracy.
+      EXPECT_NEAR(quaternion ? four[j] / n4 : four[j],
+                  quaternion ? one[j] / n1 : one[j], 1e-10)
+          << "parameter " << j << (with_callback ? "" : ", no callback");
+    }
+  }
+}
+
+TEST(CeresModelTest, ConcurrentResidualsReadTheOneCachedEvaluation) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams());
+  cache.PrepareForEvaluation(true, true);
+  const int evaluations = cache.evaluations();
+  std::vector<std::unique_ptr<dag::ProjectionResidual>> costs;
+  for (int node = 0; node < model->num_nodes(); ++node) {
+    costs.push_back(std::make_unique<dag::ProjectionResidual>(
+        &cache, node, Camera(), Eigen::Vector2d(300.0, 200.0)));
+  }
+  // Each thread evaluates every residual with its Jacobian many times.
+  auto run = [&](std::vector<double>* out) {
+    std::vector<double> block[3];
+    double* jacobians[3];
+    for (int b = 0; b < 3; ++b) {
+      block[b].resize(2 * cache.block_sizes()[b]);
+      jacobians[b] = block[b].data();
+    }
+    for (int round = 0; round < 200; ++round) {
+      out->clear();
+      for (const auto& cost : costs) {
+        double r[2];
+        if (!cost->Evaluate(cache.blocks().data(), r, jacobians)) {
+          out->push_back(std::nan(""));
+          continue;
+        }
+        out->insert(out->end(), r, r + 2);
+        for (int b = 0; b < 3; ++b)
+          out->insert(out->end(), block[b].begin(), block[b].end());
+      }
+    }
+  };
+  std::vector<double> alone;
+  run(&alone);
+  std::vector<std::vector<double>> results(4);
+  std::vector<std::thread> threads;
+  for (auto& result : results) threads.emplace_back(run, &result);
+  for (std::thread& t : threads) t.join();
+  for (const auto& result : results) EXPECT_EQ(result, alone);
+  EXPECT_EQ(cache.evaluations(), evaluations);  // nobody evaluated again
+}
+
+TEST(CeresModelTest, ABadSetNodesLeavesTheCacheAsItWas) {
+  const auto model = AllKinds();
+  dag::ModelEvaluationCache cache(*model, model->DefaultParams(), {1, 3});
+  cache.PrepareForEvaluation(true, true);
+  const int evaluations = cache.evaluations();
+  EXPECT_THROW(cache.SetNodes({2, 99}), std::invalid_argument);
+  EXPECT_THROW(cache.SetNodes({4, 0, 4}), std::invalid_argument);
+  EXPECT_EQ(cache.nodes(), (std::vector<int>{1, 3}));
+  EXPECT_EQ(cache.SlotOfNode(3), 1);
+  EXPECT_EQ(cache.SlotOfNode(4), -1);
+  EXPECT_EQ(cache.SlotOfNode(2), -1);
+  EXPECT_EQ(cache.SlotOfNode(0), -1);
+  // The evaluation it held is still held.
+  double position[3], jacobian[3 * 10];
+  ASSERT_TRUE(cache.NodeAt(cache.blocks().data(), 3, position, jacobian));
+  EXPECT_EQ(cache.evaluations(), evaluations);
+  const dag::Evaluation e = model->EvaluateAt(model->DefaultParams());
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(position[a], e.positions[9 + a]);
+  EXPECT_FALSE(cache.NodeAt(cache.blocks().data(), 4, position, nullptr));
+  // A good one takes effect.
+  cache.SetNodes({4});
+  EXPECT_EQ(cache.SlotOfNode(4), 0);
+  EXPECT_EQ(cache.SlotOfNode(3), -1);
+  ASSERT_TRUE(cache.NodeAt(cache.blocks().data(), 4, position, nullptr));
+  for (int a = 0; a < 3; ++a) EXPECT_EQ(position[a], e.positions[12 + a]);
 }
 
 }  // namespace

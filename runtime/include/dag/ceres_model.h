@@ -30,7 +30,9 @@
 
 #include <Eigen/Core>
 #include <array>
-#include <mutex>
+#include <atomic>
+#include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "dag/camera.h"
@@ -82,10 +84,20 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   const std::vector<int>& nodes() const { return nodes_; }
   int SlotOfNode(int node) const;
   // Changes the evaluated subset (e.g. the visible nodes of a new frame).
+  // Throws std::invalid_argument for a node out of range or listed twice, and
+  // then leaves the cache as it was.
   void SetNodes(std::vector<int> nodes);
 
   // ceres::EvaluationCallback: evaluates the model at the blocks' values once
   // per new point (positions only unless Ceres asks for Jacobians).
+  //
+  // A model with static parameters is evaluated in two stages
+  // (Model::Prepare, then Model::EvaluatePrepared*): the cache prepares when
+  // it evaluates a Jacobian at static values other than those it last
+  // prepared for, and evaluates in one stage positions at such values. So with
+  // the static block held constant (HoldKindConstant(problem, kStatic), a
+  // tracker's solve) the model is prepared once, on the first evaluation, and
+  // every later evaluation skips what depends on the shape alone.
   void PrepareForEvaluation(bool evaluate_jacobians,
                             bool new_evaluation_point) override;
 
@@ -106,22 +118,44 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   // `parameters` (one pointer per block, as Ceres passes them). Uses the cached
   // evaluation when the values are those it was made at, evaluates otherwise
   // (so GradientChecker and Problem::Evaluate without the callback also get the
-  // right answer). Returns false when the node's position or Jacobian is not
-  // finite. Thread-safe.
+  // right answer), into buffers of the calling thread. Returns false when the
+  // node is not evaluated or its position or Jacobian is not finite.
+  //
+  // Thread-safe without a lock: Ceres evaluates residual blocks on
+  // num_threads threads at once, all reading the one cached evaluation; at
+  // the cached values nothing is allocated. Not to be called while the cache
+  // itself changes (PrepareForEvaluation, SetParams, SetNodes, ShareBlock),
+  // which Ceres never does.
   bool NodeAt(double const* const* parameters, int node, double* position,
-              double* jacobian);
+              double* jacobian) const;
   // The same for a point on the surface (a weighted sum of nodes).
   bool PointAt(double const* const* parameters, const SurfacePoint& point,
-               double* position, double* jacobian);
+               double* position, double* jacobian) const;
   // True when every node the point has a non-zero weight on is evaluated.
   bool Contains(const SurfacePoint& point) const;
 
   // How many times the model was evaluated (to check that it is once per
-  // point).
-  int evaluations() const { return evaluations_; }
+  // point), and how many of those began with a Model::Prepare.
+  int evaluations() const { return evaluations_.load(); }
+  int preparations() const { return preparations_; }
 
  private:
-  void EvaluateLocked(const std::vector<double>& q, bool with_jacobian);
+  // The position and Jacobian rows (null unless with_jacobian) of the node in
+  // `slot` at `parameters`: the cached evaluation's, or this thread's.
+  void Lookup(double const* const* parameters, int slot, bool with_jacobian,
+              const double** position, const double** jacobian) const;
+  // True when q (num_params values) equals the blocks' values in `parameters`.
+  bool SameParams(const double* q, double const* const* parameters) const;
+  // True when the prepared state holds the static values of q.
+  bool PreparedFor(const double* q) const;
+  // Evaluates nodes_ at q into positions (3 per node) and jacobian (null, or
+  // 3 x P per node), through the prepared state when it holds q's static
+  // values.
+  void EvaluateNodesAt(const double* q, double* positions,
+                       double* jacobian) const;
+  // A new identity of what the cache evaluates (nodes, blocks), so that no
+  // thread's own evaluation of an earlier one is taken for it.
+  void Renew();
 
   const Model& model_;
   std::vector<int> nodes_;
@@ -133,14 +167,19 @@ class ModelEvaluationCache : public ceres::EvaluationCallback {
   std::vector<ParamKind> block_kinds_;
   std::vector<int> param_block_;
   std::vector<int> param_offset_;
+  std::vector<int> static_params_;  // indices into q
 
-  std::mutex mutex_;
+  // Written by PrepareForEvaluation (and the setters) only, read by the
+  // residuals on any number of threads.
+  std::uint64_t id_ = 0;       // see Renew
   bool valid_ = false;         // positions_ belong to cached_q_
   bool has_jacobian_ = false;  // and so does jacobian_
   std::vector<double> cached_q_;
   std::vector<double> positions_;  // 3 per evaluated node
   std::vector<double> jacobian_;   // 3 x P per evaluated node
-  int evaluations_ = 0;
+  std::unique_ptr<PreparedState> prepared_;  // null without static parameters
+  mutable std::atomic<int> evaluations_{0};
+  int preparations_ = 0;
 };
 
 // Ceres takes one evaluation callback per problem; this one forwards to several
