@@ -20,7 +20,7 @@ if(dag_project_model_list AND COMMAND dagc_add_model AND DAGC)
   dag_add_registered_models(dag_project_models MODELS ${dag_project_model_list})
 else()
   add_library(dag_project_models INTERFACE)  # nothing to register: IR files still work
-  target_link_libraries(dag_project_models INTERFACE dag_runtime)
+  target_link_libraries(dag_project_models INTERFACE dag_core)
 endif()
 
 # Every app lives in its own directory with a CMakeLists.txt; new ones are picked up

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "dag/dag.h"
+#include "dag/core.h"
 
 namespace {
 

@@ -351,7 +351,7 @@ class Bench:
 
         log(f"{model}: link and run the harness")
         exe = os.path.join(work, "bench_harness")
-        runtime_lib = os.path.join(ROOT, "build", "lib", "libdag_runtime.a")
+        runtime_lib = os.path.join(ROOT, "build", "lib", "libdag_core.a")
         link = [CXX] + self.opt + ["-o", exe] + objs + [runtime_lib, "-lceres", "-lglog",
                                                        "-lpthread"]
         lk = run_capped(link, a.time_cap, self.mem, cwd=work)
@@ -535,15 +535,15 @@ class Bench:
 
 
 def ensure_runtime():
-    lib = os.path.join(ROOT, "build", "lib", "libdag_runtime.a")
+    lib = os.path.join(ROOT, "build", "lib", "libdag_core.a")
     if not os.path.exists(lib):
-        log("building the runtime library (build/lib/libdag_runtime.a)")
+        log("building the runtime library (build/lib/libdag_core.a)")
         if not os.path.exists(os.path.join(ROOT, "build", "build.ninja")):
             subprocess.run(["cmake", "-S", ROOT, "-B", os.path.join(ROOT, "build"), "-G",
                             "Ninja", "-DCMAKE_BUILD_TYPE=Release", f"-DDAGC={DAGC}"],
                            check=True)
         subprocess.run(["cmake", "--build", os.path.join(ROOT, "build"), "--target",
-                        "dag_runtime"], check=True)
+                        "dag_core"], check=True)
 
 
 def main(argv=None):

@@ -18,7 +18,7 @@ TOOLS = {"dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
 
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
-    if not os.path.exists(os.path.join(ROOT, "build", "lib", "libdag_runtime.a")):
+    if not os.path.exists(os.path.join(ROOT, "build", "lib", "libdag_core.a")):
         pytest.fail("the runtime library is not built: run tools/setup (the test command "
                     "does) before the tests")
     out = tmp_path_factory.mktemp("bench")

@@ -1,6 +1,4 @@
 # googletest suites of the C++ runtime (registered with ctest).
-find_package(GTest REQUIRED)
-find_package(nlohmann_json 3.2 REQUIRED)
 include(GoogleTest)
 
 set(DAG_RUNTIME_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -15,16 +13,16 @@ add_executable(dag_runtime_tests
   visibility_test.cc
   ceres_test.cc
 )
-target_link_libraries(dag_runtime_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
-target_compile_options(dag_runtime_tests PRIVATE -Wall -Wextra)
+target_link_libraries(dag_runtime_tests PRIVATE
+  dag_runtime GTest::gtest GTest::gtest_main dag_warnings)
 target_compile_definitions(dag_runtime_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
 gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
 
 # Its own program: it replaces the global operator new to count allocations.
 add_executable(dag_runtime_alloc_tests ceres_alloc_test.cc)
-target_link_libraries(dag_runtime_alloc_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
-target_compile_options(dag_runtime_alloc_tests PRIVATE -Wall -Wextra)
+target_link_libraries(dag_runtime_alloc_tests PRIVATE
+  dag_ceres GTest::gtest GTest::gtest_main dag_warnings)
 target_compile_definitions(dag_runtime_alloc_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
 gtest_discover_tests(dag_runtime_alloc_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
@@ -69,8 +67,7 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
 
   add_executable(dag_acceptance_tests acceptance_test.cc)
   target_link_libraries(dag_acceptance_tests PRIVATE
-    dag_runtime nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
-  target_compile_options(dag_acceptance_tests PRIVATE -Wall -Wextra)
+    dag_core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main dag_warnings)
   target_compile_definitions(dag_acceptance_tests PRIVATE
     DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
     DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
@@ -116,8 +113,7 @@ if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
     # The project's models too (apps/CMakeLists.txt), when there are any.
     target_link_libraries(dag_generated_tests PRIVATE ${generated_libs}
       $<TARGET_NAME_IF_EXISTS:dag_project_models>
-      dag_runtime nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
-    target_compile_options(dag_generated_tests PRIVATE -Wall -Wextra)
+      dag_core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main dag_warnings)
     target_compile_definitions(dag_generated_tests PRIVATE
       DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
       DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
@@ -132,8 +128,8 @@ endif()
 
 # The programs themselves.
 add_executable(dag_apps_tests apps_test.cc)
-target_link_libraries(dag_apps_tests PRIVATE dag_runtime GTest::gtest GTest::gtest_main)
-target_compile_options(dag_apps_tests PRIVATE -Wall -Wextra)
+target_link_libraries(dag_apps_tests PRIVATE
+  dag_core opencv_imgcodecs GTest::gtest GTest::gtest_main dag_warnings)
 target_compile_definitions(dag_apps_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
   DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>"

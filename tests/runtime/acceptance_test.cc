@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "dag/dag.h"
+#include "dag/core.h"
 #include "test_util.h"
 
 namespace {

@@ -9,7 +9,8 @@
 #include <new>
 #include <vector>
 
-#include "dag/dag.h"
+#include "dag/ceres_model.h"
+#include "dag/core.h"
 #include "fixture_generated_model.h"
 #include "test_util.h"
 
