@@ -1,5 +1,10 @@
-cmake_minimum_required(VERSION 3.18)
-project(dag_models LANGUAGES CXX)
+cmake_minimum_required(VERSION 3.18...3.25)
+# The version is the dagc package's (pyproject.toml), so that compiler and runtime
+# are one release.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/pyproject.toml dagc_version_line
+     REGEX "^version = \"[0-9]+\\.[0-9]+\\.[0-9]+\"$")
+string(REGEX REPLACE "^version = \"(.*)\"$" "\\1" dagc_version "${dagc_version_line}")
+project(dagc VERSION ${dagc_version} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -28,9 +33,50 @@ find_package(GTest REQUIRED)
 add_library(dag_warnings INTERFACE)
 target_compile_options(dag_warnings INTERFACE -Wall -Wextra)
 
-# dagc_add_model(<target> MODEL file.dag [NAMESPACE ns])
+# The compiler: tools/setup passes -DDAGC; else the checkout's own, else dagc on PATH.
+if(NOT DAGC AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/.venv/bin/dagc)
+  set(DAGC ${CMAKE_CURRENT_SOURCE_DIR}/.venv/bin/dagc)
+endif()
+# dagc_add_model(<target> MODEL file.dag [NAMESPACE ns]), dagc_model_files(...)
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/DagcModel.cmake)
+if(NOT DAGC)
+  message(FATAL_ERROR "dagc not found: run tools/setup, or pass -DDAGC=/path/to/dagc")
+endif()
+
+# The project's models: every file under models/ with a `model` line (imported parts
+# have none). The apps register them by name; the tests compile and check them.
+file(GLOB_RECURSE dag_model_candidates CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/models/*.dag)
+list(SORT dag_model_candidates)
+dagc_model_files(DAG_PROJECT_MODELS ${dag_model_candidates})
 
 add_subdirectory(runtime)
 add_subdirectory(apps)
 add_subdirectory(tests)
+
+# `cmake --install build --prefix DIR`: the runtime's libraries and headers, the
+# programs, and a package that another project finds with find_package(dagc)
+# (cmake/dagcConfig.cmake.in).
+set(DAGC_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/dagc)
+install(DIRECTORY runtime/include/dag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+foreach(part core geometry ceres vision runtime)
+  install(TARGETS dag_${part} EXPORT dagc_${part}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT dagc_${part} NAMESPACE dagc:: FILE dagc-${part}-targets.cmake
+          DESTINATION ${DAGC_INSTALL_CMAKEDIR})
+endforeach()
+install(TARGETS dag-eval dag-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+include(CMakePackageConfigHelpers)
+get_filename_component(DAGC_HINT_DIR ${DAGC} DIRECTORY)
+configure_package_config_file(cmake/dagcConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/dagcConfig.cmake
+  INSTALL_DESTINATION ${DAGC_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/dagcConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  ${CMAKE_CURRENT_BINARY_DIR}/dagcConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/dagcConfigVersion.cmake
+  cmake/DagcModel.cmake
+  runtime/cmake/DagRegisteredModels.cmake
+  DESTINATION ${DAGC_INSTALL_CMAKEDIR})

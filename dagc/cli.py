@@ -1,4 +1,4 @@
-"""The dagc command line: check, eval, ir, compile, stats, graph."""
+"""The dagc command line: check, eval, ir, compile, stats, names, graph."""
 
 from __future__ import annotations
 
@@ -192,6 +192,27 @@ def cmd_stats(args) -> int:
     return 0
 
 
+def cmd_names(args) -> int:
+    from .backend.names import camel_case, generated_files
+    from .frontend import model_name
+    rows, errors = [], []
+    for path in args.models:
+        try:
+            name = model_name(path)
+        except DagError as e:
+            errors.extend(e.diagnostics)
+            continue
+        if name is None:
+            rows.append(["-", "-", "-", "-", path])
+        else:
+            rows.append([name, camel_case(name), *generated_files(name), path])
+    if errors:
+        raise DagError(errors)
+    for row in rows:
+        print("\t".join(row))
+    return 0
+
+
 def _param_kinds(m: ir.Model):
     c = Counter(p.kind for p in m.params)
     return [(k, c[k]) for k in ir.PARAM_KINDS if c[k]]
@@ -246,6 +267,11 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("stats", help="nodes, dependencies, operation counts")
     c.add_argument("model")
     c.set_defaults(fn=cmd_stats)
+
+    c = sub.add_parser("names", help="for build systems: each file's model name, C++ "
+                                     "struct and generated files")
+    c.add_argument("models", nargs="+", metavar="model")
+    c.set_defaults(fn=cmd_names)
 
     c = sub.add_parser("graph", help="draw the DAG (DOT; SVG/PNG with Graphviz)")
     c.add_argument("model")

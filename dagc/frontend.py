@@ -43,6 +43,30 @@ def _flatten(path: str, chain: tuple, seen: set, active: list, out: list, errors
     return f
 
 
+def _model_name_errors(model: ast.ModelDecl) -> list:
+    name = model.name
+    if not re.fullmatch(r"[a-z][a-z0-9]*(_[a-z0-9]+)*", name) or name in CPP_KEYWORDS:
+        return [Diagnostic(model.name_loc, f"the model name '{name}' must be "
+                           "snake_case (lower-case letters and digits in words joined "
+                           "by single underscores, not a C++ keyword): it names the "
+                           "generated files and the C++ class")]
+    return []
+
+
+def model_name(path: str) -> str | None:
+    """The name on the file's `model` line, checked as `load_model` checks it, or None for
+    a part (a file without one, which models import). Reads this file only: its imports,
+    meshes and tables are not opened. Raises DagError when it does not parse or the name is
+    not a valid model name."""
+    f = parse_file(os.path.normpath(path))
+    if f.model is None:
+        return None
+    errors = _model_name_errors(f.model)
+    if errors:
+        raise DagError(errors)
+    return f.model.name
+
+
 def load_model(path: str) -> ir.Model:
     """Parse, check and elaborate a model; raises DagError with every problem found."""
     # The elaborator allocates millions of small objects that live until the end: the
@@ -65,12 +89,7 @@ def _load_model(path: str) -> ir.Model:
         errors.insert(0, Diagnostic(Location(path, 1, 1), "a model file starts with "
                                                           "'model NAME;'"))
         raise DagError(errors)
-    name = main.model.name
-    if not re.fullmatch(r"[a-z][a-z0-9]*(_[a-z0-9]+)*", name) or name in CPP_KEYWORDS:
-        errors.append(Diagnostic(main.model.name_loc, f"the model name '{name}' must be "
-                                 "snake_case (lower-case letters and digits in words joined "
-                                 "by single underscores, not a C++ keyword): it names the "
-                                 "generated files and the C++ class"))
+    errors.extend(_model_name_errors(main.model))
     el = Elaborator(path)
     el.inputs.append(path)
     for st in stmts:

@@ -1,3 +1,28 @@
+# The acceptance set (cases, models, bad models) is read in place from
+# ../shared/acceptance, never copied. Without it, what is built from it cannot be
+# built: each such suite is replaced by a test that fails and says so
+# (dag_add_missing_acceptance_test), so a missing set is never a green run.
+get_filename_component(dag_acceptance_default ${PROJECT_SOURCE_DIR}/../shared/acceptance ABSOLUTE)
+set(DAG_ACCEPTANCE_DIR ${dag_acceptance_default} CACHE PATH
+    "the acceptance set (default: ../shared/acceptance beside the checkout)")
+if(EXISTS ${DAG_ACCEPTANCE_DIR}/cases.json)
+  set(DAG_HAVE_ACCEPTANCE TRUE)
+  file(GLOB DAG_ACCEPTANCE_MODELS CONFIGURE_DEPENDS ${DAG_ACCEPTANCE_DIR}/models/*.dag)
+  list(SORT DAG_ACCEPTANCE_MODELS)
+else()
+  set(DAG_HAVE_ACCEPTANCE FALSE)
+  set(DAG_ACCEPTANCE_MODELS)
+  message(WARNING "${DAG_ACCEPTANCE_DIR}/cases.json not found: the tests built from "
+                  "the acceptance set fail")
+endif()
+
+# dag_add_missing_acceptance_test(<test name> <what it stands for>)
+function(dag_add_missing_acceptance_test name what)
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND}
+           "-DMESSAGE=${what}: ${DAG_ACCEPTANCE_DIR}/cases.json not found"
+           -P ${PROJECT_SOURCE_DIR}/tests/fail.cmake)
+endfunction()
+
 # Every test suite lives in its own directory with a CMakeLists.txt; new suites
 # (tests/generated, ...) are picked up without editing this file (CONFIGURE_DEPENDS
 # re-globs at build time).
@@ -6,7 +31,5 @@ file(GLOB dag_test_lists CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
 list(SORT dag_test_lists)
 foreach(list_file IN LISTS dag_test_lists)
   get_filename_component(test_dir ${list_file} DIRECTORY)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${test_dir}/CMakeLists.txt)
-    add_subdirectory(${test_dir})
-  endif()
+  add_subdirectory(${test_dir})
 endforeach()

@@ -16,8 +16,8 @@ import jinja2
 from .. import ir
 from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, OutputSets, SourceText,
                       Staging, Table, dense_jacobian_bytes)
-from .names import (camel_case, cpp_comment, cpp_double, cpp_string, is_identifier,
-                    sanitize, valid_namespace)
+from .names import (camel_case, cpp_comment, cpp_double, cpp_string, generated_files,
+                    is_identifier, sanitize, valid_namespace)
 from .program import LoopUnit, Options, Program, build_program
 
 TEMPLATE_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
@@ -406,8 +406,9 @@ def generate(model: ir.Model, namespace: str = "dag_models",
     em.build()
     ctx = em.context()
     env = _env()
+    header, source = generated_files(model.name)
     files = {
-        f"{model.name}.h": env.get_template("MODEL.h.jinja").render(**ctx),
-        f"{model.name}.cc": env.get_template("MODEL.cc.jinja").render(**ctx),
+        header: env.get_template("MODEL.h.jinja").render(**ctx),
+        source: env.get_template("MODEL.cc.jinja").render(**ctx),
     }
     return Generated(files, em.stats, em.reports)

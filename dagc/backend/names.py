@@ -75,6 +75,15 @@ def camel_case(name: str) -> str:
     return out
 
 
+def generated_files(model_name: str) -> tuple:
+    """The files `dagc compile` writes for a model: (header, source).
+
+    >>> generated_files("pose_patch")
+    ('pose_patch.h', 'pose_patch.cc')
+    """
+    return f"{model_name}.h", f"{model_name}.cc"
+
+
 def cpp_string(s: str) -> str:
     """A C++ string literal whose value is `s` encoded as UTF-8.
 

@@ -10,26 +10,24 @@ from __future__ import annotations
 
 import difflib
 import os
-import re
 
 from .emit import generate
-
-_MODEL_LINE = re.compile(r"^[ \t]*model[ \t]+[A-Za-z_][A-Za-z0-9_]*[ \t]*;", re.M)
 # Files in generated/ that are not generated code.
 KEEP = {"README.md", ".gitattributes"}
 
 
 def model_files(models_dir: str) -> list:
-    """Every main model file under `models_dir`, sorted."""
+    """Every main model file under `models_dir` (one with a `model` line, as dagc parses
+    it), sorted."""
+    from ..frontend import model_name
     out = []
     for dirpath, dirnames, filenames in os.walk(models_dir):
         dirnames.sort()
         for f in sorted(filenames):
             if f.endswith(".dag"):
                 path = os.path.join(dirpath, f)
-                with open(path, encoding="utf-8", errors="replace") as fh:
-                    if _MODEL_LINE.search(fh.read()):
-                        out.append(path)
+                if model_name(path) is not None:
+                    out.append(path)
     return out
 
 

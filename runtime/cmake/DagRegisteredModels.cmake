@@ -4,7 +4,8 @@
 # an OBJECT library holding one DAG_REGISTER_MODEL line per model: a program that
 # links <target> can pick any of these models by its `model` name at run time
 # (dag::LoadModel("face"), `--model face`). An OBJECT library keeps the registrations,
-# which a static library would let the linker drop.
+# which a static library would let the linker drop. The models' names and structs are
+# the ones dagc_add_model got from dagc.
 function(dag_add_registered_models target)
   cmake_parse_arguments(PARSE_ARGV 1 ARG "" "NAMESPACE" "MODELS")
   if(NOT COMMAND dagc_add_model)
@@ -22,23 +23,14 @@ function(dag_add_registered_models target)
     set(lib ${target}_${stem})
     dagc_add_model(${lib} MODEL ${model_file} NAMESPACE ${ARG_NAMESPACE})
     get_target_property(model ${lib} DAGC_MODEL_NAME)
-    # snake_case model name -> the generated CamelCase struct
-    string(REPLACE "_" ";" parts ${model})
-    set(struct "")
-    foreach(part IN LISTS parts)
-      if(part)
-        string(SUBSTRING ${part} 0 1 first)
-        string(SUBSTRING ${part} 1 -1 rest)
-        string(TOUPPER ${first} first)
-        string(APPEND struct ${first}${rest})
-      endif()
-    endforeach()
-    string(APPEND source "#include \"${model}.h\"\n")
+    get_target_property(struct ${lib} DAGC_MODEL_STRUCT)
+    get_target_property(header ${lib} DAGC_MODEL_HEADER)
+    string(APPEND source "#include \"${header}\"\n")
     string(APPEND source "DAG_REGISTER_MODEL(${model}, ${ARG_NAMESPACE}::${struct});\n")
     list(APPEND libs ${lib})
   endforeach()
   set(registry_source ${CMAKE_CURRENT_BINARY_DIR}/${target}_registry.cc)
   file(CONFIGURE OUTPUT ${registry_source} CONTENT "${source}")
   add_library(${target} OBJECT ${registry_source})
-  target_link_libraries(${target} PUBLIC dag_core ${libs})
+  target_link_libraries(${target} PUBLIC dagc::core ${libs})
 endfunction()

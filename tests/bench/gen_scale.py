@@ -20,6 +20,8 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
+sys.path.insert(0, ROOT)
+from dagc.backend.names import camel_case  # noqa: E402  the struct dagc writes
 from grid_model import write_grid_model  # noqa: E402
 
 DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
@@ -59,10 +61,6 @@ def _cap_memory():
     resource.setrlimit(resource.RLIMIT_AS, (8_000_000_000, 8_000_000_000))
 
 
-def camel(name: str) -> str:
-    return "".join(p[:1].upper() + p[1:] for p in name.split("_") if p)
-
-
 def bench(label: str, model_path: str, work: str) -> None:
     out = os.path.join(work, label)
     t = time.perf_counter()
@@ -83,7 +81,7 @@ def bench(label: str, model_path: str, work: str) -> None:
         return
     main = os.path.join(out, "timer.cc")
     with open(main, "w") as f:
-        f.write(TIMER.replace("MODEL", name).replace("STRUCT", camel(name)))
+        f.write(TIMER.replace("MODEL", name).replace("STRUCT", camel_case(name)))
     exe = os.path.join(out, "timer")
     subprocess.run([CXX, "-std=c++17", "-O2", "-I", out, main, cc + ".o", "-o", exe], check=True)
     ms = subprocess.run([exe], capture_output=True, text=True).stdout.split()

@@ -8,16 +8,6 @@
 # Jacobian written by non-temporal stores, as dagc does past 8 MiB (--stream-bytes 0,
 # namespace dag_streamed, suites Streamed_<Model>); both are also checked with output
 # buffers that start 8 bytes past a 16-byte boundary.
-if(POLICY CMP0116)
-  cmake_policy(SET CMP0116 NEW)
-endif()
-if(NOT COMMAND dagc_add_model)
-  include(${PROJECT_SOURCE_DIR}/cmake/DagcModel.cmake)
-endif()
-if(NOT DAGC)
-  set(DAGC ${PROJECT_SOURCE_DIR}/.venv/bin/dagc)
-endif()
-
 get_filename_component(dag_bin_dir ${DAGC} DIRECTORY)
 if(EXISTS ${dag_bin_dir}/python)
   set(dag_python ${dag_bin_dir}/python)
@@ -26,28 +16,18 @@ else()
   set(dag_python ${Python3_EXECUTABLE})
 endif()
 
-get_filename_component(dag_acceptance ${PROJECT_SOURCE_DIR}/../shared/acceptance ABSOLUTE)
-set(dag_models)
-if(EXISTS ${dag_acceptance}/models)
-  file(GLOB acceptance_models CONFIGURE_DEPENDS ${dag_acceptance}/models/*.dag)
-  list(APPEND dag_models ${acceptance_models})
-endif()
-file(GLOB_RECURSE repo_models CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/models/*.dag)
-foreach(f IN LISTS repo_models)
-  file(STRINGS ${f} has_model REGEX "^[ \t]*model[ \t]+[A-Za-z_]")
-  if(has_model)  # imported parts have no `model` line
-    list(APPEND dag_models ${f})
-  endif()
-endforeach()
+set(dag_models ${DAG_ACCEPTANCE_MODELS} ${DAG_PROJECT_MODELS})
 list(SORT dag_models)
+if(NOT DAG_HAVE_ACCEPTANCE)
+  dag_add_missing_acceptance_test(generated.acceptance
+    "the generated code of the acceptance models and cases")
+endif()
 
 set(test_sources)
 set(test_libs)
 set(references)
 foreach(model_file IN LISTS dag_models)
-  file(STRINGS ${model_file} line REGEX "^[ \t]*model[ \t]+[A-Za-z_][A-Za-z0-9_]*")
-  list(GET line 0 line)
-  string(REGEX REPLACE "^[ \t]*model[ \t]+([A-Za-z_][A-Za-z0-9_]*).*$" "\\1" model "${line}")
+  dagc_model_name(model ${model_file})
   set(lib dagc_test_model_${model})
   dagc_add_model(${lib} MODEL ${model_file})
   set(streamed dagc_test_streamed_${model})
@@ -59,7 +39,7 @@ foreach(model_file IN LISTS dag_models)
   add_custom_command(
     OUTPUT ${ref}
     COMMAND ${dag_python} ${CMAKE_CURRENT_SOURCE_DIR}/make_reference.py
-            --dagc ${DAGC} --model ${model_file} --cases ${dag_acceptance}/cases.json
+            --dagc ${DAGC} --model ${model_file} --cases ${DAG_ACCEPTANCE_DIR}/cases.json
             --output ${ref} --depfile ${ref}.d
     DEPENDS ${model_file} ${CMAKE_CURRENT_SOURCE_DIR}/make_reference.py
     DEPFILE ${ref}.d
@@ -67,17 +47,7 @@ foreach(model_file IN LISTS dag_models)
     VERBATIM)
   list(APPEND references ${ref})
 
-  # CamelCase struct name, as dagc names it.
-  string(REPLACE "_" ";" parts ${model})
-  set(struct "")
-  foreach(p IN LISTS parts)
-    if(p)
-      string(SUBSTRING ${p} 0 1 first)
-      string(TOUPPER ${first} first)
-      string(SUBSTRING ${p} 1 -1 rest)
-      string(APPEND struct ${first}${rest})
-    endif()
-  endforeach()
+  get_target_property(struct ${lib} DAGC_MODEL_STRUCT)  # as dagc names it
   set(DAG_MODEL ${model})
   set(DAG_MODEL_FILE ${model_file})
   set(DAG_STRUCT ${struct})
