@@ -218,7 +218,8 @@ class If(Stmt):
 
 @dataclass(frozen=True, eq=False)
 class Polygon(Stmt):
-    items: tuple         # 3 (triangle) or 4 (quad) Exprs
+    kind: str            # "triangle" or "quad"
+    items: tuple         # the corners: 3 for a triangle, 4 for a quad (checked later)
 
 
 @dataclass(frozen=True, eq=False)

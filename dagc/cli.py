@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import difflib
 import json
 import os
 import sys
 import time
+import warnings
 from collections import Counter
 
 from . import ir
@@ -27,32 +27,12 @@ def _load(path: str) -> ir.Model:
 
 
 def parse_sets(model: ir.Model, sets: list[str]) -> list[float]:
-    """q from the defaults and `--set name=value` (`rot[2]=0.1`; `t=0` sets a whole array)."""
-    q = [p.default for p in model.params]
-    names = {p.name: i for i, p in enumerate(model.params)}
-    arrays: dict[str, list[int]] = {}
-    for i, p in enumerate(model.params):
-        if p.name.endswith("]"):
-            arrays.setdefault(p.name[:p.name.index("[")], []).append(i)
-    for s in sets:
-        if "=" not in s:
-            raise UsageError(f"--set {s}: expected name=value")
-        name, value = s.split("=", 1)
-        name = name.strip()
-        try:
-            v = float(value)
-        except ValueError:
-            raise UsageError(f"--set {s}: '{value}' is not a number") from None
-        if name in names:
-            q[names[name]] = v
-        elif name in arrays:
-            for i in arrays[name]:
-                q[i] = v
-        else:
-            close = difflib.get_close_matches(name, list(names) + list(arrays), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise UsageError(f"--set {s}: the model has no parameter '{name}'{hint}")
-    return q
+    """q from the defaults and `--set name=value` (spec/cli.md#--set)."""
+    from .settings import SettingError, apply_settings
+    try:
+        return apply_settings(model.params, sets)
+    except SettingError as e:
+        raise UsageError(str(e)) from None
 
 
 def eval_json(model: ir.Model, q: list[float], lod: str | None = None,
@@ -118,11 +98,15 @@ def cmd_check(args) -> int:
 
 def cmd_eval(args) -> int:
     m = _load(args.model)
-    if args.lod is not None and args.lod not in [l.name for l in m.lods]:
-        names = ", ".join(l.name for l in m.lods) or "none"
-        raise UsageError(f"--lod {args.lod}: the model has no such lod (its lods: {names})")
+    if args.lod is not None:
+        from .settings import SettingError, check_lod
+        try:
+            check_lod([l.name for l in m.lods], args.lod)
+        except SettingError as e:
+            raise UsageError(str(e)) from None
     q = parse_sets(m, args.set or [])
-    text = json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)), indent=1) + "\n"
+    text = json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)), indent=1,
+                      allow_nan=False) + "\n"
     if args.output:
         write_atomic(args.output, text)
     else:
@@ -219,20 +203,49 @@ def _param_kinds(m: ir.Model):
 
 
 def cmd_graph(args) -> int:
-    from .graph import to_dot, render
-    m = _load(args.model)
-    dot = to_dot(m)
+    from .graph import FORMATS, render, to_dot
     out = args.output
     ext = os.path.splitext(out)[1].lower()
-    if ext in (".svg", ".png", ".pdf"):
-        render(dot, out, ext[1:])
-    else:
+    if ext not in FORMATS:
+        raise UsageError(f"-o {out}: dagc graph writes {', '.join(FORMATS[:-1])} or "
+                         f"{FORMATS[-1]} files (the format is the file's extension)")
+    if args.depth < 0:
+        raise UsageError("--depth must be 0 or more")
+    m = _load(args.model)
+    focus = None
+    if args.focus is not None:
+        names = [n.name for n in m.nodes]
+        if args.focus not in names:
+            from .settings import closest
+            near = closest(args.focus, names)
+            hint = f"; did you mean '{near}'?" if near else ""
+            raise UsageError(f"--focus {args.focus}: the model has no node "
+                             f"'{args.focus}'{hint}")
+        focus = names.index(args.focus)
+    dot = to_dot(m, focus=focus, depth=args.depth, collapse=args.collapse)
+    if ext in (".dot", ".gv"):
         write_atomic(out, dot)
+    else:
+        render(dot, out, ext[1:])
+    if focus is None and not args.collapse and len(m.nodes) > 200:
+        print(f"dagc: note: {len(m.nodes)} nodes make a picture too large to read; "
+              "--collapse draws one circle per array, --focus NODE [--depth N] the "
+              "neighbourhood of one node", file=sys.stderr)
     return 0
+
+
+def version() -> str:
+    """The installed dagc package's version (pyproject.toml)."""
+    from importlib import metadata
+    try:
+        return metadata.version("dagc")
+    except metadata.PackageNotFoundError:      # run from a checkout without installing
+        return "unknown (not installed)"
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="dagc", description="Compiler for .dag deformable models.")
+    p.add_argument("--version", action="version", version=f"dagc {version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     c = sub.add_parser("check", help="check a model and report every error")
@@ -273,14 +286,23 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("models", nargs="+", metavar="model")
     c.set_defaults(fn=cmd_names)
 
-    c = sub.add_parser("graph", help="draw the DAG (DOT; SVG/PNG with Graphviz)")
+    c = sub.add_parser("graph", help="draw the DAG (DOT; SVG/PNG/PDF with Graphviz)")
     c.add_argument("model")
-    c.add_argument("-o", "--output", required=True)
+    c.add_argument("-o", "--output", required=True, metavar="FILE.dot|.svg|.png|.pdf")
+    c.add_argument("--collapse", action="store_true",
+                   help="one circle per node array (and per layer version of it)")
+    c.add_argument("--focus", metavar="NODE",
+                   help="only the nodes near NODE (a node's name, as in dagc eval)")
+    c.add_argument("--depth", type=int, default=2, metavar="N",
+                   help="with --focus: dependencies followed up and down (default 2)")
     c.set_defaults(fn=cmd_graph)
     return p
 
 
 def main(argv=None) -> int:
+    # What goes wrong is reported as a diagnostic; a library's warning (numpy's "invalid
+    # value encountered") is never the user's message.
+    warnings.simplefilter("ignore")
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)

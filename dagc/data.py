@@ -7,6 +7,7 @@ wrong), with a note pointing at the .dag statement that loaded it.
 from __future__ import annotations
 
 import csv
+import difflib
 import io
 import math
 from dataclasses import dataclass
@@ -130,9 +131,15 @@ def read_csv(path: str, at: Location) -> Table:
 
 def _column(table: Table, name: str, at: Location, col_loc: Location) -> int:
     if name not in table.header:
-        cols = ", ".join(repr(h) for h in table.header)
-        raise DagError(Diagnostic(col_loc, f"'{table.path}' has no column '{name}' (its columns: "
-                                           f"{cols})"))
+        close = difflib.get_close_matches(name, table.header, n=1)
+        if close:
+            hint = f"; did you mean '{close[0]}'?"
+        elif len(table.header) <= 12:
+            hint = f" (its columns: {', '.join(repr(h) for h in table.header)})"
+        else:
+            hint = f" (it has {len(table.header)} columns: {table.header[0]!r} ... " \
+                   f"{table.header[-1]!r})"
+        raise DagError(Diagnostic(col_loc, f"'{table.path}' has no column '{name}'{hint}"))
     return table.header.index(name)
 
 

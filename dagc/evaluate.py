@@ -102,6 +102,39 @@ def _binary(op: str, a: D, b: D) -> D:
     raise ValueError(f"unknown scalar operator {op!r}")
 
 
+_SYMBOLS = {"add": "+", "sub": "-", "mul": "*", "div": "/", "mod": "%", "pow": "^"}
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _op_text(op: str, vals) -> str:
+    """The operation as written in the language, with its operands' values."""
+    if op in _SYMBOLS:
+        return f"{_num(vals[0])} {_SYMBOLS[op]} {_num(vals[1])}"
+    if op == "neg":
+        return f"-({_num(vals[0])})"
+    return f"{op}({', '.join(_num(v) for v in vals)})"
+
+
+class OpFailure(Exception):
+    """A scalar operation that has no finite value (or derivative) at these parameters."""
+
+    def __init__(self, text: str):
+        super().__init__(text)
+        self.text = text
+
+
+def _op_failure(op: str, vals, exc: Exception) -> str:
+    text = _op_text(op, vals)
+    if isinstance(exc, ZeroDivisionError):
+        return f"a division by zero ({text})"
+    if isinstance(exc, OverflowError):
+        return f"{text} overflows a double"
+    return f"{text} is not a real number"
+
+
 class Evaluator:
     def __init__(self, model: ir.Model, q: Sequence[float], source_path: str = ""):
         self.m = model
@@ -141,10 +174,13 @@ class Evaluator:
                 if pending:
                     stack.extend(pending)
                     continue
-                if len(args) == 1:
-                    done[s] = _fn(op, done[args[0]])
-                else:
-                    done[s] = _binary(op, done[args[0]], done[args[1]])
+                try:
+                    if len(args) == 1:
+                        done[s] = _fn(op, done[args[0]])
+                    else:
+                        done[s] = _binary(op, done[args[0]], done[args[1]])
+                except (ZeroDivisionError, ValueError, OverflowError) as exc:
+                    raise OpFailure(_op_failure(op, [done[a].v for a in args], exc)) from None
             stack.pop()
         return done[sid]
 
@@ -196,26 +232,66 @@ class Evaluator:
         raise ValueError(f"unknown dependency kind {k!r}")
 
     def run(self):
-        for i, n in enumerate(self.m.nodes):
-            try:
-                self.pos[i] = self.node(n)
-            except (ZeroDivisionError, ValueError, OverflowError) as exc:
-                raise self.failure(n, exc) from None
+        # numpy would warn about infinities in the gradients; they are found and reported
+        # below instead, as errors that name the operation.
+        with np.errstate(all="ignore"):
+            for i, n in enumerate(self.m.nodes):
+                try:
+                    p = self.node(n)
+                except OpFailure as exc:
+                    raise self.failure(n, exc.text) from None
+                except (ZeroDivisionError, ValueError, OverflowError) as exc:
+                    raise self.failure(n, self.dependency_failure(n, exc)) from None
+                if not all(math.isfinite(c.v) and np.all(np.isfinite(c.g)) for c in p):
+                    raise self.failure(n, self.non_finite(n))
+                self.pos[i] = p
         return self
 
-    def failure(self, n: ir.Node, exc: Exception) -> DagError:
-        reason = {"float division by zero": "a division by zero",
-                  "math domain error": "a function outside its domain (sqrt, log, asin, "
-                                       "acos or pow of a negative number)"}.get(str(exc), str(exc))
+    def dependency_failure(self, n: ir.Node, exc: Exception) -> str:
+        kind = n.dep.kind
+        if isinstance(exc, ZeroDivisionError):
+            if kind == "rotate":
+                return "its rotation axis has zero length"
+            return f"a division by zero in its {kind} dependency"
+        if isinstance(exc, OverflowError):
+            return f"its {kind} dependency overflows a double"
+        return f"its {kind} dependency has no real value"
+
+    def non_finite(self, n: ir.Node) -> str:
+        """Why a node's position or derivative is not finite: the first scalar operation
+        whose operands are finite and whose result (or derivative) is not."""
+        for s, d in enumerate(self.sc):
+            if d is None or (math.isfinite(d.v) and np.all(np.isfinite(d.g))):
+                continue
+            sc = self.m.scalars[s]
+            if sc.op in ("const", "param", "comp"):
+                continue
+            ops = [self.sc[a] for a in sc.args]
+            if all(o is not None and math.isfinite(o.v) and np.all(np.isfinite(o.g))
+                   for o in ops):
+                text = _op_text(sc.op, [o.v for o in ops])
+                if math.isfinite(d.v):
+                    return f"{text} has no finite derivative"
+                return f"{text} is not finite"
+        return f"its {n.dep.kind} dependency gives a value that is not finite"
+
+    def failure(self, n: ir.Node, reason: str) -> DagError:
         path = n.file or self.m.source
         if self.source_path and not n.file:
             path = self.source_path
         elif self.source_path:
             path = os.path.join(os.path.dirname(self.source_path), n.file)
-        q = ", ".join(f"{p.name}={v:g}" for p, v in zip(self.m.params, self.q))
+        # The parameters away from their defaults: what was set to get here.
+        moved = [f"{p.name}={v:g}" for p, v in zip(self.m.params, self.q) if v != p.default]
+        if not moved:
+            at = "at the default parameters"
+        elif len(moved) <= 8:
+            at = f"at these parameters ({', '.join(moved)}; the others at their defaults)"
+        else:
+            at = (f"at these parameters ({', '.join(moved[:8])} and {len(moved) - 8} more "
+                  "away from their defaults)")
         return DagError(Diagnostic(Location(path, n.line, max(1, n.col)),
-                                   f"'{n.name}' cannot be evaluated at these parameters ({q}): "
-                                   f"{reason}"))
+                                   f"'{n.name}' cannot be evaluated {at}: {reason}"))
 
 
 def dot(a, b) -> D:

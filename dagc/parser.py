@@ -203,11 +203,14 @@ class _Builder(Transformer):
 
     @v_args(meta=True)
     def triangle_stmt(self, meta, ch):
-        return ast.Polygon(self._loc(meta), tuple(ch))
+        return ast.Polygon(self._loc(meta), "triangle", tuple(ch[0]))
 
     @v_args(meta=True)
     def quad_stmt(self, meta, ch):
-        return ast.Polygon(self._loc(meta), tuple(ch))
+        return ast.Polygon(self._loc(meta), "quad", tuple(ch[0]))
+
+    def corners(self, ch):
+        return list(ch)
 
     @v_args(meta=True)
     def landmark_stmt(self, meta, ch):

@@ -35,7 +35,7 @@ class Poisoned(Exception):
 
 class NodeVar:
     """One version of a node: becomes one IR node."""
-    __slots__ = ("slot", "label", "layer", "loc", "dep", "id", "name", "normal")
+    __slots__ = ("slot", "label", "layer", "loc", "dep", "id", "name", "normal", "where")
 
     def __init__(self, slot, label, loc, layer=0):
         self.slot = slot          # owning Slot, or None for an invented ghost
@@ -49,6 +49,8 @@ class NodeVar:
         self.id = -1
         self.name = label
         self.normal = False
+        # The loop variables' values when it was defined: ((name, value), ...) or None.
+        self.where = None
 
 
 class Slot:
@@ -167,6 +169,7 @@ class Elaborator:
         self.free: dict = {}               # id(expr) -> free names
         self.invariant_keep: list = []     # keeps the keyed expressions alive
         self.calls: list = []              # the functions being inlined, innermost last
+        self.where = None                  # the enclosing loops' variables: ((name, v), ...)
 
     # errors ---------------------------------------------------------------------------
     def err(self, loc, msg, *notes) -> DagError:
@@ -486,13 +489,14 @@ class Elaborator:
         if name in CONSTANTS:
             raise self.err(loc, f"'{name}' is a built-in constant and cannot be redefined")
 
-    def declare(self, name: str, sym: Symbol):
+    def declare(self, name: str, sym: Symbol, keyword: str = None):
         self.check_new_name(name, sym.loc)
         prev = self.symbols.get(name)
         if prev is not None and prev.loc == sym.loc:
             raise self.err(sym.loc, f"'{name}' is declared inside a loop, so every iteration "
                                     f"declares it again; declare an array before the loop "
-                                    f"('{sym.kind} {name}[N];') and assign '{name}[i]'")
+                                    f"('{keyword or sym.kind} {name}[N];') and assign "
+                                    f"'{name}[i]'")
         if prev is not None:
             raise self.err(sym.loc, f"'{name}' is already defined",
                            Note(prev.loc, f"'{name}' was first defined here"))
@@ -1233,23 +1237,44 @@ class Elaborator:
             var.dep = self.dep_of(v, ctx, loc)
         var.loc = loc
 
+    @staticmethod
+    def describe_where(where) -> str:
+        """The loop variables' values, as 'i = 2, j = 0' (numbers only)."""
+        parts = [f"{n} = {_fmt(v)}" for n, v in where or ()
+                 if isinstance(v, float) and not isinstance(v, bool)]
+        return ", ".join(parts)
+
+    def again_message(self, name: str, done: str, first_where, first_loc, first: str):
+        """'x' is already defined/assigned: with the loop values of both definitions."""
+        now = self.describe_where(self.where)
+        then = self.describe_where(first_where)
+        msg = f"'{name}' is {done}" + (f" (here {now})" if now else "")
+        note = f"first {first} here" + (f" ({then})" if then else "")
+        return msg, Note(first_loc, note)
+
     def define_base(self, slot: Slot, value, ctx, loc, shown: str = None):
         if slot.def_loc is not None:
             what = "frame" if shown else "node"
-            raise self.err(loc, f"'{shown or slot.name}' is already defined; outside a layer a "
-                                f"{what} is defined once", Note(slot.def_loc, "first defined here"))
+            msg, note = self.again_message(shown or slot.name, "already defined", slot.base.where,
+                                           slot.def_loc, "defined")
+            raise self.err(loc, f"{msg}; outside a layer a {what} is defined once", note)
         ctx = Ctx(ctx.scopes, ctx.layer, ctx.layer_name, slot.name)
         self.define_var(slot.base, value, ctx, loc)
         slot.def_loc = loc
+        slot.base.where = self.where
 
     def assign_in_layer(self, slot: Slot, value, ctx, loc, shown: str = None):
         # Layers run in order, so a node assigned in this layer has it as its last version.
         if slot.versions and slot.versions[-1].layer == ctx.layer:
             what = "frame" if shown else "node"
-            raise self.err(loc, f"'{shown or slot.name}' is assigned more than once in layer "
-                                f"'{ctx.layer_name}'; a layer assigns a {what} at most once",
-                           Note(slot.versions[-1].loc, "first assigned here"))
+            prev = slot.versions[-1]
+            msg, note = self.again_message(shown or slot.name,
+                                           f"assigned more than once in layer "
+                                           f"'{ctx.layer_name}'", prev.where,
+                                           prev.loc, "assigned")
+            raise self.err(loc, f"{msg}; a layer assigns a {what} at most once", note)
         var = NodeVar(slot, ctx.layer_name, loc, ctx.layer)
+        var.where = self.where
         inner = Ctx(ctx.scopes, ctx.layer, ctx.layer_name, f"{slot.name}@{ctx.layer_name}")
         self.define_var(var, value, inner, loc)
         slot.versions.append(var)
@@ -1362,7 +1387,7 @@ class Elaborator:
 
     def declare_node(self, s: ast.NodeDecl, ctx):
         if s.name in self.symbols:
-            self.declare(s.name, Symbol("node", s.name_loc))
+            self.declare(s.name, Symbol("node", s.name_loc), "ghost" if s.ghost else "node")
         if s.dims:
             shape = self.array_shape(s.dims, ctx, "a node array", "node")
             if s.value is not None:
@@ -1374,7 +1399,8 @@ class Elaborator:
             self.declare(s.name, Symbol("nodearray", s.name_loc, arr))
         else:
             slot = self.new_slot(s.name, not s.ghost, s.name_loc)
-            self.declare(s.name, Symbol("node", s.name_loc, slot))
+            self.declare(s.name, Symbol("node", s.name_loc, slot),
+                         "ghost" if s.ghost else "node")
 
     def declare_frame(self, s: ast.FrameDecl, ctx):
         if s.name in self.symbols:
@@ -1475,7 +1501,47 @@ class Elaborator:
             self.symbol_value(sym, st.name, st.name_loc, ctx)
 
     def s_FnDecl(self, st, ctx, top):
-        pass                      # top level: declared beforehand; blocks: see run_block
+        """A top-level function was declared beforehand; here its body's names are checked,
+        so that a misspelt name is reported even when nothing calls the function (blocks:
+        see run_block)."""
+        fn = self.declared(st.name, "fn").value
+        for kind, name, loc, bound in self.names_used(fn.body, frozenset(fn.params)):
+            if name in bound or name in self.poisoned:
+                continue
+            if kind == "name" and name not in self.symbols and name not in CONSTANTS:
+                self.lookup(name, loc, Ctx([{p: None for p in fn.params}]))   # raises
+            if kind == "call" and name not in ALL_FUNCS and name not in LOADERS and \
+                    name not in self.symbols:
+                raise self.err(loc, f"unknown function '{name}'{self.function_hint(name, ctx)}")
+
+    def names_used(self, e, bound):
+        """(kind, name, loc, names bound there) for every name and call under e; kind is
+        "name" or "call"; comprehensions bind their variables."""
+        stack = [(e, bound)]
+        while stack:
+            x, b = stack.pop()
+            if isinstance(x, ast.Name):
+                yield "name", x.id, x.loc, b
+            elif isinstance(x, ast.Comprehension):
+                inner = b | {x.var} | ({x.var2} if x.var2 else set())
+                stack.append((x.elem, inner))
+                if x.cond is not None:
+                    stack.append((x.cond, inner))
+                it = x.iterable
+                stack.extend((y, b) for y in ([it.lo, it.hi] if isinstance(it, ast.RangeIter)
+                                              else [it.expr]))
+            elif isinstance(x, ast.Expr):
+                if isinstance(x, ast.Call):
+                    yield "call", x.func, x.func_loc, b
+                for v in vars(x).values():
+                    if isinstance(v, ast.Expr):
+                        stack.append((v, b))
+                    elif isinstance(v, tuple):
+                        for y in v:
+                            if isinstance(y, ast.Expr):
+                                stack.append((y, b))
+                            elif isinstance(y, ast.KwArg):
+                                stack.append((y.value, b))
 
     def s_ParamDecl(self, st, ctx, top):
         if not top:
@@ -1612,12 +1678,17 @@ class Elaborator:
 
     def s_For(self, st, ctx, top):
         bindings = self.iterate(st.var, st.var2, st.iterable, ctx)
-        for b in bindings:
-            inner = Ctx(ctx.scopes + [dict(b)], ctx.layer, ctx.layer_name, ctx.owner)
-            n = len(self.errors)
-            self.run_block(st.body, inner)
-            if len(self.errors) > n:
-                break       # one report per loop, not one per iteration
+        outer = self.where
+        try:
+            for b in bindings:
+                self.where = (outer or ()) + tuple(b.items())
+                inner = Ctx(ctx.scopes + [dict(b)], ctx.layer, ctx.layer_name, ctx.owner)
+                n = len(self.errors)
+                self.run_block(st.body, inner)
+                if len(self.errors) > n:
+                    break       # one report per loop, not one per iteration
+        finally:
+            self.where = outer
 
     def s_If(self, st, ctx, top):
         if self.condition(st.cond, ctx):
@@ -1639,6 +1710,15 @@ class Elaborator:
         return slot
 
     def s_Polygon(self, st, ctx, top):
+        n = len(st.items)
+        if st.kind == "quad" and n != 4:
+            raise self.err(st.loc, f"a quad has four corners ('quad a, b, c, d;'), and this "
+                                   f"one has {n}" +
+                           (" (a triangle is 'triangle a, b, c;')" if n == 3 else ""))
+        if st.kind == "triangle" and n != 3:
+            raise self.err(st.loc, f"a triangle has three corners ('triangle a, b, c;'), and "
+                                   f"this one has {n}" +
+                           (" (four corners make a 'quad a, b, c, d;')" if n == 4 else ""))
         what = "the topology (triangle, quad)"
         slots = [self.normal_ref(x, ctx, what) for x in st.items]
         for i in range(len(slots)):
@@ -1715,7 +1795,14 @@ class Elaborator:
                     if slot.array is not None:
                         break     # one report per array
         if self.errors:
-            raise DagError(self.errors)
+            # A mistake in a function body is met at every call: report it once.
+            seen, unique = set(), []
+            for d in self.errors:
+                key = (d.loc, d.message)
+                if key not in seen:
+                    seen.add(key)
+                    unique.append(d)
+            raise DagError(unique)
         return Finisher(self, name).build()
 
 

@@ -51,26 +51,18 @@ int main(int argc, char** argv) {
   try {
     const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
     const std::vector<double> q = dag::ParamsFromSettings(*model, settings);
-    int lod = -1;
-    if (!lod_name.empty()) {
-      lod = model->FindLod(lod_name);
-      if (lod < 0) {
-        std::string known;
-        for (const dag::Lod& l : model->lods())
-          known += (known.empty() ? "" : ", ") + l.name;
-        std::cerr << "dag-eval: model '" << model->name() << "' has no lod '"
-                  << lod_name << "' (lods: " << (known.empty() ? "none" : known)
-                  << ")\n";
-        return 1;
-      }
-    }
+    const int lod = lod_name.empty() ? -1 : dag::LodFromOption(*model, lod_name);
     bool finite = true;
-    std::cout << dag::EvalJson(*model, q, lod, &finite);
-    if (!finite) {
+    const std::string json = dag::EvalJson(*model, q, lod, &finite);
+    if (!finite) {  // no NaN or Infinity tokens: they are not JSON
       std::cerr << "dag-eval: the model is not finite at these parameters "
                    "(a degenerate input such as a zero quaternion?)\n";
       return 1;
     }
+    std::cout << json;
+  } catch (const dag::UsageError& e) {
+    std::cerr << "dag-eval: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "dag-eval: " << e.what() << "\n";
     return 1;

@@ -106,6 +106,7 @@ int main(int argc, char** argv) {
   try {
     const std::unique_ptr<dag::Model> model = dag::LoadModel(o.model);
     const std::vector<double> q = dag::ParamsFromSettings(*model, o.settings);
+    const int lod = o.lod.empty() ? -1 : dag::LodFromOption(*model, o.lod);
     const dag::Evaluation e = model->EvaluateAt(q, /*with_jacobian=*/false);
     if (!dag::AllFinite(e.positions.data(),
                         static_cast<int>(e.positions.size()))) {
@@ -133,12 +134,7 @@ int main(int argc, char** argv) {
       renderer.DrawPoints(mesh.vertices, cv::Vec3b(40, 200, 255), dot,
                           /*depth_test=*/true);
     }
-    if (!o.lod.empty()) {
-      const int lod = model->FindLod(o.lod);
-      if (lod < 0) {
-        std::cerr << "dag-render: the model has no lod '" << o.lod << "'\n";
-        return 1;
-      }
+    if (lod >= 0) {
       const std::vector<int>& members = model->lods()[lod].nodes;
       std::vector<double> lod_positions(3 * members.size());
       model->EvaluateLod(lod, q.data(), lod_positions.data(), nullptr);
@@ -169,6 +165,9 @@ int main(int argc, char** argv) {
       std::cerr << "dag-render: cannot write " << o.output << "\n";
       return 1;
     }
+  } catch (const dag::UsageError& e) {
+    std::cerr << "dag-render: " << e.what() << "\n";
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "dag-render: " << e.what() << "\n";
     return 1;

@@ -1,46 +1,231 @@
 #include "dag/eval_json.h"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <system_error>
+#include <vector>
 
 namespace dag {
+
+namespace internal {
+
+int EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::vector<int>> d(a.size() + 1, std::vector<int>(b.size() + 1));
+  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = static_cast<int>(i);
+  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = static_cast<int>(j);
+  for (size_t i = 1; i <= a.size(); ++i) {
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const int cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
+                          d[i - 1][j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) {
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      }
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+std::string Closest(std::string_view name,
+                    const std::vector<std::string>& candidates) {
+  std::string best;
+  int best_distance = std::max<int>(1, static_cast<int>(name.size()) / 3) + 1;
+  for (const std::string& c : candidates) {
+    const int d = EditDistance(name, c);
+    if (d < best_distance) {
+      best = c;
+      best_distance = d;
+    }
+  }
+  return best;
+}
+
+}  // namespace internal
+
+namespace {
+
+// "rot[2]" -> base "rot"; false for a name that is not an array element.
+bool SplitElement(const std::string& name, std::string* base) {
+  if (name.size() < 4 || name.back() != ']') return false;
+  const size_t open = name.rfind('[');
+  if (open == std::string::npos || open == 0 || open + 2 >= name.size()) {
+    return false;
+  }
+  for (size_t i = open + 1; i + 1 < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return false;
+  }
+  *base = name.substr(0, open);
+  return true;
+}
+
+std::string Trim(const std::string& s) {
+  const size_t begin = s.find_first_not_of(" \t");
+  if (begin == std::string::npos) return "";
+  const size_t end = s.find_last_not_of(" \t");
+  return s.substr(begin, end - begin + 1);
+}
+
+// A decimal number: [+-] digits [. digits] [e [+-] digits], or . digits.
+bool IsDecimal(const std::string& t) {
+  size_t i = 0;
+  auto digits = [&] {
+    const size_t start = i;
+    while (i < t.size() && t[i] >= '0' && t[i] <= '9') ++i;
+    return i > start;
+  };
+  if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
+  if (i < t.size() && t[i] == '.') {
+    ++i;
+    if (!digits()) return false;
+  } else {
+    if (!digits()) return false;
+    if (i < t.size() && t[i] == '.') {
+      ++i;
+      digits();
+    }
+  }
+  if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
+    ++i;
+    if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
+    if (!digits()) return false;
+  }
+  return i == t.size();
+}
+
+std::string FormatG(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", x);
+  return buf;
+}
+
+double ParseValue(const std::string& setting, const std::string& text) {
+  if (!IsDecimal(text)) {
+    std::string word = text;
+    if (!word.empty() && (word[0] == '+' || word[0] == '-')) word.erase(0, 1);
+    for (char& c : word) c = static_cast<char>(std::tolower(c));
+    if (word == "nan" || word == "inf" || word == "infinity") {
+      throw UsageError("--set " + setting + ": '" + text +
+                         "' is not a finite number");
+    }
+    throw UsageError("--set " + setting + ": '" + text + "' is not a number");
+  }
+  const double value = std::strtod(text.c_str(), nullptr);
+  if (!std::isfinite(value)) {
+    throw UsageError("--set " + setting + ": '" + text +
+                       "' is not a finite number");
+  }
+  return value;
+}
+
+UsageError Unknown(const std::string& setting, const std::string& name,
+                     const std::vector<std::string>& names) {
+  const std::string no =
+      "--set " + setting + ": the model has no parameter '" + name + "'";
+  std::string base;
+  if (SplitElement(name, &base)) {
+    std::vector<std::string> elements;
+    for (const std::string& n : names) {
+      std::string b;
+      if (SplitElement(n, &b) && b == base) elements.push_back(n);
+    }
+    if (!elements.empty()) {
+      return UsageError(no + " ('" + base + "' has " +
+                          std::to_string(elements.size()) + " elements: " +
+                          elements.front() + " .. " + elements.back() + ")");
+    }
+  }
+  // Arrays folded: rot[0] rot[1] -> rot[2].
+  std::vector<std::string> folded;
+  std::vector<int> counts;
+  std::vector<std::string> candidates = names;
+  for (const std::string& n : names) {
+    std::string b;
+    const bool element = SplitElement(n, &b);
+    const std::string key = element ? b : n;
+    size_t k = 0;
+    while (k < folded.size() && folded[k] != key) ++k;
+    if (k == folded.size()) {
+      folded.push_back(key);
+      counts.push_back(element ? 0 : -1);
+      if (element) candidates.push_back(b);
+    }
+    if (element) ++counts[k];
+  }
+  const std::string near = internal::Closest(name, candidates);
+  if (!near.empty()) return UsageError(no + "; did you mean '" + near + "'?");
+  std::string shown;
+  for (size_t k = 0; k < folded.size() && k < 12; ++k) {
+    if (k > 0) shown += ", ";
+    shown += folded[k];
+    if (counts[k] >= 0) shown += "[" + std::to_string(counts[k]) + "]";
+  }
+  if (folded.size() > 12) {
+    shown += ", and " + std::to_string(folded.size() - 12) + " more";
+  }
+  return UsageError(no + " (its parameters: " +
+                      (shown.empty() ? "none" : shown) + ")");
+}
+
+}  // namespace
 
 std::vector<double> ParamsFromSettings(
     const Model& model, const std::vector<std::string>& settings) {
   std::vector<double> q = model.DefaultParams();
+  std::vector<std::string> names;
+  for (const ParamInfo& p : model.params()) names.push_back(p.name);
   for (const std::string& setting : settings) {
     const size_t eq = setting.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      throw std::invalid_argument("--set '" + setting +
-                                  "': expected name=value");
+    if (eq == std::string::npos || Trim(setting.substr(0, eq)).empty()) {
+      throw UsageError("--set " + setting + ": expected NAME=VALUE");
     }
-    const std::string name = setting.substr(0, eq);
-    const std::string text = setting.substr(eq + 1);
+    const std::string name = Trim(setting.substr(0, eq));
+    const std::string text = Trim(setting.substr(eq + 1));
+    std::vector<int> targets;
     const int index = model.FindParam(name);
-    if (index < 0) {
-      std::string known;
-      for (const ParamInfo& p : model.params())
-        known += (known.empty() ? "" : ", ") + p.name;
-      throw std::invalid_argument(
-          "--set '" + setting + "': model '" + model.name() +
-          "' has no parameter '" + name +
-          "' (parameters: " + (known.empty() ? "none" : known) + ")");
+    if (index >= 0) {
+      targets.push_back(index);
+    } else {
+      for (size_t i = 0; i < names.size(); ++i) {
+        std::string base;
+        if (SplitElement(names[i], &base) && base == name) {
+          targets.push_back(static_cast<int>(i));
+        }
+      }
+      if (targets.empty()) throw Unknown(setting, name, names);
     }
-    const char* begin = text.c_str();
-    char* end = nullptr;
-    const double value = std::strtod(begin, &end);
-    if (text.empty() || end != begin + text.size() || !std::isfinite(value)) {
-      throw std::invalid_argument("--set '" + setting + "': '" + text +
-                                  "' is not a finite number");
+    const double value = ParseValue(setting, text);
+    for (int i : targets) {
+      const ParamInfo& p = model.param(i);
+      if (p.has_lower() && !(p.lower <= value && value <= p.upper)) {
+        throw UsageError("--set " + setting + ": " + FormatG(value) +
+                           " is outside the bounds [" + FormatG(p.lower) + ", " +
+                           FormatG(p.upper) + "] of '" + p.name + "'");
+      }
+      q[i] = value;
     }
-    q[index] = value;
   }
   return q;
+}
+
+int LodFromOption(const Model& model, const std::string& name) {
+  const int lod = model.FindLod(name);
+  if (lod >= 0) return lod;
+  std::vector<std::string> names;
+  for (const Lod& l : model.lods()) names.push_back(l.name);
+  const std::string no = "--lod " + name + ": the model has no lod '" + name + "'";
+  const std::string near = internal::Closest(name, names);
+  if (!near.empty()) throw UsageError(no + "; did you mean '" + near + "'?");
+  std::string known;
+  for (const std::string& n : names) known += (known.empty() ? "" : ", ") + n;
+  throw UsageError(no + (known.empty() ? " (it has none)"
+                                       : " (its lods: " + known + ")"));
 }
 
 std::string FormatDouble(double x) {

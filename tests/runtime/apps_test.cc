@@ -42,19 +42,21 @@ TEST(DagEvalTest, PrintsTheJsonAndExitsZero) {
   EXPECT_NE(run.output.find("\n  2.0,\n"), std::string::npos);
 }
 
-TEST(DagEvalTest, ErrorsAreMessagesWithExitOne) {
+TEST(DagEvalTest, ErrorsAreMessagesWithExitOneOrTwoForUsage) {
   CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " +
                                  kCube + " --set widht=2");
-  EXPECT_EQ(run.status, 1);
-  EXPECT_NE(run.output.find("no parameter 'widht'"), std::string::npos)
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("no parameter 'widht'; did you mean 'width'?"),
+            std::string::npos)
       << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model no_such_model");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("unknown model"), std::string::npos) << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube +
                    " --lod nope");
-  EXPECT_EQ(run.status, 1);
-  EXPECT_NE(run.output.find("lods: front"), std::string::npos) << run.output;
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("its lods: front"), std::string::npos)
+      << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --bogus");
   EXPECT_EQ(run.status, 2);
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube +
@@ -100,7 +102,7 @@ TEST(DagRenderTest, DrawsALevelOfDetailsNodes) {
   ASSERT_FALSE(b.empty());
   EXPECT_GT(cv::norm(a, b, cv::NORM_L1), 0.0);  // the lod's nodes are drawn
   const CommandResult bad = RunCommand(base + lod + " --lod nope");
-  EXPECT_EQ(bad.status, 1);
+  EXPECT_EQ(bad.status, 2);  // a usage error
   EXPECT_NE(bad.output.find("no lod 'nope'"), std::string::npos) << bad.output;
   std::remove(plain.c_str());
   std::remove(lod.c_str());

@@ -61,12 +61,56 @@ TEST(ParamsFromSettingsTest, RejectsBadSettings) {
     EXPECT_THROW(dag::ParamsFromSettings(*model, {bad}), std::invalid_argument)
         << bad;
   }
-  try {
-    dag::ParamsFromSettings(*model, {"widht=2"});
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("width, height, depth"),
-              std::string::npos);
+  for (const char* bad : {"width=1e400", "width=0x10", "width=-1", "size=1"}) {
+    EXPECT_THROW(dag::ParamsFromSettings(*model, {bad}), dag::UsageError)
+        << bad;
   }
+  // The messages are dagc's (tests/dagc/test_settings.py compares the two).
+  auto message = [&](const std::string& setting) {
+    try {
+      dag::ParamsFromSettings(*model, {setting});
+    } catch (const dag::UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message("widht=2"),
+            "--set widht=2: the model has no parameter 'widht'; did you mean "
+            "'width'?");
+  EXPECT_EQ(message("zzzzzz=2"),
+            "--set zzzzzz=2: the model has no parameter 'zzzzzz' (its "
+            "parameters: width, height, depth)");
+  EXPECT_EQ(message("width=nan"),
+            "--set width=nan: 'nan' is not a finite number");
+}
+
+TEST(ParamsFromSettingsTest, AWholeArrayAtOnce) {
+  const auto model = dag::LoadIr(dag_test::DataPath("all_kinds.json"));
+  const std::vector<double> q =
+      dag::ParamsFromSettings(*model, {"q=0.5", "q[1]=2"});
+  std::vector<double> expected = model->DefaultParams();
+  int elements = 0;
+  for (int i = 0; i < model->num_params(); ++i) {
+    if (model->param(i).name.rfind("q[", 0) == 0) {
+      expected[i] = model->param(i).name == "q[1]" ? 2.0 : 0.5;
+      ++elements;
+    }
+  }
+  EXPECT_EQ(elements, 4);
+  EXPECT_EQ(q, expected);
+}
+
+TEST(ClosestTest, NearNamesOnly) {
+  EXPECT_EQ(dag::internal::EditDistance("widht", "width"), 1);
+  EXPECT_EQ(dag::internal::EditDistance("kitten", "sitting"), 3);
+  EXPECT_EQ(dag::internal::Closest("gian", {"gain", "raw"}), "gain");
+  EXPECT_EQ(dag::internal::Closest("abcdef", {"uvwxyz"}), "");
+}
+
+TEST(LodFromOptionTest, FindsOrSaysWhatThereIs) {
+  const auto model = dag::LoadIr(dag_test::DataPath("cube_simple.json"));
+  EXPECT_EQ(dag::LodFromOption(*model, "front"), 0);
+  EXPECT_THROW(dag::LodFromOption(*model, "frnt"), dag::UsageError);
 }
 
 TEST(EvalJsonTest, LaysOutLikeDagcEval) {
