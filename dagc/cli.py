@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import json
 import os
 import sys
@@ -300,9 +301,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    # What goes wrong is reported as a diagnostic; a library's warning (numpy's "invalid
-    # value encountered") is never the user's message.
+    # The process-wide switches, set here for the command and nowhere in the library:
+    # - what goes wrong is reported as a diagnostic; a library's warning (numpy's "invalid
+    #   value encountered") is never the user's message;
+    # - the front end allocates millions of small objects that live until the end: the
+    #   cyclic garbage collector would rescan them over and over for nothing;
+    # - scalar expressions nest deeply (long sums) and the back end's lowering recurses
+    #   over their shape.
     warnings.simplefilter("ignore")
+    gc.disable()
+    if sys.getrecursionlimit() < 20000:
+        sys.setrecursionlimit(20000)
     args = build_parser().parse_args(argv)
     try:
         return args.fn(args)

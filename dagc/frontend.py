@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-import gc
 import os
 import re
 
 from . import ast, ir
-from .diagnostics import DagError, Diagnostic, Location, Note
-from .backend.names import CPP_KEYWORDS
+from .diagnostics import DagError, Diagnostic, Location
 from .parser import parse_file
 from .sema import Elaborator
+
+# The language's rule for model names; C++ makes its own names from them (the back end).
+_MODEL_NAME = re.compile(r"[a-z][a-z0-9]*(_[a-z0-9]+)*")
 
 
 def _flatten(path: str, chain: tuple, seen: set, active: list, out: list, errors: list,
@@ -45,11 +46,11 @@ def _flatten(path: str, chain: tuple, seen: set, active: list, out: list, errors
 
 def _model_name_errors(model: ast.ModelDecl) -> list:
     name = model.name
-    if not re.fullmatch(r"[a-z][a-z0-9]*(_[a-z0-9]+)*", name) or name in CPP_KEYWORDS:
+    if not _MODEL_NAME.fullmatch(name):
         return [Diagnostic(model.name_loc, f"the model name '{name}' must be "
                            "snake_case (lower-case letters and digits in words joined "
-                           "by single underscores, not a C++ keyword): it names the "
-                           "generated files and the C++ class")]
+                           "by single underscores): it names the generated files and, "
+                           "in CamelCase, the C++ class")]
     return []
 
 
@@ -69,18 +70,6 @@ def model_name(path: str) -> str | None:
 
 def load_model(path: str) -> ir.Model:
     """Parse, check and elaborate a model; raises DagError with every problem found."""
-    # The elaborator allocates millions of small objects that live until the end: the
-    # cyclic garbage collector would rescan them over and over for nothing.
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        return _load_model(path)
-    finally:
-        if enabled:
-            gc.enable()
-
-
-def _load_model(path: str) -> ir.Model:
     path = os.path.normpath(path)
     stmts: list = []
     errors: list = []
@@ -89,12 +78,12 @@ def _load_model(path: str) -> ir.Model:
         errors.insert(0, Diagnostic(Location(path, 1, 1), "a model file starts with "
                                                           "'model NAME;'"))
         raise DagError(errors)
+    name = main.model.name
     errors.extend(_model_name_errors(main.model))
-    el = Elaborator(path)
-    el.inputs.append(path)
+    inputs = [path]
     for st in stmts:
-        if st.loc.file != path and st.loc.file not in el.inputs:
-            el.inputs.append(st.loc.file)
-    el.errors.extend(errors)
+        if st.loc.file not in inputs:
+            inputs.append(st.loc.file)
+    el = Elaborator(path, inputs, errors)
     el.run(stmts)
-    return el.finish(main.model.name)
+    return el.finish(name)

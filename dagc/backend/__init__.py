@@ -16,17 +16,12 @@ figures of `dagc stats`.
 from __future__ import annotations
 
 import os
-import sys
 
 from .. import ir
 from .emit import EmitError, Generated, generate
 from .program import Options
 
 __all__ = ["compile_model", "optimisation_stats", "generate", "EmitError", "Options"]
-
-# Scalar expressions can nest deeply (long sums); lowering recurses over their shape.
-if sys.getrecursionlimit() < 20000:
-    sys.setrecursionlimit(20000)
 
 
 def compile_model(model: ir.Model, out_dir: str, namespace: str = "dag_models",

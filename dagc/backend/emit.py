@@ -186,7 +186,10 @@ class Emitter:
                  options: Options = Options()):
         if not valid_namespace(namespace):
             raise EmitError(f"namespace {namespace!r} is not a C++ namespace name")
-        if not is_identifier(model.name) or model.name != sanitize(model.name, 1000):
+        # The name makes the files' names and, in CamelCase, the struct's ('class' makes
+        # class.h and Class): those are what must be valid.
+        if not is_identifier(camel_case(model.name)) or \
+                model.name != sanitize(model.name, 1000):
             raise EmitError(f"model name {model.name!r} is not a plain identifier")
         self.model = model
         self.namespace = namespace

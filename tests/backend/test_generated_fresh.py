@@ -5,7 +5,7 @@ Fails with the unified diff when it is stale; `tools/update-generated` rewrites 
 
 import os
 
-from dagc.backend import tree
+from dagc import tree
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 

@@ -10,7 +10,7 @@ import shutil
 import pytest
 
 import harness
-from dagc.backend import tree
+from dagc import tree
 from test_properties import check_against_reference
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))

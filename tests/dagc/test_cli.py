@@ -112,3 +112,39 @@ def test_the_defaults_evaluate_and_the_json_is_strict(tmp_path):
     r = run_dagc("eval", path)
     assert r.returncode == 0, r.stderr
     json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
+
+
+FRONT_END = ["ast", "parser", "frontend", "sema", "scopes", "expressions", "algebra",
+             "builtins", "nodes", "irbuild", "values", "data", "diagnostics", "ir"]
+
+
+def test_dagc_check_loads_only_the_front_end(tmp_path):
+    # The front end never imports the back end (nor jinja2, nor numpy): `dagc check` is
+    # the front end alone.
+    import subprocess
+    import sys
+    code = ("import sys\n"
+            "from dagc.cli import main\n"
+            f"rc = main(['check', '-q', {os.path.join(ACCEPTANCE, 'models', 'pose_patch.dag')!r}])\n"
+            "loaded = sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('dagc', 'jinja2', 'numpy'))\n"
+            "print(rc, ' '.join(loaded))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    rc, loaded = r.stdout.split(" ", 1)
+    assert rc == "0", r.stderr
+    loaded = loaded.split()
+    assert not [m for m in loaded if m.startswith(("dagc.backend", "jinja2", "numpy"))], loaded
+    assert {f"dagc.{m}" for m in FRONT_END} >= set(loaded) - {"dagc", "dagc.cli"}, loaded
+
+
+def test_front_end_modules_import_no_back_end():
+    import ast as pyast
+    for m in FRONT_END:
+        tree = pyast.parse(open(os.path.join(ROOT, "dagc", f"{m}.py")).read())
+        for node in pyast.walk(tree):
+            if isinstance(node, pyast.ImportFrom):
+                assert "backend" not in (node.module or ""), (m, node.module)
+                assert not any("backend" in a.name for a in node.names), m
+            elif isinstance(node, pyast.Import):
+                assert not any(a.name.split(".")[0] in ("jinja2", "numpy") or
+                               "backend" in a.name for a in node.names), m

@@ -76,7 +76,6 @@ BAD_SNIPPETS = [
     ("model PosePatch;\n", 1, 7, ["snake_case"]),
     ("model m;\nnode c[4] = fixed(0, 0, 0);\nc[0] = fixed(1, 0, 0);\n", 2, 13,
      ["without a value"]),
-    ("model class;\n", 1, 7, ["snake_case"]),
     ("model m;\nnode a = 1 + ;\n", 2, 14, ["expected an expression", "';'"]),
     ("model m;\nparam s : dynamic = 0;\n", 2, 11, ["'dynamic'", "'global'", "'local'", "'static'"]),
     ("model m;\nlayer x {\n", 2, None, ["'}'", "never closed"]),
@@ -164,3 +163,12 @@ def test_no_output_file_is_half_written(tmp_path):
     out = tmp_path / "out.json"
     r = run_dagc("ir", os.path.join(ERRORS, "cycle.dag"), "-o", str(out))
     assert r.returncode == 1 and not out.exists()
+
+
+def test_a_model_named_like_a_cpp_keyword_compiles(tmp_path):
+    # The language asks for snake_case only; C++ names come from it in CamelCase (the back
+    # end's rule), and 'class' makes class.h and struct Class.
+    path = write(tmp_path, "model class;\nnode a = fixed(0, 0, 0);\n")
+    r = run_dagc("compile", path, "-o", str(tmp_path / "out"))
+    assert r.returncode == 0, r.stderr
+    assert "struct Class {" in (tmp_path / "out" / "class.h").read_text()

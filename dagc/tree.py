@@ -1,4 +1,5 @@
-"""The checked-in generated code: `generated/` mirrors `models/`.
+"""The checked-in generated code: `generated/` mirrors `models/` (a driver of the front
+and the back end, as the command line is).
 
 Every model file under models/ (a .dag with a `model` line; imported parts have none)
 has its generated code in generated/<same directory>/<model>.h and .cc, default
@@ -11,7 +12,9 @@ from __future__ import annotations
 import difflib
 import os
 
-from .emit import generate
+from .backend import generate
+from .frontend import load_model, model_name
+
 # Files in generated/ that are not generated code.
 KEEP = {"README.md", ".gitattributes"}
 
@@ -19,7 +22,6 @@ KEEP = {"README.md", ".gitattributes"}
 def model_files(models_dir: str) -> list:
     """Every main model file under `models_dir` (one with a `model` line, as dagc parses
     it), sorted."""
-    from ..frontend import model_name
     out = []
     for dirpath, dirnames, filenames in os.walk(models_dir):
         dirnames.sort()
@@ -33,7 +35,6 @@ def model_files(models_dir: str) -> list:
 
 def expected_tree(models_dir: str) -> dict:
     """{path relative to generated/: text} for every model."""
-    from ..frontend import load_model
     out = {}
     for path in model_files(models_dir):
         rel = os.path.relpath(os.path.dirname(path), models_dir)
