@@ -33,6 +33,21 @@ find_package(GTest REQUIRED)
 add_library(dag_warnings INTERFACE)
 target_compile_options(dag_warnings INTERFACE -Wall -Wextra)
 
+# DAG_SANITIZE: the second build tree of tools/test (build-asan) builds everything with
+# AddressSanitizer and UndefinedBehaviorSanitizer; any finding ends the program with an
+# error, so the test that ran it fails.
+option(DAG_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(DAG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  # Under AddressSanitizer Eigen stops trusting malloc's 16-byte alignment and frees
+  # with its own header, while Ceres (built without it) allocates with plain malloc:
+  # keep Ceres' choice, so the Eigen objects passed between them are freed as they
+  # were allocated. Eigen's own assertions (on in this Debug tree) check the alignment.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
+
 # The compiler: tools/setup passes -DDAGC; else the checkout's own, else dagc on PATH.
 if(NOT DAGC AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/.venv/bin/dagc)
   set(DAGC ${CMAKE_CURRENT_SOURCE_DIR}/.venv/bin/dagc)

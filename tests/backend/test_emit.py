@@ -19,8 +19,8 @@ needs_cxx = pytest.mark.skipif(shutil.which(harness.CXX) is None, reason="no C++
 
 def acceptance_models():
     from dagc.frontend import load_model
-    if not os.path.isdir(ACCEPTANCE):
-        return []
+    if not os.path.isdir(ACCEPTANCE):  # a failure, never a test with nothing to check
+        raise FileNotFoundError(f"{ACCEPTANCE}: the acceptance models are missing")
     return [load_model(os.path.join(ACCEPTANCE, f)) for f in sorted(os.listdir(ACCEPTANCE))
             if f.endswith(".dag")]
 

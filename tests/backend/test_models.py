@@ -18,10 +18,11 @@ ACCEPTANCE = os.path.normpath(os.path.join(ROOT, "..", "shared", "acceptance", "
 
 
 def model_paths():
-    out = []
-    if os.path.isdir(ACCEPTANCE):
-        out += [os.path.join(ACCEPTANCE, f) for f in sorted(os.listdir(ACCEPTANCE))
-                if f.endswith(".dag")]
+    # Without the acceptance set this is a collection error, never fewer tests.
+    if not os.path.isdir(ACCEPTANCE):
+        raise FileNotFoundError(f"{ACCEPTANCE}: the acceptance models are missing")
+    out = [os.path.join(ACCEPTANCE, f) for f in sorted(os.listdir(ACCEPTANCE))
+           if f.endswith(".dag")]
     out += tree.model_files(os.path.join(ROOT, "models"))
     return out
 
