@@ -123,6 +123,7 @@ void DagEvaluator::Evaluate(const double* q, const std::vector<int>& nodes,
                             bool with_jacobian) {
   q_ = q;
   with_jacobian_ = with_jacobian;
+  if (order_ == Order::kTopological) return EvaluateInOrder(nodes);
   traversal_.NewPass();
   for (int n : nodes) {
     traversal_.Demand(num_scalars_ + n, [this](int item) {
@@ -497,6 +498,25 @@ void DagEvaluator::ComputeNode(int n) {
           dst[cols[idx]] = gv[cols[idx]];
       }
       break;
+  }
+}
+
+void DagEvaluator::EvaluateInOrder(const std::vector<int>& nodes) {
+  if (recorded_.empty() || recorded_for_ != nodes) {
+    recorded_.clear();
+    traversal_.NewPass();
+    for (int n : nodes) {
+      traversal_.Demand(num_scalars_ + n,
+                        [this](int item) { recorded_.push_back(item); });
+    }
+    recorded_for_ = nodes;
+  }
+  for (int item : recorded_) {
+    if (item < num_scalars_) {
+      ComputeScalar(item);
+    } else {
+      ComputeNode(item - num_scalars_);
+    }
   }
 }
 

@@ -209,6 +209,19 @@ class DagEvaluator {
   void Evaluate(const double* q, const std::vector<int>& nodes,
                 bool with_jacobian);
 
+  // How Evaluate visits the DAG. kOnDemand (the default): each requested node
+  // asks for its operands, every item computed once per evaluation (the
+  // paper's cached recursion). kTopological: the order in which that visit
+  // computes the items is recorded on the first evaluation of a node set and
+  // replayed as a plain loop afterwards (the paper's topological sort
+  // beforehand; tests/bench measures the two against each other).
+  enum class Order { kOnDemand, kTopological };
+  void set_order(Order order) {
+    order_ = order;
+    recorded_.clear();
+    recorded_for_.clear();
+  }
+
   const double* position(int node) const {
     return node_position_.data() + (3 * node);
   }
@@ -227,6 +240,7 @@ class DagEvaluator {
   void ComputeScalar(int s);
   void ComputeNode(int n);
   void FindColumns();
+  void EvaluateInOrder(const std::vector<int>& nodes);
 
   // Column sets are kept per slot: one per scalar (slot s), one per node
   // coordinate (slot num_scalars + 3 n + axis).
@@ -250,6 +264,9 @@ class DagEvaluator {
   std::vector<double> scalar_gradient_;  // num_scalars x P
   std::vector<double> node_position_;    // num_nodes x 3
   std::vector<double> node_jacobian_;    // num_nodes x 3 x P
+  Order order_ = Order::kOnDemand;
+  std::vector<int> recorded_;      // kTopological: items in computing order
+  std::vector<int> recorded_for_;  // the node set recorded_ was recorded for
 };
 
 }  // namespace internal

@@ -36,6 +36,11 @@ SMOKE_TOOLS = ["dagc", "interpreted", "hand", "store_bound"]
 EXTERNAL = ("symforce", "casadi")
 DEFAULT_SIZES = [1000, 10000, 100000, 1000000]
 MAX_REL_DIFF = 1e-9
+# The paper's claim that ordering the computation topologically alone makes it 35-45 %
+# faster is measured on every model up to this size (the face, the hand, grids to 100k):
+# the interpreted DAG in a recorded topological order against its on-demand recursion,
+# and dagc's code with and without its schedule pass (--schedule none).
+ORDER_MAX_NODES = 100000
 
 CXX = os.environ.get("CXX", "g++")
 CC = os.environ.get("CC", "gcc")
@@ -85,6 +90,7 @@ def run_capped(cmd, time_cap, mem_cap_bytes, cwd=None, stdout_path=None, env=Non
         time.sleep(0.05)
     proc.returncode = rc
     wall = time.monotonic() - t0
+    killed = status is not None
     if stdout_path:
         out.close()
     err.close()
@@ -102,7 +108,7 @@ def run_capped(cmd, time_cap, mem_cap_bytes, cwd=None, stdout_path=None, env=Non
     return {"status": status, "wall_s": wall,
             "cpu_s": rusage.ru_utime + rusage.ru_stime if rusage else None,
             # a killed step's compiler is not reaped by the driver: no peak then
-            "maxrss_mb": rusage.ru_maxrss / 1024.0 if rusage and status is None else None,
+            "maxrss_mb": rusage.ru_maxrss / 1024.0 if rusage and not killed else None,
             "rc": rc, "stderr": stderr[-3000:]}
 
 
@@ -112,6 +118,10 @@ def count_lines(paths):
         with open(p, "rb") as f:
             total += sum(1 for _ in f)
     return total
+
+
+def count_bytes(paths):
+    return sum(os.path.getsize(p) for p in paths)
 
 
 # ---------------------------------------------------------------------------------
@@ -165,6 +175,27 @@ def read_weight_columns(path, columns, n):
     return table
 
 
+def write_hand_chain(path, chain):
+    """The tables of hand_chain.h from the chain file of tests/bench/hand_model.py."""
+    with open(path, "w") as f:
+        f.write("// Written by tests/bench/bench.py from the model's chain file.\n")
+        f.write('#include "hand_chain.h"\nnamespace hand_chain {\n')
+        f.write(f"extern const int kNumFrames = {len(chain['frames'])};\n")
+        f.write("extern const Frame kFrames[] = {\n")
+        for fr in chain["frames"]:
+            off = ", ".join(repr(float(x)) for x in fr["offset"])
+            f.write(f"    {{{fr['parent']}, {{{off}}}, {fr['axis']}, {fr['sense']}, "
+                    f"{fr['sensor']}, {float(fr['angle'])!r}}},  // {fr['name']}\n")
+        f.write("};\n")
+        f.write(f"extern const int kNumNodes = {len(chain['nodes'])};\n")
+        f.write("extern const int kNodeFrame[] = {\n")
+        f.write(",\n".join(str(n["frame"]) for n in chain["nodes"]))
+        f.write("};\nextern const double kNodeLocal[] = {\n")
+        f.write(",\n".join(", ".join(repr(float(x)) for x in n["local"])
+                           for n in chain["nodes"]))
+        f.write("};\n}  // namespace hand_chain\n")
+
+
 def write_hand_data(path, rest, weights):
     with open(path, "w") as f:
         f.write("// Written by tests/bench/bench.py from the model's OBJ and CSV files.\n")
@@ -193,9 +224,13 @@ class Bench:
         self.opt = args.opt.split()
         self.mem = int(args.mem_cap_gb * (1 << 30))
         self.venv_python = args.venv_python
+        # Rows of one run are comparable; with --append, rows of earlier runs stay
+        # beside them with their own run id, and ratios are only taken within a run.
+        self.run_id = datetime.datetime.now().isoformat(timespec="seconds")
 
     def row(self, model, nodes, tool, variant, **kw):
-        r = {"model": model, "nodes": nodes, "tool": tool, "variant": variant,
+        r = {"run": self.run_id, "model": model, "nodes": nodes, "tool": tool,
+             "variant": variant,
              "generate_s": None, "lines": None, "compile_s": None,
              "eval_us_median": None, "eval_us_min": None, "eval_us_max": None,
              "max_rel_diff": None, "status": "ok",
@@ -211,7 +246,8 @@ class Bench:
         return run_capped(cmd, self.args.time_cap, self.mem, cwd=os.path.dirname(obj))
 
     def run_model(self, model, dag_path, nodes_hint, kind):
-        """kind: "face", "grid" or "other" (no hand-written code or Ceres functor)."""
+        """kind: "face", "grid", "hand" or "other" (no hand-written code or Ceres
+        functor)."""
         a = self.args
         tools = [t for t in a.tools if kind != "other" or t not in ("hand", "ceres_autodiff")]
         work = os.path.join(self.out, "work", model)
@@ -236,71 +272,107 @@ class Bench:
                 f.write(" ".join(repr(x) for x in q) + "\n")
 
         log(f"{model}: {nodes} nodes, {P} params; dagc compile")
-        gen_dir = os.path.join(work, "dagc")
-        step = run_capped([DAGC, "compile", dag_path, "-o", gen_dir] + a.dagc_options.split(),
-                          a.time_cap, self.mem, cwd=work)
-        if step["status"] != "ok":
-            self.row(model, nodes, "dagc", "dense", status=step["status"],
-                     generate_s=step["wall_s"], note="dagc compile: " + step["stderr"][-400:])
-            return
-        header = os.path.join(gen_dir, model + ".h")
-        sources = sorted(os.path.join(gen_dir, f) for f in os.listdir(gen_dir)
-                         if f.endswith((".h", ".cc")))
-        with open(header) as f:
-            htext = f.read()
-        cls = re.search(r"^struct (\w+) \{", htext, re.M).group(1)
-        ns = re.search(r"^namespace (\w+) \{", htext, re.M).group(1)
-        staged = "EvaluatePrepared" in htext and "Prepare(" in htext
-        info = {"dagc": {"generate_s": step["wall_s"], "generate_cpu_s": step["cpu_s"],
-                         "lines": count_lines(sources)}}
+        order_study = a.order_study and (model in a.order_models if a.order_models
+                                         else nodes <= a.order_max_nodes)
         objs = []
-        cc_files = [s for s in sources if s.endswith(".cc")]
-        compile_s = compile_cpu = 0.0
-        for src in cc_files:
-            log(f"{model}: compile {os.path.basename(src)}")
-            c = self.compile(src, os.path.join(work, os.path.basename(src) + ".o"),
-                             includes=[gen_dir])
-            if c["status"] != "ok":
-                self.row(model, nodes, "dagc", "dense", status=c["status"],
-                         compile_s=c["wall_s"], note="compile: " + c["stderr"][-400:],
-                         **info["dagc"])
-                return
-            compile_s += c["wall_s"]
-            compile_cpu += c["cpu_s"]
-            objs.append(os.path.join(work, os.path.basename(src) + ".o"))
-        info["dagc"].update(compile_s=compile_s, compile_cpu_s=compile_cpu)
-        defines = [f'DAGC_HEADER="{model}.h"', f"DAGC_CLASS={ns}::{cls}"]
-        if staged:
-            defines.append("DAGC_STAGED")
-        # The harness and the adapters (not timed as tools' compiles).
-        support = [("harness.cc", []), ("dagc_adapter.cc", defines)]
+        info = {}
+        support = [("harness.cc", [])]
+        # dagc's code (and, for the order study, a second build without the schedule
+        # pass, in its own namespace, linked into the same harness)
+        builds = [("dagc", "dagc", "dag_models", [])]
+        if order_study and "dagc" in tools:
+            builds.append(("dagc/unscheduled", "dagc_unscheduled", "dag_unscheduled",
+                           ["--schedule", "none"]))
+        for key, sub, namespace, extra in builds:
+            gen_dir = os.path.join(work, sub)
+            step = run_capped([DAGC, "compile", dag_path, "-o", gen_dir, "--namespace",
+                               namespace] + a.dagc_options.split() + extra,
+                              a.time_cap, self.mem, cwd=work)
+            variant = key.partition("/")[2] or "dense"
+            if step["status"] != "ok":
+                self.row(model, nodes, "dagc", variant, status=step["status"],
+                         generate_s=step["wall_s"], note="dagc compile: " + step["stderr"][-400:])
+                if key == "dagc":
+                    return
+                continue
+            header = os.path.join(gen_dir, model + ".h")
+            sources = sorted(os.path.join(gen_dir, f) for f in os.listdir(gen_dir)
+                             if f.endswith((".h", ".cc")))
+            with open(header) as f:
+                htext = f.read()
+            cls = re.search(r"^struct (\w+) \{", htext, re.M).group(1)
+            staged = "EvaluatePrepared" in htext and "Prepare(" in htext
+            info[key] = {"generate_s": step["wall_s"], "generate_cpu_s": step["cpu_s"],
+                         "generate_maxrss_mb": step["maxrss_mb"],
+                         "lines": count_lines(sources), "bytes": count_bytes(sources)}
+            if extra:
+                info[key]["note"] = "dagc compile " + " ".join(extra)
+            compile_s = compile_cpu = 0.0
+            peak = None
+            failed = False
+            for src in (s for s in sources if s.endswith(".cc")):
+                log(f"{model}: compile {sub}/{os.path.basename(src)}")
+                obj = os.path.join(work, sub + "_" + os.path.basename(src) + ".o")
+                c = self.compile(src, obj, includes=[gen_dir])
+                if c["status"] != "ok":
+                    self.row(model, nodes, "dagc", variant, status=c["status"],
+                             compile_s=c["wall_s"], compile_maxrss_mb=c["maxrss_mb"],
+                             note="compile: " + c["stderr"][-400:], **info.pop(key))
+                    failed = True
+                    break
+                compile_s += c["wall_s"]
+                compile_cpu += c["cpu_s"]
+                if c["maxrss_mb"] is not None:
+                    peak = max(peak or 0.0, c["maxrss_mb"])
+                objs.append(obj)
+            if failed:
+                if key == "dagc":
+                    return
+                continue
+            info[key].update(compile_s=compile_s, compile_cpu_s=compile_cpu,
+                             compile_maxrss_mb=peak)
+            defines = [f'DAGC_HEADER="{model}.h"', f"DAGC_CLASS={namespace}::{cls}"]
+            if key != "dagc":
+                defines.append(f'DAGC_TAG="{variant}"')
+            elif staged:
+                defines.append("DAGC_STAGED")
+            # The harness and the adapters (not timed as tools' compiles).
+            support.append((("dagc_adapter.cc", sub + "_adapter.cc.o"), defines, gen_dir))
         if "interpreted" in tools:
-            support.append(("interpreted_adapter.cc", []))
+            support.append(("interpreted_adapter.cc",
+                            ["BENCH_ORDER_STUDY"] if order_study else []))
             info["interpreted"] = {"generate_s": ir_step["wall_s"],
                                    "generate_cpu_s": ir_step["cpu_s"],
                                    "note": "generate_s is dagc ir; init_s loads the IR"}
         if "store_bound" in tools:
             support.append(("store_bound.cc", []))
             info["store_bound"] = {}
-        for src, defs in support:
-            incs = [CPP, gen_dir, os.path.join(ROOT, "runtime", "include")]
-            c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
-                             defines=defs, includes=incs)
+        for src, defs, *gen in support:
+            src, obj = src if isinstance(src, tuple) else (src, src + ".o")
+            obj = os.path.join(work, obj)
+            # the interpreted DAG's order study reaches into the runtime's evaluator
+            incs = [CPP] + gen + [os.path.join(ROOT, "runtime", "include"),
+                                  os.path.join(ROOT, "runtime", "src")]
+            c = self.compile(os.path.join(CPP, src), obj, defines=defs, includes=incs)
             if c["status"] != "ok" and "DAGC_STAGED" in defs:
                 # the staged API is not the one the adapter knows: time the rest
                 self.row(model, nodes, "dagc", "staged", status="error",
                          note="staged API not understood: " + c["stderr"][-300:])
                 defs = [d for d in defs if d != "DAGC_STAGED"]
-                c = self.compile(os.path.join(CPP, src), os.path.join(work, src + ".o"),
-                                 defines=defs, includes=incs)
+                c = self.compile(os.path.join(CPP, src), obj, defines=defs, includes=incs)
             if c["status"] != "ok":
                 raise RuntimeError(f"{src}: {c['stderr']}")
-            objs.append(os.path.join(work, src + ".o"))
+            objs.append(obj)
 
         # Hand-written code and the Ceres functor share the data tables.
-        if kind in ("face", "grid") and ("hand" in tools or "ceres_autodiff" in tools):
+        if kind in ("face", "grid", "hand") and ("hand" in tools or "ceres_autodiff" in tools):
             mdir = os.path.dirname(dag_path)
-            if kind == "face":
+            if kind == "hand":
+                with open(dag_path[:-len(".dag")] + "_chain.json") as f:
+                    chain = json.load(f)
+                data_src = os.path.join(work, "hand_chain_data.cc")
+                write_hand_chain(data_src, chain)
+            elif kind == "face":
                 rest = read_obj_vertices(os.path.join(mdir, "face.obj"))
                 weights = read_weight_columns(
                     os.path.join(mdir, "face_regions.csv"),
@@ -310,8 +382,9 @@ class Bench:
                 rest = read_obj_vertices(os.path.join(mdir, model + ".obj"))
                 weights = read_weight_columns(os.path.join(mdir, model + "_regions.csv"),
                                               ["brow", "left", "right", "jaw"], len(rest))
-            data_src = os.path.join(work, "hand_data.cc")
-            write_hand_data(data_src, rest, weights)
+            if kind != "hand":
+                data_src = os.path.join(work, "hand_data.cc")
+                write_hand_data(data_src, rest, weights)
             c = self.compile(data_src, data_src + ".o", includes=[CPP])
             if c["status"] != "ok":
                 raise RuntimeError(f"hand_data.cc: {c['stderr']}")
@@ -363,15 +436,16 @@ class Bench:
         h = run_capped(hcmd, a.harness_cap, int(a.harness_mem_gb * (1 << 30)), cwd=work,
                        stdout_path=out_json)
         if h["status"] != "ok":
-            for tool in info:
-                self.row(model, nodes, tool, "dense", status="error",
-                         note="harness: " + h["status"] + " " + h["stderr"][-400:], **info[tool])
+            for key in info:
+                tool, _, variant = key.partition("/")
+                self.row(model, nodes, tool, variant or "dense", status="error",
+                         note="harness: " + h["status"] + " " + h["stderr"][-400:], **info[key])
             return
         with open(out_json) as f:
             res = json.load(f)
         for r in res["results"]:
             tool, variant = r["tool"], r["variant"]
-            extra = dict(info.get(tool, {}))
+            extra = dict(info.get(f"{tool}/{variant}", info.get(tool, {})))
             if "variant" in extra:
                 variant = extra.pop("variant")
             extra.pop("variant", None)
@@ -485,17 +559,31 @@ class Bench:
 
     def save(self):
         os.makedirs(self.out, exist_ok=True)
+        # the machine and settings of every run that still has rows
+        ids = {r.get("run") for r in self.runs}
+        machines = {k: v for k, v in self.machines.items() if k in ids}
+        machines[self.run_id] = self.machine_info
         with open(os.path.join(self.out, "results.json"), "w") as f:
-            json.dump({"machine": self.machine_info, "runs": self.runs}, f, indent=1)
+            json.dump({"machine": self.machine_info, "run": self.run_id,
+                       "machines": machines, "runs": self.runs}, f, indent=1)
 
     def main(self):
         a = self.args
         self.machine_info = self.machine()
+        self.machine_info["run"] = self.run_id
+        self.machines = {}
         os.makedirs(self.out, exist_ok=True)
         ensure_runtime()
         models = []
         if "face" in a.models:
             models.append(("face", os.path.join(ROOT, "models", "face", "face.dag"), 0, "face"))
+        if "hand" in a.models:
+            # the benchmark's hand (tests/bench/hand_model.py) until models/hand has
+            # hand-written code of its own
+            hdir = os.path.join(self.out, "models")
+            subprocess.run([PYTHON_PROJECT, os.path.join(HERE, "hand_model.py"), hdir],
+                           check=True, stdout=subprocess.DEVNULL)
+            models.append(("hand_bench", os.path.join(hdir, "hand_bench.dag"), 0, "hand"))
         if "grid" in a.models:
             gdir = os.path.join(self.out, "models")
             for n in a.sizes:
@@ -513,9 +601,15 @@ class Bench:
             # (e.g. 1M nodes run apart), and other tools of the same models (e.g. the
             # external generators' hour-long compiles, kept while dagc is rerun)
             with open(os.path.join(self.out, "results.json")) as f:
-                names = {m[0] for m in models}
-                self.runs = [r for r in json.load(f)["runs"]
-                             if r["model"] not in names or r["tool"] not in a.tools]
+                old = json.load(f)
+            names = {m[0] for m in models}
+            self.runs = [r for r in old["runs"]
+                         if r["model"] not in names or r["tool"] not in a.tools]
+            # rows of runs before run ids: one run, named after its machine's date
+            first = old.get("machine", {}).get("date", "earlier")
+            for r in self.runs:
+                r.setdefault("run", first)
+            self.machines = old.get("machines") or {first: old.get("machine", {})}
         for model, path, n, kind in models:
             t0 = time.monotonic()
             try:
@@ -549,10 +643,11 @@ def ensure_runtime():
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--smoke", action="store_true",
-                   help="seconds: face and grid_1000, dagc/interpreted/hand/store_bound")
+                   help="seconds: face, grid_1000 and the hand, dagc/interpreted/hand/"
+                        "store_bound")
     p.add_argument("--sizes", default=None, help="grid sizes, e.g. 1000,10000")
     p.add_argument("--tools", default=None, help="comma list of " + ",".join(ALL_TOOLS))
-    p.add_argument("--models", default=None, help="comma list of face,grid,others")
+    p.add_argument("--models", default=None, help="comma list of face,grid,hand,others")
     p.add_argument("--out", default=os.path.join(ROOT, "build", "bench"))
     p.add_argument("--opt", default="-O2 -march=native", help="flags of every compile")
     p.add_argument("--time-cap", type=float, default=900.0,
@@ -572,18 +667,28 @@ def main(argv=None):
     p.add_argument("--no-o0-fallback", dest="o0_fallback", action="store_false")
     p.add_argument("--dagc-options", default="",
                    help='more options of dagc compile, e.g. "--stream-bytes -1"')
+    p.add_argument("--no-order-study", dest="order_study", action="store_false",
+                   help="skip the topological-order study (the interpreted DAG in a "
+                        "recorded order, dagc's code without its schedule pass)")
+    p.add_argument("--order-max-nodes", type=int, default=ORDER_MAX_NODES,
+                   help="the order study runs on models up to this many nodes")
+    p.add_argument("--order-models", default=None,
+                   help="the order study runs on these models only (comma list; --smoke: "
+                        "grid_1000)")
     p.add_argument("--venv-python", default=os.path.join(ROOT, "build", "bench", "venv",
                                                          "bin", "python"))
     a = p.parse_args(argv)
     if a.smoke:
         a.sizes = a.sizes or "1000"
         a.tools = a.tools or ",".join(SMOKE_TOOLS)
-        a.models = a.models or "face,grid"
+        a.models = a.models or "face,grid,hand"
         a.seconds = min(a.seconds, 0.2)
         a.vectors = min(a.vectors, 4)
+        a.order_models = a.order_models or "grid_1000"
+    a.order_models = a.order_models.split(",") if a.order_models else None
     a.sizes = [int(s) for s in (a.sizes or ",".join(map(str, DEFAULT_SIZES))).split(",")]
     a.tools = (a.tools or ",".join(ALL_TOOLS)).split(",")
-    a.models = (a.models or "face,grid,others").split(",")
+    a.models = (a.models or "face,grid,hand,others").split(",")
     for t in a.tools:
         if t not in ALL_TOOLS:
             p.error(f"unknown tool {t!r}")

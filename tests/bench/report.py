@@ -28,9 +28,11 @@ def _fmt(v, digits=3):
 def _model_key(model):
     if model == "face":
         return (0, 0, model)
+    if model.startswith("hand"):
+        return (1, 0, model)
     if model.startswith("grid_"):
-        return (1, int(model[5:]), model)
-    return (2, 0, model)
+        return (2, int(model[5:]), model)
+    return (3, 0, model)
 
 
 def _sort_key(r):
@@ -38,12 +40,23 @@ def _sort_key(r):
     return (_model_key(r["model"]), t, r["variant"])
 
 
-def reference(runs, model):
-    for r in runs:
-        if (r["model"] == model and r["tool"] == "dagc" and r["variant"] == "dense"
-                and r["status"] == "ok"):
-            return r
-    return None
+def run_of(r):
+    """The run a row was measured in (rows from before run ids: one unnamed run)."""
+    return r.get("run", "")
+
+
+def reference(runs, model, run=None):
+    """dagc's dense row of `model` in `run` (default: the latest run that has one):
+    every ratio divides figures of one run, never of runs minutes apart."""
+    rows = [r for r in runs if r["model"] == model and r["tool"] == "dagc"
+            and r["variant"] == "dense" and r["status"] == "ok"
+            and r["eval_us_median"] is not None and (run is None or run_of(r) == run)]
+    return max(rows, key=run_of) if rows else None
+
+
+def same_run(runs, ref):
+    """The rows of the run `ref` belongs to."""
+    return [r for r in runs if run_of(r) == run_of(ref)]
 
 
 def best(runs, model, tool, variant=None):
@@ -54,12 +67,14 @@ def best(runs, model, tool, variant=None):
 
 
 def goals(runs):
-    """The issue's goals on the face model (and flatness over the grid family)."""
+    """The issue's goals on the face model (and flatness over the grid family), each
+    from the figures of one run."""
     out = []
     ref = reference(runs, "face")
     if ref is None:
         return ["- face: no dagc figure, goals not evaluated"]
     d = ref["eval_us_median"]
+    runs = same_run(runs, ref)
 
     def speed(name, tool_rows, factor):
         rows = [r for r in tool_rows if r is not None]
@@ -130,12 +145,93 @@ def goals(runs):
     return out
 
 
+def hand_goals(runs, model):
+    """The goals of issue 13 on the hand model, from the figures of one run."""
+    ref = reference(runs, model)
+    if ref is None:
+        return [f"- {model}: no dagc figure, goals not evaluated"]
+    runs = same_run(runs, ref)
+    d = ref["eval_us_median"]
+    out = []
+    gen, comp = ref.get("generate_s"), ref.get("compile_s")
+    peak = ref.get("compile_maxrss_mb")
+    if gen is not None and comp is not None:
+        ok = gen + comp <= 10
+        out.append(f"- generate + compile ≤ 10 s: {gen + comp:.1f} s wall ({gen:.1f} + "
+                   f"{comp:.1f}; {(ref.get('generate_cpu_s') or 0) + (ref.get('compile_cpu_s') or 0):.1f}"
+                   f" s CPU); {_fmt(ref.get('lines'))} lines, "
+                   f"{(ref.get('bytes') or 0) / 1e6:.1f} MB — **{'met' if ok else 'missed'}**")
+    if peak is not None:
+        ok = peak <= 500
+        out.append(f"- g++ ≤ 500 MB: {peak:,.0f} MB peak resident — "
+                   f"**{'met' if ok else 'missed'}**")
+    hand = best(runs, model, "hand")
+    if hand:
+        ratio = d / hand["eval_us_median"]
+        out.append(f"- Evaluate within 1.25× of the hand-written code: {ratio:.2f}× "
+                   f"({d:.1f} vs {hand['eval_us_median']:.1f} µs) — "
+                   f"**{'met' if ratio <= 1.25 else 'missed'}**")
+    for tool, name in (("symforce", "SymForce"), ("casadi", "CasADi"),
+                       ("ceres_autodiff", "Ceres AutoDiff")):
+        r = best(runs, model, tool)
+        if r is None:
+            why = [x for x in runs if x["model"] == model and x["tool"] == tool]
+            out.append(f"- faster than {name}: no figure in this run"
+                       + (f" ({why[0]['status']})" if why else " (not run)"))
+            continue
+        ratio = r["eval_us_median"] / d
+        label = "" if r["variant"] == "dense" else f", {r['variant']} build"
+        out.append(f"- faster than {name}: {ratio:.2f}× ({r['eval_us_median']:.1f} µs{label}) "
+                   f"— **{'met' if ratio > 1 else 'missed'}**")
+    return out
+
+
+def order_study(runs):
+    """The paper's topological-order claim: per model and run, the interpreted DAG in a
+    recorded topological order against its on-demand visit, and dagc's code with and
+    without the schedule pass."""
+    lines = ["| run | model | nodes | interpreted on demand µs | topological µs | "
+             "topological faster by | dagc dense µs | without schedule µs | "
+             "schedule faster by |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    keys = sorted({(run_of(r), r["model"]) for r in runs
+                   if r["variant"] in ("topological", "unscheduled")},
+                  key=lambda k: (k[0], _model_key(k[1])))
+    if not keys:
+        return []
+
+    def fig(run, model, tool, variant):
+        for r in runs:
+            if (run_of(r), r["model"], r["tool"], r["variant"]) == (run, model, tool, variant) \
+                    and r["status"] == "ok" and r["eval_us_median"] is not None:
+                return r
+        return None
+
+    for run, model in keys:
+        cells = []
+        nodes = None
+        for tool, slow, fast in (("interpreted", "ondemand", "topological"),
+                                 ("dagc", "unscheduled", "dense")):
+            a, b = fig(run, model, tool, slow), fig(run, model, tool, fast)
+            nodes = nodes or (a or b or {}).get("nodes")
+            ta = _fmt(a["eval_us_median"]) if a else "—"
+            tb = _fmt(b["eval_us_median"]) if b else "—"
+            gain = (f"{100 * (1 - b['eval_us_median'] / a['eval_us_median']):+.1f} %"
+                    if a and b else "—")
+            cells.append((ta, tb, gain))
+        (i0, i1, ig), (d0, d1, dg) = cells
+        lines.append(f"| {run} | {model} | {_fmt(nodes)} | {i0} | {i1} | {ig} | {d1} | {d0} | "
+                     f"{dg} |")
+    return lines
+
+
 def table(runs):
-    lines = ["| model | nodes | tool | variant | generate s | lines | compile s | eval µs median "
-             "(min–max) | ns/node | × dagc | max rel diff | status |",
-             "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
-    for r in sorted(runs, key=_sort_key):
-        ref = reference(runs, r["model"])
+    lines = ["| run | model | nodes | tool | variant | generate s | lines | compile s | "
+             "g++ MB | eval µs median (min–max) | ns/node | × dagc (same run) | max rel diff | "
+             "status |",
+             "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in sorted(runs, key=lambda r: (run_of(r),) + _sort_key(r)):
+        ref = reference(runs, r["model"], run_of(r))
         med = r["eval_us_median"]
         if r["status"] == "mismatch":
             ev = "FAIL (values differ)"
@@ -155,8 +251,9 @@ def table(runs):
             note = note.replace("|", "/")
             status = f"{status}: {note}"
         diff = "" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
-        lines.append(f"| {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | {r['variant']} | "
-                     f"{_fmt(r['generate_s'])} | {_fmt(r['lines'])} | {_fmt(r['compile_s'])} | "
+        lines.append(f"| {run_of(r)} | {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | "
+                     f"{r['variant']} | {_fmt(r['generate_s'])} | {_fmt(r['lines'])} | "
+                     f"{_fmt(r['compile_s'])} | {_fmt(r.get('compile_maxrss_mb'))} | "
                      f"{ev} | {per} | {ratio} | {diff} | {status} |")
     return lines
 
@@ -236,7 +333,9 @@ def readme_tables(runs):
         med = r["eval_us_median"]
         ev = (f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
               if med is not None and r["status"] == "ok" else _cell(r))
-        ratio = f"{med / ref['eval_us_median']:.2f}" if ref and med and r["status"] == "ok" else ""
+        ratio = (f"{med / ref['eval_us_median']:.2f}" if ref and med and r["status"] == "ok"
+                 and run_of(r) == run_of(ref) else "" if run_of(r) == run_of(ref or r)
+                 else f"(run {run_of(r)})")
         diff = "—" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
         out.append(f"| {r['tool']} | {r['variant']} | {_fmt(r['generate_s'])} | "
                    f"{_fmt(r['lines'])} | {_fmt(r['compile_s'])} | {ev} | {ratio} | {diff} |")
@@ -279,13 +378,24 @@ def write_report(out):
             caps[key].append(r["model"])
     cap_text = "; ".join(f"{t:.0f} s and {g:g} GB" + (f" ({', '.join(ms)})" if len(caps) > 1 else "")
                          for (t, g), ms in caps.items())
+    machines = data.get("machines") or {run_of(runs[0]) if runs else "": m}
     md = [f"# Benchmark results ({m.get('date', '')})", "",
           f"Machine: {m.get('cpu')}, {m.get('cores')} cores, {m.get('memory_gb')} GB; "
           f"{m.get('compiler')}; flags `{m.get('flags')}`; caps per generation/compile "
-          f"step (wall time, address space): {cap_text}; "
-          f"load average at start {', '.join(f'{x:.1f}' for x in m.get('load_average_at_start', []))}.",
-          "", m.get("timing", ""), "", "## Goals (face model)", ""]
+          f"step (wall time, address space): {cap_text}.", "",
+          m.get("timing", ""), "",
+          "Runs (ratios and goals only ever compare rows of one run): " + "; ".join(
+              f"`{k}` (load average at start "
+              f"{', '.join(f'{x:.1f}' for x in v.get('load_average_at_start', []))})"
+              for k, v in sorted(machines.items())) + ".",
+          "", "## Goals (face model)", ""]
     md += goals(runs)
+    hands = sorted({r["model"] for r in runs if r["model"].startswith("hand")})
+    for h in hands:
+        md += ["", f"## Goals ({h} model)", ""] + hand_goals(runs, h)
+    study = order_study(runs)
+    if study:
+        md += ["", "## The topological order (the paper's 35–45 % claim)", ""] + study
     md += ["", "## All runs", ""] + table(runs)
     md += [""]
     if plot(runs, os.path.join(out, "time_per_node.png")):

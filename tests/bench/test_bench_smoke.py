@@ -1,6 +1,8 @@
-"""The benchmark's smoke run (tests/bench/run --smoke): the face model and a 1k-node
-grid through dagc, the interpreted DAG, the hand-written code and the store bound. Checks
-the results' schema and that every evaluator agrees with dagc's Evaluate."""
+"""The benchmark's smoke run (tests/bench/run --smoke): the face model, a 1k-node grid and
+the benchmark's hand through dagc, the interpreted DAG, the hand-written code and the
+store bound, and the order study on the grid (the interpreted DAG in a topological order,
+dagc's code without its schedule pass). Checks the results' schema and that every
+evaluator agrees with dagc's Evaluate."""
 import json
 import os
 import subprocess
@@ -10,7 +12,7 @@ import pytest
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
 RUN = os.path.join(HERE, "run")
-KEYS = {"model", "nodes", "tool", "variant", "generate_s", "lines", "compile_s",
+KEYS = {"run", "model", "nodes", "tool", "variant", "generate_s", "lines", "compile_s",
         "eval_us_median", "eval_us_min", "eval_us_max", "max_rel_diff"}
 TOOLS = {"dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
          "store_bound"}
@@ -37,19 +39,32 @@ def test_schema(smoke):
         assert KEYS <= set(r), r
         assert r["tool"] in TOOLS
         if r["tool"] == "dagc":
-            assert r["variant"] in ("dense", "sparse", "staged")
-        assert r["model"] == "face" or r["model"].startswith("grid_")
+            assert r["variant"] in ("dense", "sparse", "staged", "unscheduled")
+        assert r["model"] in ("face", "hand_bench") or r["model"].startswith("grid_")
+    assert len({r["run"] for r in data["runs"]}) == 1
+    assert set(data["machines"]) == {data["run"]}
     assert (out / "results.md").exists()
 
 
 def test_every_tool_ran_on_both_models(smoke):
     _, data = smoke
-    for model in ("face", "grid_1000"):
+    for model in ("face", "grid_1000", "hand_bench"):
         got = {(r["tool"], r["variant"]) for r in data["runs"]
                if r["model"] == model and r["status"] == "ok"}
         for want in (("dagc", "dense"), ("dagc", "sparse"), ("interpreted", "dense"),
                      ("hand", "dense"), ("store_bound", "dense")):
             assert want in got, (model, want, got)
+    got = {(r["tool"], r["variant"]) for r in data["runs"] if r["model"] == "grid_1000"}
+    assert {("interpreted", "ondemand"), ("interpreted", "topological"),
+            ("dagc", "unscheduled")} <= got
+
+
+def test_the_generated_code_reports_its_size_and_compile(smoke):
+    _, data = smoke
+    for r in data["runs"]:
+        if r["tool"] == "dagc" and r["variant"] == "dense":
+            assert r["lines"] > 0 and r["bytes"] > r["lines"], r
+            assert r["compile_maxrss_mb"] > 0, r
 
 
 def test_values_agree_and_times_are_figures(smoke):

@@ -12,9 +12,12 @@ add_executable(dag_runtime_tests
   render_test.cc
   visibility_test.cc
   ceres_test.cc
+  evaluation_order_test.cc
 )
 target_link_libraries(dag_runtime_tests PRIVATE
   dag_runtime GTest::gtest GTest::gtest_main dag_warnings)
+# evaluation_order_test.cc tests the interpreted DAG's evaluator (runtime/src/ir_dag.h)
+target_include_directories(dag_runtime_tests PRIVATE ${PROJECT_SOURCE_DIR}/runtime/src)
 target_compile_definitions(dag_runtime_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
 gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
