@@ -133,11 +133,11 @@ def cmd_compile(args) -> int:
     if args.verbose:
         log(f"front end: {len(m.nodes)} nodes, {len(m.scalars)} scalars "
             f"({time.perf_counter() - t0:.2f} s)")
-    options = backend.Options()
+    options = backend.Options(schedule=args.schedule)
     if args.stream_bytes is not None:
         if args.stream_bytes < -1:
             raise UsageError("--stream-bytes must be a size in bytes, or -1 (never)")
-        options = backend.Options(stream_bytes=args.stream_bytes)
+        options = backend.Options(stream_bytes=args.stream_bytes, schedule=args.schedule)
     try:
         files = backend.compile_model(m, args.output, namespace=args.namespace,
                                       verbose=args.verbose, log=log, options=options)
@@ -275,6 +275,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the Jacobian with non-temporal stores when the dense "
                         "Jacobian is larger than this (default 8388608, 8 MiB; "
                         "-1: never)")
+    c.add_argument("--schedule", choices=["dfs", "none"], default="dfs",
+                   help="order of the values in each block: depth-first from the stores "
+                        "or creation order, whichever is tighter (dfs, the default), or "
+                        "creation order always (none: no schedule pass, for measuring it)")
     c.add_argument("-v", "--verbose", action="store_true")
     c.set_defaults(fn=cmd_compile)
 

@@ -253,10 +253,13 @@ class Emitter:
             f"prepared; Prepare {prep.ops} operations, EvaluatePrepared {full.ops} "
             f"(Evaluate: both)")))
         uses, sched, created = full.distance
+        how = ("each block in creation order (--schedule none)"
+               if self.prog.options.schedule == "none" else
+               "each block depth-first from its stores or in creation order, whichever is "
+               "tighter")
         self.reports.append(("schedule", (
             f"{len(self.prog.units)} units in dependency and source order "
-            f"({len(self.prog.loops)} loops); each block depth-first from its stores or in "
-            f"creation order, whichever is tighter: {sched / max(uses, 1):.1f} statements "
+            f"({len(self.prog.loops)} loops); {how}: {sched / max(uses, 1):.1f} statements "
             f"from definition to use on average ({created / max(uses, 1):.1f} in creation "
             f"order)")))
         limit = self.prog.options.stream_bytes

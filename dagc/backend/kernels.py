@@ -431,6 +431,8 @@ class KernelBuilder:
 
     def _choose(self, g, order: list) -> list:
         opts = self.prog.options
+        if opts is not None and opts.schedule == "none":
+            return sorted(order)        # the order lowering created the values in
         if opts is not None and opts.schedule != "dfs":
             return order
         created = sorted(order)

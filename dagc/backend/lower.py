@@ -17,6 +17,19 @@ lowerings share `lower_dep`:
 
 A root computed in a loop is read elsewhere from scratch storage; `Layout` says which
 entries (position, then the Jacobian row by row in parameter order) a root stores.
+
+Seeds: the angle of a rotation that depends on several parameters (a glove joint's
+`gain[k] * (raw[k] - offset[k])`) is differentiated as a variable of its own, a *seed*:
+every value downstream carries one derivative with respect to the angle instead of one
+per parameter, and the output nodes expand it by the chain rule (d/dp = d/dangle *
+dangle/dp). A seed's key in a Dual is a number past the parameters (`FlatLowering.seed`);
+only output nodes are expanded, so a stored ghost may hold seed entries.
+
+Frames (frames.py): a node that the analysis places in a moving frame is lowered as
+`o + A c` from that frame's origin and axes, which are computed once per frame, in the
+flat graph, from the parent frame's (`FlatLowering.frame_value`): a turn about the
+frame's own axis is `A Rot_local(angle)`, not a rotation of each node about a normalised
+axis. In a loop the local coordinates `c` are table columns.
 """
 
 from __future__ import annotations
@@ -26,8 +39,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import ir
+from .frames import Frames
 from .plan import Plan, dep_consts
-from .ssa import Dual, Graph, dadd, dmul, dneg, dparam, dsub, dsum, dual_op, STAGE_OF_KIND
+from .ssa import (Dual, Graph, _combine, dadd, dmul, dneg, dparam, dsub, dsum, dual_op,
+                  STAGE_OF_KIND)
 
 AXES = "xyz"
 
@@ -56,6 +71,29 @@ def node_values(val: list) -> list:
     for a in range(3):
         out.extend(val[a].d.values())
     return out
+
+
+def rotation_const_axis(g: Graph, k, cos: Dual, sin: Dual) -> list:
+    """Rot(k, angle) = k k^T + (I - k k^T) cos + [k]x sin for a constant unit axis `k`
+    (numbers), as 9 Duals row-major: constant coefficients, most of them 0 or 1 for a
+    coordinate axis, so they fold away."""
+    skew = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]]
+    out = []
+    for i in range(3):
+        for j in range(3):
+            a = g.mul(g.const(k[i]), g.const(k[j]))
+            b = g.sub(g.const(1.0 if i == j else 0.0), a)
+            out.append(dsum(g, [Dual(a), dmul(g, Dual(b), cos),
+                                dmul(g, Dual(g.const(skew[i][j])), sin)]))
+    return out
+
+
+def affine_point(g: Graph, o: list, A: list, c: list) -> list:
+    """o + A c: a point at local coordinates `c` (3 Duals: numbers or table columns) of
+    the frame with origin `o` (3 Duals) and axes `A` (9 Duals, row-major: column j is
+    axis j)."""
+    return [dsum(g, [o[a]] + [dmul(g, c[j], A[3 * a + j]) for j in range(3)])
+            for a in range(3)]
 
 
 def _k(g: Graph, value) -> Dual:
@@ -181,6 +219,78 @@ class FlatLowering:
         self.loop_of: dict = {}            # loop root -> (Body, iteration)
         self.loaded: set = set()           # loop roots the flat code reads
         self.param_names = [names.param_ident(p.name) for p in self.model.params]
+        self.seed_of: dict = {}            # scalar id -> seed key
+        self.seed_expansion: dict = {}     # seed key -> {param: d angle / d param}
+        self.seeds = True                  # Options.seeds
+        self.frames = Frames()             # frames.analyse(model), or none (Options.frames)
+        self.frame_memo: dict = {}         # frame id -> (origin, axes)
+
+    def frame_value(self, fid: int):
+        """The origin (3 Duals) and axes (9 Duals, row-major: column j is axis j) of frame
+        `fid` of frames.py, computed once in the flat graph from its parent's."""
+        got = self.frame_memo.get(fid)
+        if got is not None:
+            return got
+        f = self.frames.frames[fid]
+        g = self.g
+        zero, one = Dual(g.const(0.0)), Dual(g.const(1.0))
+        if f.kind == "world":
+            o = [zero] * 3
+            A = [one if i % 4 == 0 else zero for i in range(9)]
+        else:
+            po, pA = self.frame_value(f.parent)
+            if f.kind == "map":
+                M = [self.scalar(s) for s in f.m]
+                t = [self.scalar(s) for s in f.t]
+                o = [dsum(g, [dmul(g, M[3 * a + k], po[k]) for k in range(3)] + [t[a]])
+                     for a in range(3)]
+                A = [dsum(g, [dmul(g, M[3 * i + k], pA[3 * k + j]) for k in range(3)])
+                     for i in range(3) for j in range(3)]
+            else:   # a turn about a constant local axis, through a local centre
+                name = self.names.node_ident(f.name)
+                angle = self.seeded(f.angle, name + "_angle")
+                R = rotation_const_axis(g, f.axis, dual_op(g, "cos", [angle]),
+                                        dual_op(g, "sin", [angle]))
+                o = affine_point(g, po, pA, [Dual(g.const(x)) for x in f.center])
+                A = [dsum(g, [dmul(g, pA[3 * i + m], R[3 * m + j]) for m in range(3)])
+                     for i in range(3) for j in range(3)]
+            name = self.names.node_ident(f.name)
+            _hint_node(g, o, name + "_o", self.param_names)
+            for j in range(3):
+                _hint_node(g, [A[3 * a + j] for a in range(3)], f"{name}_axis{AXES[j]}",
+                           self.param_names)
+        self.frame_memo[fid] = (o, A)
+        return o, A
+
+    def seeded(self, sid: int, name: str) -> Dual:
+        """The Dual of scalar `sid` as a seed (see the module docstring), or its plain Dual
+        when it depends on fewer than two parameters (no work to save)."""
+        val = self.scalar(sid)
+        if not self.seeds or len(val.d) < 2:
+            return val
+        key = self.seed_of.get(sid)
+        if key is None:
+            key = self.seed_of[sid] = len(self.param_names)
+            self.seed_expansion[key] = dict(val.d)
+            self.param_names.append(name)
+        return Dual(val.v, {key: self.g.const(1.0)})
+
+    def expand(self, g: Graph, val: list, outer=None) -> list:
+        """The node value `val` with its seed derivatives turned into parameter ones.
+        `outer` maps a flat value into `g` (a loop body's invariants)."""
+        P = self.model.num_params
+        if all(p < P for d in val for p in d.d):
+            return val
+        out = []
+        for d in val:
+            acc = {p: x for p, x in d.d.items() if p < P}
+            for key, x in d.d.items():
+                if key >= P:
+                    part = {p: outer(e) if outer else e
+                            for p, e in self.seed_expansion[key].items()}
+                    acc = _combine(g, acc, None, part, x)
+            out.append(Dual(d.v, acc))
+        return out
 
     def scalar(self, sid: int) -> Dual:
         memo = self.scalar_memo
@@ -256,11 +366,21 @@ class FlatLowering:
         for n in self.plan.clusters[root].tree:
             dep = nodes[n].dep
             g.current_origin = n
-            ins = [self.node(m) for m in dep.node_inputs()]
-            sc = [self.scalar(s) for s in dep.scalar_inputs()]
-            k = [Dual(g.const(x)) for x in dep_consts(dep)]
-            _hint_dep(g, dep.kind, sc, self.param_names)
-            val = lower_dep(g, dep.kind, ins, sc, k)
+            placed = self.frames.of(n)
+            if placed is not None and placed[0] != 0:
+                o, A = self.frame_value(placed[0])
+                val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
+            else:
+                ins = [self.node(m) for m in dep.node_inputs()]
+                sc = [self.scalar(s) for s in dep.scalar_inputs()]
+                if dep.kind == "rotate":
+                    sc[3] = self.seeded(dep.angle,
+                                        self.names.node_ident(nodes[n].name) + "_angle")
+                k = [Dual(g.const(x)) for x in dep_consts(dep)]
+                _hint_dep(g, dep.kind, sc, self.param_names)
+                val = lower_dep(g, dep.kind, ins, sc, k)
+            if n == root and nodes[n].normal:
+                val = self.expand(g, val)
             _hint_node(g, val, self.names.node_ident(nodes[n].name), self.param_names)
             self.node_memo[n] = val
         val = self.node_memo[root]
@@ -395,14 +515,33 @@ class BodyLowering:
         treepos = {n: i for i, n in enumerate(rep)}
         names = self.flat.names
         vals: list = []
+        frames = self.flat.frames
         for pos in range(len(rep)):
             deps = [model.nodes[t[pos]].dep for t in trees]
             d0 = deps[0]
             g.current_origin = rep[pos]
+            places = [frames.of(t[pos]) for t in trees]
+            fid = places[0][0] if places[0] is not None else 0
+            if fid != 0 and all(pl is not None and pl[0] == fid for pl in places):
+                # in one moving frame: o + A c, the local coordinates from the tables
+                o, A = self.flat.frame_value(fid)
+                c = [Dual(g.table([pl[1][j] for pl in places])) for j in range(3)]
+                val = affine_point(g, [self._inv(x) for x in o], [self._inv(x) for x in A], c)
+                if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
+                    val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
+                _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
+                           self.flat.param_names)
+                vals.append(val)
+                continue
             ins = [self._node(vec, treepos, vals)
                    for vec in zip(*[d.node_inputs() for d in deps])] if d0.node_inputs() else []
             sc = [self._scalar(vec, treepos, vals)
                   for vec in zip(*[d.scalar_inputs() for d in deps])] if d0.scalar_inputs() else []
+            if d0.kind == "rotate" and all(d.angle == d0.angle for d in deps) and \
+                    self._flat_ok(d0.angle):
+                # one angle for every member: a seed of the flat code
+                sc[3] = self._inv(self.flat.seeded(
+                    d0.angle, names.loop_ident(model.nodes[rep[pos]].name) + "_angle"))
             consts = dep_consts(d0)
             if consts:
                 table = np.array([dep_consts(d) for d in deps], dtype=np.float64)
@@ -411,6 +550,8 @@ class BodyLowering:
                 k = []
             _hint_dep(g, d0.kind, sc, self.flat.param_names, self.flat.g)
             val = lower_dep(g, d0.kind, ins, sc, k)
+            if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
+                val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
             _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
                        self.flat.param_names)
             vals.append(val)

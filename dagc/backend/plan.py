@@ -203,7 +203,10 @@ class _Shapes:
         return r
 
 
-def make_plan(model: ir.Model, loop_min: int = LOOP_MIN) -> Plan:
+def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
+    """`frames` (frames.analyse): a node alone in its cluster that is lowered as
+    `o + A c` of a moving frame has the signature of that frame, whatever dependency
+    made it: every such node of a frame (a finger segment's surface) is one loop."""
     nodes = model.nodes
     n_nodes = len(nodes)
     refs = scalar_refs(model)
@@ -260,7 +263,11 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN) -> Plan:
             dep_sigs.append((
                 dep.kind, len(dep.terms), len(dep.vectors),
                 tuple(treepos.get(m, "X") for m in dep.node_inputs()), tuple(sig_sc)))
-        key = (nodes[r].normal, tuple(dep_sigs))
+        placed = frames.of(r) if frames is not None and len(tree) == 1 else None
+        if placed is not None:
+            key = (nodes[r].normal, "frame", placed[0])
+        else:
+            key = (nodes[r].normal, tuple(dep_sigs))
         sig = sig_ids.get(key)
         if sig is None:
             sig = sig_ids[key] = len(sig_ids)

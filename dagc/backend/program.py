@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .. import ir
+from .frames import analyse as analyse_frames
 from .lower import Body, FlatLowering, Layout, lower_loop
 from .names import Names
 from .plan import LOOP_MIN, make_plan
@@ -64,10 +65,15 @@ class Options:
     fold: bool = True            # constant folding and algebraic simplification
     cse: bool = True             # hash-consing
     loop_min: int = LOOP_MIN     # smallest group emitted as a loop (0: never loop)
-    schedule: str = "dfs"        # "dfs": stores in order; "reverse": stores reversed
+    # "dfs": each block depth-first from its stores, or in creation order when that is
+    # tighter; "reverse": the same from the stores reversed; "none": creation order
+    # always (no schedule pass: tests/bench measures the pass against it)
+    schedule: str = "dfs"
     # A model whose dense Jacobian (3N x P doubles) is larger than this many bytes writes
     # its Jacobian with non-temporal stores (kernels.py, "Streamed stores"); -1: never.
     stream_bytes: int = STREAM_BYTES
+    seeds: bool = True           # rotation angles of several parameters as seeds (lower.py)
+    frames: bool = True          # nodes of moving frames as o + A c (frames.py, lower.py)
 
 
 def lod_roots(model: ir.Model, plan) -> list:
@@ -87,10 +93,14 @@ def lod_roots(model: ir.Model, plan) -> list:
 
 def build_program(model: ir.Model, options: Options = Options()) -> Program:
     loop_min = options.loop_min if options.loop_min > 0 else 1 << 62
-    plan = make_plan(model, loop_min)
+    frames = analyse_frames(model) if options.frames else None
+    plan = make_plan(model, loop_min, frames)
     g = Graph([STAGE_OF_KIND[p.kind] for p in model.params], fold=options.fold,
               cse=options.cse)
     flat = FlatLowering(plan, g, Names())
+    flat.seeds = options.seeds
+    if frames is not None:
+        flat.frames = frames
     units: list = []
     in_lods = lod_roots(model, plan)
     for u in plan.units:

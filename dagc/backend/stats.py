@@ -26,8 +26,12 @@ class _NaiveLowering(FlatLowering):
             lay = self.prog.layouts[n]
             loads = [self.g.load(("scratch", n, k), st) for k, st in enumerate(lay.stages)]
             val = [Dual(loads[a]) for a in range(3)]
+            P = self.model.num_params
+            exp = self.prog.flat.seed_expansion
             for k, (a, p) in enumerate(lay.entries[3:], start=3):
-                val[a].d[p] = loads[k]
+                # the paper's DAG has no seeds: a seed entry stands for its parameters
+                for p in (exp[p] if p >= P else (p,)):
+                    val[a].d[p] = loads[k]
             self.node_memo[n] = val
         return val
 
@@ -36,6 +40,7 @@ def naive_cluster_ops(prog, root: int) -> int:
     model = prog.model
     g = Graph([STAGE_OF_KIND[p.kind] for p in model.params], fold=False, cse=False)
     low = _NaiveLowering(prog, g)
+    low.seeds = False
     for n in prog.plan.clusters[root].tree:
         dep = model.nodes[n].dep
         ins = [low.node(m) for m in dep.node_inputs()]

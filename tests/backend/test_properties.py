@@ -68,6 +68,9 @@ VARIANTS = {
     "no-fold": Options(fold=False),
     "no-loops": Options(loop_min=0),
     "reverse-schedule": Options(schedule="reverse"),
+    "no-schedule": Options(schedule="none"),
+    "no-seeds": Options(seeds=False),
+    "no-frames": Options(frames=False),
     "streamed": Options(stream_bytes=0),       # non-temporal stores of the Jacobian
 }
 
