@@ -10,7 +10,9 @@ the axis normalised at every node. This analysis finds the structure again:
   is `o = 0, A = I`;
 - a node *in* frame F at local coordinates `c` is the point `o + A c`, with `c` constant;
 - a `fixed` node is in the world frame; a `linear` node whose terms are all in one frame,
-  with weights summing to 1 (an affine combination), is in that frame; a `transform` or
+  with weights summing to 1 (an affine combination), is in that frame (a term in a frame
+  that a turn came from counts when the turn leaves it where it is: the front end does
+  not rotate a frame's points on the axis); a `transform` or
   `affine` of a node in F is in the frame `(M o + t, M A)`; a `rotate` of a node in F,
   about an axis and through a centre that are themselves constant in F's coordinates, is
   in the frame `(o + A c_centre, A Rot(c_axis, angle))` when F is orthonormal, and its
@@ -177,23 +179,67 @@ def analyse(model: ir.Model) -> Frames:
             out.frames.append(make())
         return fid
 
-    def local(coef: dict, const: tuple, point: bool):
-        """The local coordinates of sum coef_n node_n + const, all nodes in one frame:
-        (frame, c), None otherwise. A point's weights sum to 1, a vector's to 0; outside
-        the world frame a constant part has no local meaning."""
-        fids = {out.placed[n][0] if n in out.placed else None for n in coef}
-        if None in fids or len(fids) > 1:
+    def moved(c, src: int, dst: int, point: bool = True):
+        """The local coordinates in frame `dst` of the point (or vector) at `c` in frame
+        `src`, when `dst` comes from `src` by turns that all leave it where it is (it lies
+        on their axes: a frame turned about its own x axis keeps its origin and x point);
+        None otherwise."""
+        path = []
+        f = dst
+        while f != src:
+            if f <= 0 or out.frames[f].kind != "turn":
+                return None
+            path.append(f)
+            f = out.frames[f].parent
+        for fid in reversed(path):
+            fr = out.frames[fid]
+            d = [c[a] - fr.center[a] for a in range(3)] if point else list(c)
+            k = fr.axis
+            cross = (d[1] * k[2] - d[2] * k[1], d[2] * k[0] - d[0] * k[2],
+                     d[0] * k[1] - d[1] * k[0])
+            if max(abs(x) for x in cross) > SNAP * max(1.0, max(abs(x) for x in d)):
+                return None
+            c = d
+        return c
+
+    def local(coef: dict, const: tuple, point: bool, target=None):
+        """The local coordinates of sum coef_n node_n + const, all nodes in one frame (or
+        their combinations, frame by frame, fixed by the turns from theirs to it): (frame,
+        c), None otherwise. A point's weights sum to 1, a vector's to 0; outside the world
+        frame a constant part has no local meaning."""
+        if any(n not in out.placed for n in coef):
             return None
-        fid = fids.pop() if fids else 0
+        groups: dict = {}        # source frame -> (weight, weighted sum of coordinates)
+        for n, w in coef.items():
+            src, cn = out.placed[n]
+            gw, gs = groups.get(src, (0.0, (0.0, 0.0, 0.0)))
+            groups[src] = (gw + w, tuple(gs[a] + w * cn[a] for a in range(3)))
+        candidates = [target] if target is not None else sorted(groups or {0: 0},
+                                                                reverse=True)
+        for fid in candidates:
+            c = [0.0, 0.0, 0.0]
+            for src, (gw, gs) in groups.items():
+                if src == fid:
+                    part = gs
+                elif abs(gw) > SNAP:        # gw times a point
+                    m = moved([x / gw for x in gs], src, fid)
+                    part = None if m is None else [gw * x for x in m]
+                else:                       # a vector
+                    part = moved(gs, src, fid, point=False)
+                if part is None:
+                    break
+                for a in range(3):
+                    c[a] += part[a]
+            else:
+                break
+        else:
+            return None
         if fid != 0:
             if any(x != 0.0 for x in const) or \
                     abs(sum(coef.values()) - (1.0 if point else 0.0)) > SNAP:
                 return None
-        c = [0.0 if fid != 0 else x for x in const]
-        for n, w in coef.items():
-            cn = out.placed[n][1]
-            for a in range(3):
-                c[a] += w * cn[a]
+        else:
+            c = [c[a] + const[a] for a in range(3)]
         return fid, _snap(c)
 
     for n, node in enumerate(model.nodes):
@@ -215,19 +261,26 @@ def analyse(model: ir.Model) -> Frames:
                         lambda: Frame("map", fp, tuple(m), tuple(dep.t), name=_base(node.name)))
             got = (fid, c)
         elif k == "rotate" and dep.p in out.placed and not reads[dep.angle]:
-            fp, c = out.placed[dep.p]
             ax, cen = lin.vector(dep.axis), lin.vector(dep.center)
-            if ax is not None and cen is not None and is_orthonormal(fp):
-                la, lc = local(*ax, False), local(*cen, True)
-                if la is not None and lc is not None and la[0] == fp and lc[0] == fp \
-                        and any(la[1]):
+            if ax is not None and cen is not None:
+                # the frame of the turn: the deepest one of the point, the axis and the
+                # centre that all three are constant in
+                fids = {out.placed[m][0] for m in [dep.p, *ax[0], *cen[0]]
+                        if m in out.placed}
+                for fp in sorted(fids, reverse=True):
+                    c = local({dep.p: 1.0}, (0.0, 0.0, 0.0), True, fp)
+                    la, lc = local(*ax, False, fp), local(*cen, True, fp)
+                    if c is None or la is None or lc is None or not any(la[1]) or \
+                            not is_orthonormal(fp):
+                        continue
                     norm = math.sqrt(sum(x * x for x in la[1]))
                     axis = _snap(tuple(x / norm for x in la[1]))
                     center = lc[1]
                     fid = frame(("turn", fp, axis, dep.angle, center),
                                 lambda: Frame("turn", fp, axis=axis, center=center,
                                               angle=dep.angle, name=_base(node.name)))
-                    got = (fid, _snap(tuple(c[a] - center[a] for a in range(3))))
+                    got = (fid, _snap(tuple(c[1][a] - center[a] for a in range(3))))
+                    break
         if got is not None:
             out.placed[n] = got
     for fid, f in enumerate(out.frames):        # parents come first

@@ -1,0 +1,139 @@
+"""The back end on frame chains (frames.py, and the seeds and frames of lower.py): the
+analysis finds the frames of articulated models, proves only rotations orthonormal, and
+the generated code of frame chains equals the reference evaluator with and without it."""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import sys
+
+import pytest
+
+import harness
+from dagc.backend import Options
+from dagc.backend.emit import generate
+from dagc.backend.frames import _Rotations, analyse
+from dagc.frontend import load_model
+from test_properties import check_against_reference
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+needs_cxx = pytest.mark.skipif(shutil.which(harness.CXX) is None, reason="no C++ compiler")
+
+# Two fingers of three joints on a posed palm, in the language of articulated models:
+# frame arrays, rotate_x/z, functions, a pose from a quaternion, nodes on every segment,
+# and one node that is no frame's (a midpoint of two fingers' tips, then scaled).
+HAND = """
+model two_fingers;
+param raw[6]    : global = 100 in [1, 254];
+param gain[6]   : static = 0.012 in [0.008, 0.016];
+param offset[6] : static = 40 in [20, 60];
+param spread    : local = 0.1 in [-0.5, 0.5];
+param rot[4]    : global = (1, 0, 0, 0);
+param t[3]      : global = 0;
+param size      : static = 1 in [0.5, 2];
+fn angle(k) = gain[k] * (raw[k] - offset[k]);
+let seg = [0.045, 0.028, 0.02];
+frame palm = transform(frame(origin: (0, 0, 0)),
+                       rotation: rotation(quat(rot[0], rot[1], rot[2], rot[3])),
+                       translation: (t[0], t[1], t[2]));
+frame joint[2][3];
+node skin[2][3][4];
+for f in 0..2 {
+  for k in 0..3 {
+    let base = if k == 0 { palm.child(0.02 * f - 0.01, 0.09, 0).rotate_z(spread * (f - 0.5)) }
+               else { joint[f][k - 1].child(0, seg[k - 1], 0) };
+    joint[f][k] = base.rotate_x(angle(3 * f + k));
+    for i in 0..4 {
+      skin[f][k][i] = joint[f][k].at(0.008 * cos(i * pi / 2), 0.01 + 0.004 * i,
+                                     0.007 * sin(i * pi / 2));
+    }
+  }
+}
+node tip[2];
+for f in 0..2 { tip[f] = joint[f][2].at(0, seg[2], 0); }
+node between = scale(mean(tip[0], tip[1]), size, center: palm.o);
+"""
+
+
+@pytest.fixture(scope="module")
+def hand(tmp_path_factory):
+    path = tmp_path_factory.mktemp("frames") / "two_fingers.dag"
+    path.write_text(HAND)
+    return load_model(str(path))
+
+
+def test_every_joint_is_a_turn_and_every_segment_node_is_in_its_frame(hand):
+    frames = analyse(hand)
+    turns = [f for f in frames.frames if f.kind == "turn"]
+    # 6 joints and the 2 spreads of the first joints
+    assert len(turns) == 8
+    names = {n.name: i for i, n in enumerate(hand.nodes)}
+    for f in range(2):
+        for k in range(3):
+            for i in range(4):
+                placed = frames.of(names[f"skin[{f}][{k}][{i}]"])
+                assert placed is not None
+                assert frames.frames[placed[0]].kind == "turn"
+    # the scaled midpoint is no frame's
+    assert frames.of(names["between"]) is None
+
+
+def test_the_quaternion_rotation_is_proven_and_other_matrices_are_not(tmp_path):
+    src = """
+model mats;
+param q[4] : global = (1, 0, 0, 0);
+param s : global = 1;
+let R = rotation(quat(q[0], q[1], q[2], q[3]));
+node a = transform(fixed(1, 2, 3), rotation: R, translation: (0, 0, 0));
+node b = transform(fixed(1, 2, 3), rotation: s * R, translation: (0, 0, 0));
+node c = transform(fixed(1, 2, 3), rotation: mat3((1, s, 0), (0, 1, 0), (0, 0, 1)),
+                   translation: (0, 0, 0));
+node d = transform(fixed(1, 2, 3), rotation: transpose(R) * R, translation: (0, 0, 0));
+"""
+    (tmp_path / "mats.dag").write_text(src)
+    m = load_model(str(tmp_path / "mats.dag"))
+    rot = _Rotations(m)
+    by_name = {n.name: n.dep for n in m.nodes}
+    assert rot.is_rotation(by_name["a"].R)
+    assert not rot.is_rotation(by_name["b"].R)      # a scaled rotation
+    assert not rot.is_rotation(by_name["c"].R)      # a shear
+    assert rot.is_rotation(by_name["d"].R)          # the identity, as a product
+
+
+def test_frames_and_seeds_make_less_code(hand):
+    def ops(options):
+        g = generate(hand, "dag_models", options)
+        return g.stats["ops_after"]
+    plain = ops(Options(frames=False, seeds=False))
+    assert ops(Options(frames=False)) < plain
+    assert ops(Options()) < ops(Options(frames=False))
+
+
+@needs_cxx
+@pytest.mark.parametrize("options", [Options(), Options(frames=False), Options(seeds=False),
+                                     Options(frames=False, seeds=False)],
+                         ids=["default", "no-frames", "no-seeds", "neither"])
+def test_frame_chains_match_the_reference(hand, options, tmp_path):
+    exe = harness.build(hand, str(tmp_path), opt="-O0", options=options)
+    rng = random.Random(5)
+    qs = [[p.default for p in hand.params]]
+    for _ in range(3):
+        qs.append([rng.uniform(p.lo, p.hi) if p.lo is not None else
+                   p.default + rng.uniform(-0.5, 0.5) for p in hand.params])
+    check_against_reference(hand, harness.run(exe, qs), qs)
+
+
+@needs_cxx
+def test_the_benchmark_hand_matches_the_reference(tmp_path):
+    sys.path.insert(0, os.path.join(ROOT, "tests", "bench"))
+    from hand_model import write_hand_model
+    model = load_model(write_hand_model(str(tmp_path / "model")))
+    assert sum(1 for n in range(len(model.nodes)) if analyse(model).of(n)) > 500
+    exe = harness.build(model, str(tmp_path / "gen"), opt="-O0")
+    rng = random.Random(7)
+    qs = [[p.default for p in model.params]]
+    qs.append([rng.uniform(p.lo, p.hi) if p.lo is not None else
+               p.default + rng.uniform(-0.5, 0.5) for p in model.params])
+    check_against_reference(model, harness.run(exe, qs), qs)
