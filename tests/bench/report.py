@@ -265,7 +265,6 @@ def plot(runs, path):
         import matplotlib.pyplot as plt
     except ImportError:
         return False
-    fig, ax = plt.subplots(figsize=(8, 5.5))
     series = {}
     for r in runs:
         if r["status"] != "ok" or r["eval_us_median"] is None or not r["nodes"]:
@@ -274,6 +273,9 @@ def plot(runs, path):
             continue
         series.setdefault((r["tool"], r["variant"]), []).append(
             (r["nodes"], r["eval_us_median"] * 1000 / r["nodes"]))
+    if not series:
+        return False        # no grid in these runs: nothing to draw
+    fig, ax = plt.subplots(figsize=(8, 5.5))
     colors = {}
     keys = sorted(series, key=lambda k: (TOOL_ORDER.index(k[0]) if k[0] in TOOL_ORDER else 99,
                                          k[1]))
