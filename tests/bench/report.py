@@ -325,13 +325,12 @@ def _cell(r, nodes=None):
     return r["status"]
 
 
-def readme_tables(runs):
-    """The two tables of tests/bench/README.md: the face model, tool by tool, and the
-    grid family in ns per node."""
-    ref = reference(runs, "face")
-    out = ["| tool | variant | generate s | lines | compile s | eval µs median (min–max) "
-           "| × dagc | max rel diff |", "|---|---|---:|---:|---:|---:|---:|---:|"]
-    for r in sorted((r for r in runs if r["model"] == "face"), key=_sort_key):
+def model_table(runs, model):
+    """One model, tool by tool (README): times, sizes, the ratio within the run."""
+    ref = reference(runs, model)
+    out = ["| tool | variant | generate s | lines | compile s (g++ MB) | eval µs median "
+           "(min–max) | × dagc | max rel diff |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for r in sorted((r for r in runs if r["model"] == model), key=_sort_key):
         med = r["eval_us_median"]
         ev = (f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
               if med is not None and r["status"] == "ok" else _cell(r))
@@ -339,23 +338,36 @@ def readme_tables(runs):
                  and run_of(r) == run_of(ref) else "" if run_of(r) == run_of(ref or r)
                  else f"(run {run_of(r)})")
         diff = "—" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
+        comp = _fmt(r["compile_s"])
+        if r.get("compile_maxrss_mb"):
+            comp += f" ({r['compile_maxrss_mb']:,.0f})"
         out.append(f"| {r['tool']} | {r['variant']} | {_fmt(r['generate_s'])} | "
-                   f"{_fmt(r['lines'])} | {_fmt(r['compile_s'])} | {ev} | {ratio} | {diff} |")
+                   f"{_fmt(r['lines'])} | {comp} | {ev} | {ratio} | {diff} |")
+    return out
+
+
+def readme_tables(runs):
+    """The tables of tests/bench/README.md: the face and the hand model, tool by tool,
+    the grid family in ns per node (each row from one run, named), the order study."""
+    out = model_table(runs, "face")
+    for h in sorted({r["model"] for r in runs if r["model"].startswith("hand")}):
+        out += ["", f"{h}:", ""] + model_table(runs, h)
     cols = [("dagc", "dense"), ("dagc", "sparse"), ("dagc", "staged"), ("hand", "dense"),
             ("store_bound", "dense"), ("store_bound", "streamed"), ("casadi", "dense"),
             ("symforce", "dense"), ("ceres_autodiff", "dense"), ("interpreted", "dense")]
     grids = sorted({r["model"] for r in runs if r["model"].startswith("grid_")},
                    key=_model_key)
     out += ["", "| nodes | " + " | ".join(f"{t} {v}" for t, v in cols) +
-            " | dagc generate + compile s | dagc lines |",
-            "|---:|" + "---:|" * (len(cols) + 2)]
+            " | dagc generate + compile s | dagc lines | run |",
+            "|---:|" + "---:|" * (len(cols) + 2) + "---|"]
     for g in grids:
-        d = _row(runs, g, "dagc", "dense")
+        d = reference(runs, g) or _row(runs, g, "dagc", "dense")
         n = d["nodes"] if d else None
+        mine = same_run(runs, d) if d else runs      # one run per row
         cells = []
         for t, v in cols:
-            r = _row(runs, g, t, v)
-            o0 = _row(runs, g, t, "dense_O0")
+            r = _row(mine, g, t, v)
+            o0 = _row(mine, g, t, "dense_O0")
             cell = _cell(r, n)
             if (r is None or r["status"] != "ok") and o0 is not None:
                 cell += f"; -O0: {_cell(o0, n)}"
@@ -363,7 +375,10 @@ def readme_tables(runs):
         gc = (f"{d['generate_s']:.2f} + {d['compile_s']:.2f}"
               if d and d.get("generate_s") is not None and d.get("compile_s") is not None else "")
         out.append(f"| {_fmt(n)} | " + " | ".join(cells) +
-                   f" | {gc} | {_fmt(d['lines']) if d else ''} |")
+                   f" | {gc} | {_fmt(d['lines']) if d else ''} | {run_of(d) if d else ''} |")
+    study = order_study(runs)
+    if study:
+        out += [""] + study
     return out
 
 
