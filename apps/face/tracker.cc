@@ -1,0 +1,850 @@
+#include "tracker.h"
+
+#include <ceres/ceres.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <stdexcept>
+
+#include "dag/ceres_model.h"
+#include "dag/visibility.h"
+
+#ifndef DAG_FACE_CASCADE_DIR
+#define DAG_FACE_CASCADE_DIR "/usr/share/opencv4/haarcascades"
+#endif
+
+namespace dag::face {
+
+std::string DefaultCascadeDir() { return DAG_FACE_CASCADE_DIR; }
+
+double ThreadSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+namespace {
+
+// Where the detector's box sits on a face: the six landmarks and the eye
+// centres in box coordinates (0..1 across, 0..1 down), for
+// haarcascade_frontalface_alt2 on the model's own renders (face-synth at the
+// default shape, frontal; see tests/face/README.md for how they were measured).
+struct BoxLayout {
+  const char* name;
+  double x, y;
+  double weight;
+};
+constexpr BoxLayout kBoxLayout[] = {
+    {"nose_tip", 0.50, 0.62, 0.5},        {"right_eye_outer", 0.22, 0.42, 0.5},
+    {"left_eye_outer", 0.78, 0.42, 0.5},  {"mouth_right", 0.34, 0.82, 0.5},
+    {"mouth_left", 0.66, 0.82, 0.5},      {"chin", 0.50, 1.10, 0.3},
+};
+// The eye centres (midpoints of the corners) in box coordinates.
+constexpr double kEyeBoxX = 0.33, kEyeBoxY = 0.42;
+// Width of the face the model's mask spans at the box's width, mm per box.
+constexpr double kMaskWidthPerBox = 165.0;
+
+// Adds the time of its scope to *total, less what *exclude grew by meanwhile
+// (the model's evaluations inside a solve count as model time only).
+class Stopwatch {
+ public:
+  explicit Stopwatch(double* total, const double* exclude = nullptr)
+      : total_(total), exclude_(exclude), start_(ThreadSeconds()),
+        excluded_start_(exclude ? *exclude : 0.0) {}
+  ~Stopwatch() {
+    *total_ += ThreadSeconds() - start_ - (exclude_ ? *exclude_ - excluded_start_ : 0.0);
+  }
+
+ private:
+  double* total_;
+  const double* exclude_;
+  double start_;
+  double excluded_start_;
+};
+
+// r = weight * (|rot|^2 - 1): fixes the scale of the pose quaternion, which the
+// model normalises (so the image alone leaves it free).
+class QuaternionNorm : public ceres::CostFunction {
+ public:
+  QuaternionNorm(std::vector<int> offsets, int block_size, double weight)
+      : offsets_(std::move(offsets)), weight_(weight) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->push_back(block_size);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const double* p = parameters[0];
+    double s = 0;
+    for (int o : offsets_) s += p[o] * p[o];
+    residuals[0] = weight_ * (s - 1.0);
+    if (jacobians && jacobians[0]) {
+      std::fill(jacobians[0], jacobians[0] + parameter_block_sizes()[0], 0.0);
+      for (int o : offsets_) jacobians[0][o] = 2.0 * weight_ * p[o];
+    }
+    return true;
+  }
+
+ private:
+  std::vector<int> offsets_;
+  double weight_;
+};
+
+// r = weight * n . (project(p) - target): the distance of a rim node from an
+// image edge along the edge's normal (sliding along the edge costs nothing).
+class EdgeResidual : public ceres::CostFunction {
+ public:
+  EdgeResidual(ModelEvaluationCache* cache, int node, const PinholeCamera& camera,
+               const Eigen::Vector2d& normal, const Eigen::Vector2d& target, double weight)
+      : inner_(cache, node, camera, target, weight), normal_(normal) {
+    set_num_residuals(1);
+    *mutable_parameter_block_sizes() = inner_.parameter_block_sizes();
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const std::vector<int32_t>& sizes = parameter_block_sizes();
+    constexpr int kMaxBlock = 64;
+    double storage[3][2 * kMaxBlock];
+    double* inner_jacobians[3] = {nullptr, nullptr, nullptr};
+    if (sizes.size() > 3) return false;
+    for (size_t b = 0; b < sizes.size(); ++b) {
+      if (sizes[b] > kMaxBlock) return false;
+      if (jacobians && jacobians[b]) inner_jacobians[b] = storage[b];
+    }
+    double r[2];
+    if (!inner_.Evaluate(parameters, r, jacobians ? inner_jacobians : nullptr)) return false;
+    residuals[0] = normal_.x() * r[0] + normal_.y() * r[1];
+    for (size_t b = 0; b < sizes.size(); ++b) {
+      if (!jacobians || !jacobians[b]) continue;
+      for (int k = 0; k < sizes[b]; ++k) {
+        jacobians[b][k] = normal_.x() * storage[b][k] + normal_.y() * storage[b][sizes[b] + k];
+      }
+    }
+    return true;
+  }
+
+ private:
+  ProjectionResidual inner_;
+  Eigen::Vector2d normal_;
+};
+
+double Sample(const cv::Mat& image, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows) return NAN;
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = image.ptr<float>(y0);
+  const float* r1 = image.ptr<float>(y0 + 1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+}  // namespace
+
+// The model with the time of every evaluation added to a counter: the tracker
+// reports model evaluation apart from the rest of the solve.
+class TimedModel final : public Model {
+ public:
+  TimedModel(const Model& inner, double* seconds)
+      : Model(inner.description()), inner_(inner), seconds_(seconds) {}
+  void Evaluate(const double* q, double* positions, double* jacobian) const override {
+    Stopwatch w(seconds_);
+    inner_.Evaluate(q, positions, jacobian);
+  }
+  void EvaluateLod(int lod, const double* q, double* positions,
+                   double* jacobian) const override {
+    Stopwatch w(seconds_);
+    inner_.EvaluateLod(lod, q, positions, jacobian);
+  }
+  void EvaluateNodes(const std::vector<int>& nodes, const double* q, double* positions,
+                     double* jacobian) const override {
+    Stopwatch w(seconds_);
+    inner_.EvaluateNodes(nodes, q, positions, jacobian);
+  }
+  const JacobianPattern& jacobian_pattern() const override {
+    return inner_.jacobian_pattern();
+  }
+  void EvaluateSparse(const double* q, double* positions,
+                      double* jacobian_values) const override {
+    Stopwatch w(seconds_);
+    inner_.EvaluateSparse(q, positions, jacobian_values);
+  }
+
+ private:
+  const Model& inner_;
+  double* seconds_;
+};
+
+FaceTracker::FaceTracker(const Model& model, TrackerOptions options)
+    : model_(model),
+      options_(std::move(options)),
+      timed_(std::make_unique<TimedModel>(model, &times_.model)),
+      landmark_nodes_(TrackedLandmarkNodes(model)),
+      q_(model.DefaultParams()) {
+  const std::string face = options_.cascade_dir + "/haarcascade_frontalface_alt2.xml";
+  const std::string eye = options_.cascade_dir + "/haarcascade_eye.xml";
+  if (!face_cascade_.load(face)) throw std::runtime_error(face + ": cannot load the face cascade");
+  if (!eye_cascade_.load(eye)) throw std::runtime_error(eye + ": cannot load the eye cascade");
+  auto landmark = [&](const char* name) {
+    const int l = model.FindLandmark(name);
+    if (l < 0) throw std::invalid_argument(std::string("the model has no landmark ") + name);
+    return model.landmarks()[l].node;
+  };
+  right_eye_inner_ = landmark("right_eye_inner");
+  left_eye_inner_ = landmark("left_eye_inner");
+  static_params_ = model.ParamsOfKind(ParamKind::kStatic);
+  local_params_ = model.ParamsOfKind(ParamKind::kLocal);
+  for (const char* name : {"rot[0]", "rot[1]", "rot[2]", "rot[3]", "t[0]", "t[1]", "t[2]"}) {
+    if (model.FindParam(name) < 0) {
+      throw std::invalid_argument(std::string("the model has no parameter ") + name);
+    }
+  }
+  for (const char* name : {"rot[0]", "rot[1]", "rot[2]", "rot[3]"}) {
+    rot_params_.push_back(model.FindParam(name));
+  }
+  const std::vector<double> neutral = Positions(model.DefaultParams());
+  for (int n = 0; n < model.num_nodes(); ++n) neutral_y_.push_back(neutral[3 * n + 1]);
+  FindRims();
+}
+
+FaceTracker::~FaceTracker() = default;
+
+std::vector<double> FaceTracker::Positions(const std::vector<double>& q) const {
+  std::vector<double> positions(3 * model_.num_nodes());
+  timed_->Evaluate(q.data(), positions.data(), nullptr);
+  return positions;
+}
+
+FrameRecord FaceTracker::Process(const cv::Mat& frame) {
+  if (frame.empty() || frame.type() != CV_8UC3) {
+    throw std::invalid_argument("FaceTracker::Process: wants a CV_8UC3 frame");
+  }
+  if (frame_ == 0) camera_ = VideoCamera(frame.cols, frame.rows, options_.fov_deg);
+  if (frame.cols != camera_.width() || frame.rows != camera_.height()) {
+    throw std::invalid_argument("FaceTracker::Process: the frame size changed");
+  }
+  info_ = FrameInfo();
+  ++times_.frames;
+  cv::Mat thumb;
+  bool cut = false;
+  {
+    Stopwatch w(&times_.flow, &times_.model);
+    cv::cvtColor(frame, gray_, cv::COLOR_BGR2GRAY);
+    cv::resize(gray_, thumb, cv::Size(64, 48), 0, 0, cv::INTER_AREA);
+    if (!prev_thumb_.empty()) {
+      cv::Mat diff;
+      cv::absdiff(thumb, prev_thumb_, diff);
+      cut = cv::mean(diff)[0] > options_.cut_threshold;
+    }
+    cv::buildOpticalFlowPyramid(gray_, pyramid_, cv::Size(15, 15), 3);
+  }
+  // A frame that loses the track says so; the tracker then looks for a face in
+  // the same frame, and a track found there is reported from the next frame.
+  bool lost_now = false;
+  if (tracking_ && cut) {
+    tracking_ = false;
+    lost_now = true;
+    info_.event = "cut";
+  } else if (tracking_) {
+    if (!Track(gray_)) {
+      tracking_ = false;
+      lost_now = true;
+    }
+  }
+  if (!tracking_) {
+    tracking_ = Acquire(gray_);
+    if (tracking_ && !lost_now) info_.event = "acquired";
+  }
+  prev_thumb_ = thumb;
+  prev_pyramid_.swap(pyramid_);
+
+  FrameRecord record;
+  record.frame = frame_++;
+  record.tracking = tracking_ && !lost_now;
+  if (record.tracking) {
+    const std::vector<double> positions = Positions(q_);
+    DescribeFace(model_, camera_, q_, positions.data(), &record);
+  } else {
+    for (int i = 0; i < model_.num_params(); ++i) {
+      record.params.emplace_back(model_.param(i).name, q_[i]);
+    }
+  }
+  return record;
+}
+
+bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
+                         std::vector<cv::Point2d>* eyes) {
+  Stopwatch w(&times_.detect, &times_.model);
+  ++times_.detections;
+  info_.detector_ran = true;
+  // Half size is plenty for faces over 48 pixels and four times faster.
+  const double scale = 0.5;
+  cv::Mat small;
+  cv::resize(gray(roi), small, cv::Size(), scale, scale, cv::INTER_AREA);
+  cv::equalizeHist(small, small);
+  std::vector<cv::Rect> faces;
+  face_cascade_.detectMultiScale(small, faces, 1.1, 3, cv::CASCADE_SCALE_IMAGE,
+                                 cv::Size(24, 24));
+  if (faces.empty()) return false;
+  const cv::Rect best = *std::max_element(
+      faces.begin(), faces.end(), [](const cv::Rect& a, const cv::Rect& b) { return a.area() < b.area(); });
+  face->x = roi.x + best.x / scale;
+  face->y = roi.y + best.y / scale;
+  face->w = best.width / scale;
+  face->h = best.height / scale;
+  eyes->clear();
+  // The eyes: one in each upper quarter of the box, at full resolution.
+  const cv::Rect upper = cv::Rect(cv::Point(static_cast<int>(face->x), static_cast<int>(face->y + 0.15 * face->h)),
+                                  cv::Size(static_cast<int>(face->w), static_cast<int>(0.45 * face->h))) &
+                         cv::Rect(0, 0, gray.cols, gray.rows);
+  if (upper.area() <= 0) return true;
+  std::vector<cv::Rect> found;
+  const int min_eye = std::max(8, static_cast<int>(face->w / 8));
+  eye_cascade_.detectMultiScale(gray(upper), found, 1.1, 3, cv::CASCADE_SCALE_IMAGE,
+                                cv::Size(min_eye, min_eye),
+                                cv::Size(static_cast<int>(face->w / 2.5), static_cast<int>(face->w / 2.5)));
+  cv::Point2d side[2];
+  double best_size[2] = {0, 0};
+  for (const cv::Rect& e : found) {
+    const cv::Point2d c(upper.x + e.x + e.width / 2.0, upper.y + e.y + e.height / 2.0);
+    const double u = (c.x - face->x) / face->w;
+    const int s = u < 0.5 ? 0 : 1;  // 0: the image's left, the subject's right
+    if (std::fabs(u - (s ? 1 - kEyeBoxX : kEyeBoxX)) > 0.14) continue;
+    if (e.width > best_size[s]) {
+      best_size[s] = e.width;
+      side[s] = c;
+    }
+  }
+  if (best_size[0] > 0 && best_size[1] > 0) {
+    eyes->push_back(side[0]);
+    eyes->push_back(side[1]);
+  }
+  return true;
+}
+
+bool FaceTracker::Acquire(const cv::Mat& gray) {
+  Box face;
+  std::vector<cv::Point2d> eyes;
+  if (!Detect(gray, cv::Rect(0, 0, gray.cols, gray.rows), &face, &eyes)) return false;
+  FitToDetection(gray, face, eyes, /*fit_static=*/true);
+  features_.clear();
+  AttachFeatures(gray);
+  since_verify_ = 0;
+  return static_cast<int>(features_.size()) >= options_.min_inliers;
+}
+
+void FaceTracker::Smooth(const cv::Mat& gray, const cv::Rect& roi) {
+  if (smooth_.size() != gray.size()) smooth_.create(gray.size(), CV_32F);
+  const cv::Rect r = roi & cv::Rect(0, 0, gray.cols, gray.rows);
+  if (r.area() <= 0) return;
+  cv::Mat window;
+  gray(r).convertTo(window, CV_32F);
+  cv::GaussianBlur(window, smooth_(r), cv::Size(0, 0), 1.0);
+}
+
+void FaceTracker::AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem) {
+  std::vector<int> offsets;
+  for (int p : rot_params_) offsets.push_back(cache->OffsetOfParam(p));
+  problem->AddResidualBlock(
+      new QuaternionNorm(offsets, cache->block_sizes()[cache->BlockOfParam(rot_params_[0])], 10.0),
+      nullptr, cache->block(ParamKind::kGlobal));
+}
+
+void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
+                                 const std::vector<cv::Point2d>& eyes, bool fit_static) {
+  // Start frontal, at the depth where the mask is as wide as the box.
+  std::vector<double> q = model_.DefaultParams();
+  if (!fit_static) {
+    for (int p : static_params_) q[p] = q_[p];
+  }
+  const double depth = camera_.fx() * kMaskWidthPerBox / face.w;
+  const Eigen::Vector3d centre =
+      camera_.Unproject(Eigen::Vector2d(face.x + 0.5 * face.w, face.y + 0.5 * face.h), depth);
+  q[model_.FindParam("t[0]")] = centre.x();
+  q[model_.FindParam("t[1]")] = centre.y() + 25.0;  // the box centre is below the eyes
+  q[model_.FindParam("t[2]")] = centre.z();
+
+  std::vector<SurfacePoint> points;
+  std::vector<Eigen::Vector2d> targets;
+  std::vector<double> weights;
+  // Residuals in units of their uncertainty: the layout's is a few per cent of
+  // the box, an edge's a pixel or two.
+  const double unit = 0.04 * face.w;
+  for (const BoxLayout& l : kBoxLayout) {
+    const int k = static_cast<int>(std::find_if(std::begin(kTrackedLandmarks), std::end(kTrackedLandmarks),
+                                                [&](const char* n) { return std::string(n) == l.name; }) -
+                                   std::begin(kTrackedLandmarks));
+    points.push_back(SurfacePoint::Node(landmark_nodes_[k]));
+    targets.emplace_back(face.x + l.x * face.w, face.y + l.y * face.h);
+    weights.push_back(l.weight / unit);
+  }
+  const int outer[2] = {landmark_nodes_[1], landmark_nodes_[2]};
+  const int inner[2] = {right_eye_inner_, left_eye_inner_};
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::Vector2d target =
+        eyes.size() == 2 ? Eigen::Vector2d(eyes[s].x, eyes[s].y)
+                         : Eigen::Vector2d(face.x + (s ? 1 - kEyeBoxX : kEyeBoxX) * face.w,
+                                           face.y + kEyeBoxY * face.h);
+    points.push_back(SurfacePoint{{{outer[s], inner[s], inner[s]}}, {{0.5, 0.5, 0.0}}});
+    targets.push_back(target);
+    weights.push_back((eyes.size() == 2 ? 2.0 : 0.5) / unit);
+  }
+  std::vector<int> nodes;
+  for (const SurfacePoint& p : points) nodes.insert(nodes.end(), p.nodes.begin(), p.nodes.end());
+  for (const Rim& rim : rims_) nodes.insert(nodes.end(), rim.nodes.begin(), rim.nodes.end());
+  std::sort(nodes.begin(), nodes.end());
+  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+
+  if (options_.edge_weight > 0) {
+    Smooth(gray, cv::Rect(static_cast<int>(face.x - 0.4 * face.w), static_cast<int>(face.y - 0.5 * face.h),
+                          static_cast<int>(1.8 * face.w), static_cast<int>(2.0 * face.h)));
+  }
+  // Round 0: the detector's box alone; then the rims' edges, searched in ever
+  // narrower bands (an ICP), with the box as a weak anchor.
+  const double radii[] = {0.0, 0.07 * face.w, 0.035 * face.w, 0.018 * face.w};
+  for (double radius : radii) {
+    if (radius > 0 && options_.edge_weight <= 0) break;
+    Stopwatch w(&times_.solve, &times_.model);
+    std::vector<EdgeTarget> edges;
+    if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius));
+    ModelEvaluationCache cache(*timed_, q, nodes);
+    ceres::Problem::Options problem_options;
+    problem_options.evaluation_callback = &cache;
+    ceres::Problem problem(problem_options);
+    cache.AddParameterBlocks(&problem);
+    cache.HoldKindConstant(&problem, ParamKind::kLocal);
+    if (!fit_static) cache.HoldKindConstant(&problem, ParamKind::kStatic);
+    const double anchor = radius > 0 ? 0.3 : 1.0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      problem.AddResidualBlock(
+          new ProjectionResidual(&cache, points[i], camera_, targets[i], anchor * weights[i]), nullptr,
+          cache.blocks());
+    }
+    for (const EdgeTarget& e : edges) {
+      problem.AddResidualBlock(new EdgeResidual(&cache, e.node, camera_, e.normal, e.target, 1.0 / 1.5),
+                               new ceres::CauchyLoss(1.0), cache.blocks());
+    }
+    if (fit_static) AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2);
+    // Roughly frontal: the box says little about the turn of the head.
+    std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
+    problem.AddResidualBlock(new ParameterPrior(cache, turn, {0, 0, 0}, {0.15, 0.15, 0.15}), nullptr,
+                             cache.blocks());
+    AddCommonTerms(&cache, &problem);
+    SetBoundsFromModel(&problem, cache);
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_QR;
+    solver.max_num_iterations = 30;
+    solver.num_threads = 1;
+    solver.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver, &problem, &summary);
+    ++times_.solves;
+    times_.iterations += static_cast<long>(summary.iterations.size());
+    q = cache.Params();
+  }
+  q_ = q;
+}
+
+void FaceTracker::AttachFeatures(const cv::Mat& gray) {
+  Stopwatch w(&times_.flow, &times_.model);
+  const std::vector<double> positions = Positions(q_);
+  const Mesh mesh = MeshFromPositions(model_, positions.data());
+  // The window of the picture the face covers.
+  double x0 = HUGE_VAL, y0 = HUGE_VAL, x1 = -HUGE_VAL, y1 = -HUGE_VAL;
+  std::vector<Eigen::Vector2d> pixel(mesh.vertices.size());
+  std::vector<char> projected(mesh.vertices.size(), 0);
+  for (size_t n = 0; n < mesh.vertices.size(); ++n) {
+    if (!camera_.Project(mesh.vertices[n], &pixel[n])) continue;
+    projected[n] = 1;
+    x0 = std::min(x0, pixel[n].x());
+    y0 = std::min(y0, pixel[n].y());
+    x1 = std::max(x1, pixel[n].x());
+    y1 = std::max(y1, pixel[n].y());
+  }
+  const cv::Rect roi = cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
+                                cv::Point(static_cast<int>(std::ceil(x1)) + 1, static_cast<int>(std::ceil(y1)) + 1)) &
+                       cv::Rect(0, 0, gray.cols, gray.rows);
+  if (roi.width < 8 || roi.height < 8) return;
+  // Where new features may go: on front-facing triangles, away from the mask's
+  // rim (whose neighbourhood may be hair or background) and from the features
+  // there are.
+  cv::Mat mask(roi.size(), CV_8UC1, cv::Scalar(0));
+  const Eigen::Vector3d eye = camera_.Center();
+  for (const Triangle& t : mesh.triangles) {
+    if (!projected[t[0]] || !projected[t[1]] || !projected[t[2]]) continue;
+    const Eigen::Vector3d& a = mesh.vertices[t[0]];
+    const Eigen::Vector3d normal = (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
+    const Eigen::Vector3d view = (eye - a).normalized();
+    if (normal.normalized().dot(view) < 0.35) continue;  // back-facing or grazing
+    cv::Point corners[3];
+    for (int k = 0; k < 3; ++k) {
+      corners[k] = cv::Point(static_cast<int>(std::lround(pixel[t[k]].x() - roi.x)),
+                             static_cast<int>(std::lround(pixel[t[k]].y() - roi.y)));
+    }
+    cv::fillConvexPoly(mask, corners, 3, cv::Scalar(255));
+  }
+  const int rim = std::max(2, static_cast<int>(0.04 * roi.width));
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim + 1, 2 * rim + 1)));
+  const int spacing = std::max(4, static_cast<int>(roi.width / 22));
+  for (const Feature& f : features_) {
+    cv::circle(mask, cv::Point(static_cast<int>(f.pixel.x) - roi.x, static_cast<int>(f.pixel.y) - roi.y),
+               spacing, cv::Scalar(0), cv::FILLED);
+  }
+  const int wanted = options_.max_features - static_cast<int>(features_.size());
+  if (wanted <= 0) return;
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(gray(roi), corners, wanted, 0.01, spacing, mask, 5);
+  if (corners.empty()) return;
+  const PinholeCamera crop = CropCamera(camera_, roi.x, roi.y, roi.width, roi.height);
+  std::vector<Eigen::Vector2d> at;
+  for (const cv::Point2f& c : corners) at.emplace_back(c.x, c.y);
+  const std::vector<std::optional<SurfacePoint>> picked = PickSurfacePoints(crop, mesh, at);
+  for (size_t i = 0; i < corners.size(); ++i) {
+    if (!picked[i]) continue;
+    features_.push_back({*picked[i], cv::Point2f(corners[i].x + roi.x, corners[i].y + roi.y)});
+  }
+}
+
+bool FaceTracker::Track(const cv::Mat& gray) {
+  // Flow, forward and back: a feature must come back to where it started.
+  const size_t before = features_.size();
+  {
+    Stopwatch w(&times_.flow, &times_.model);
+    if (before == 0) {
+      info_.event = "occluded";
+      return false;
+    }
+    std::vector<cv::Point2f> from, to, back;
+    for (const Feature& f : features_) from.push_back(f.pixel);
+    std::vector<uchar> status, status_back;
+    std::vector<float> error;
+    const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+    cv::calcOpticalFlowPyrLK(prev_pyramid_, pyramid_, from, to, status, error, cv::Size(15, 15), 3, stop);
+    cv::calcOpticalFlowPyrLK(pyramid_, prev_pyramid_, to, back, status_back, error, cv::Size(15, 15), 3,
+                             stop);
+    std::vector<Feature> kept;
+    for (size_t i = 0; i < before; ++i) {
+      if (!status[i] || !status_back[i]) continue;
+      if (cv::norm(back[i] - from[i]) > 0.7) continue;
+      if (!camera_.InImage(Eigen::Vector2d(to[i].x, to[i].y))) continue;
+      kept.push_back({features_[i].point, to[i]});
+    }
+    features_.swap(kept);
+  }
+  info_.features = static_cast<int>(features_.size());
+  if (features_.size() < options_.min_flow_survival * before ||
+      static_cast<int>(features_.size()) < options_.min_inliers) {
+    info_.event = "occluded";
+    return false;
+  }
+  std::vector<double> q = q_;
+  Solve(&q, &info_.iterations);
+  // Which features the solution explains.
+  const std::vector<double> positions = Positions(q);
+  const Mesh mesh = MeshFromPositions(model_, positions.data());
+  std::vector<Feature> inliers;
+  double sum2 = 0;
+  for (const Feature& f : features_) {
+    Eigen::Vector2d p;
+    if (!camera_.Project(f.point.At(mesh), &p)) continue;
+    const double r = (p - Eigen::Vector2d(f.pixel.x, f.pixel.y)).norm();
+    if (r > options_.inlier_px) continue;
+    sum2 += r * r;
+    inliers.push_back(f);
+  }
+  info_.inliers = static_cast<int>(inliers.size());
+  info_.rms_px = inliers.empty() ? 0 : std::sqrt(sum2 / inliers.size());
+  if (info_.inliers < options_.min_inliers ||
+      info_.inliers < options_.min_inlier_fraction * features_.size()) {
+    info_.event = "bad solve";
+    return false;
+  }
+  features_.swap(inliers);
+  q_ = q;
+  // Still in the picture?
+  const std::vector<Eigen::Vector2d> marks = ProjectNodes(camera_, positions.data(), landmark_nodes_);
+  int inside = 0;
+  for (const Eigen::Vector2d& m : marks) inside += m.allFinite() && camera_.InImage(m);
+  if (inside < 4) {
+    info_.event = "left the picture";
+    return false;
+  }
+  if (static_cast<int>(features_.size()) < options_.min_features) AttachFeatures(gray);
+  if (++since_verify_ >= options_.verify_interval) {
+    since_verify_ = 0;
+    Verify(gray);
+  }
+  return true;
+}
+
+void FaceTracker::Solve(std::vector<double>* q, int* iterations) {
+  std::vector<EdgeTarget> edges;
+  if (options_.edge_weight > 0) {
+    const Box box = ExpectedDetection(*q);
+    Smooth(gray_, cv::Rect(static_cast<int>(box.x - 0.4 * box.w), static_cast<int>(box.y - 0.5 * box.h),
+                           static_cast<int>(1.8 * box.w), static_cast<int>(2.0 * box.h)));
+    Stopwatch w(&times_.flow, &times_.model);
+    edges = FindEdges(smooth_, *q, 3.0);
+  }
+  std::vector<int> nodes;
+  for (const EdgeTarget& e : edges) nodes.push_back(e.node);
+  for (const Feature& f : features_) {
+    for (int k = 0; k < 3; ++k) {
+      if (f.point.weights[k] != 0.0) nodes.push_back(f.point.nodes[k]);
+    }
+  }
+  std::sort(nodes.begin(), nodes.end());
+  nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+  Stopwatch w(&times_.solve, &times_.model);
+  ModelEvaluationCache cache(*timed_, *q, nodes);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  cache.HoldKindConstant(&problem, ParamKind::kStatic);
+  for (const Feature& f : features_) {
+    problem.AddResidualBlock(
+        new ProjectionResidual(&cache, f.point, camera_, Eigen::Vector2d(f.pixel.x, f.pixel.y)),
+        new ceres::CauchyLoss(options_.robust_px), cache.blocks());
+  }
+  for (const EdgeTarget& e : edges) {
+    problem.AddResidualBlock(
+        new EdgeResidual(&cache, e.node, camera_, e.normal, e.target, options_.edge_weight),
+        new ceres::CauchyLoss(options_.robust_px), cache.blocks());
+  }
+  AddPriorFromModel(&problem, &cache, ParamKind::kLocal, 0.5);
+  std::vector<double> last, sigmas;
+  for (int p : local_params_) {
+    last.push_back((*q)[p]);
+    sigmas.push_back(options_.expression_sigma);
+  }
+  if (!local_params_.empty()) {
+    problem.AddResidualBlock(new ParameterPrior(cache, local_params_, last, sigmas), nullptr,
+                             cache.blocks());
+  }
+  AddCommonTerms(&cache, &problem);
+  SetBoundsFromModel(&problem, cache);
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.max_num_iterations = options_.max_iterations;
+  solver.num_threads = 1;
+  solver.logging_type = ceres::SILENT;
+  solver.function_tolerance = 1e-5;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  ++times_.solves;
+  *iterations = static_cast<int>(summary.iterations.size());
+  times_.iterations += *iterations;
+  *q = cache.Params();
+}
+
+FaceTracker::Box FaceTracker::ExpectedDetection(const std::vector<double>& q) const {
+  // The box (x, y, s, s) whose layout best matches the landmarks at q: least
+  // squares in x and y separately.
+  const std::vector<double> positions = Positions(q);
+  const std::vector<Eigen::Vector2d> marks = ProjectNodes(camera_, positions.data(), landmark_nodes_);
+  double su = 0, suu = 0, sx = 0, sux = 0, sv = 0, svv = 0, sy = 0, svy = 0;
+  int n = 0;
+  for (size_t k = 0; k < marks.size(); ++k) {
+    if (!marks[k].allFinite()) continue;
+    const BoxLayout& l = kBoxLayout[k];
+    su += l.x, suu += l.x * l.x, sx += marks[k].x(), sux += l.x * marks[k].x();
+    sv += l.y, svv += l.y * l.y, sy += marks[k].y(), svy += l.y * marks[k].y();
+    ++n;
+  }
+  Box box;
+  if (n < 3) return box;
+  // x = bx + s u, y = by + s v with one s: solve the 3x3 normal equations.
+  Eigen::Matrix3d A;
+  A << n, 0, su, 0, n, sv, su, sv, suu + svv;
+  const Eigen::Vector3d b(sx, sy, sux + svy);
+  const Eigen::Vector3d s = A.ldlt().solve(b);
+  box.x = s[0];
+  box.y = s[1];
+  box.w = box.h = s[2];
+  return box;
+}
+
+void FaceTracker::Verify(const cv::Mat& gray) {
+  const Box expected = ExpectedDetection(q_);
+  if (!(expected.w > 0)) return;
+  const cv::Rect roi =
+      cv::Rect(static_cast<int>(expected.x - 0.5 * expected.w), static_cast<int>(expected.y - 0.5 * expected.h),
+               static_cast<int>(2 * expected.w), static_cast<int>(2 * expected.h)) &
+      cv::Rect(0, 0, gray.cols, gray.rows);
+  if (roi.width < 48 || roi.height < 48) return;
+  Box found;
+  std::vector<cv::Point2d> eyes;
+  if (!Detect(gray, roi, &found, &eyes)) return;
+  const double shift = std::hypot(found.x + found.w / 2 - expected.x - expected.w / 2,
+                                  found.y + found.h / 2 - expected.y - expected.h / 2);
+  const double ratio = found.w / expected.w;
+  if (shift > 0.25 * expected.w || ratio < 0.75 || ratio > 1.33) {
+    // The track has drifted from the face: fit again, the person's shape kept.
+    FitToDetection(gray, found, eyes, /*fit_static=*/false);
+    features_.clear();
+    AttachFeatures(gray);
+    info_.event = "re-fitted";
+  }
+}
+
+void FaceTracker::FindRims() {
+  // Directed boundary edges: an edge of one triangle only, in its direction.
+  std::map<std::pair<int, int>, int> uses;
+  for (const Triangle& t : model_.triangles()) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  }
+  std::map<int, int> next;
+  for (const Triangle& t : model_.triangles()) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      if (uses[{std::min(a, b), std::max(a, b)}] == 1) next[a] = b;
+    }
+  }
+  std::set<int> seen;
+  for (const auto& [start, unused] : next) {
+    if (seen.count(start)) continue;
+    Rim rim;
+    int n = start;
+    while (!seen.count(n) && next.count(n)) {
+      seen.insert(n);
+      rim.nodes.push_back(n);
+      n = next[n];
+    }
+    if (rim.nodes.size() >= 6) rims_.push_back(std::move(rim));
+  }
+  if (rims_.empty()) return;
+  auto largest = std::max_element(rims_.begin(), rims_.end(), [](const Rim& a, const Rim& b) {
+    return a.nodes.size() < b.nodes.size();
+  });
+  largest->outline = true;
+  largest->polarity = +1;
+  const int mouth = landmark_nodes_[3];
+  for (Rim& rim : rims_) {
+    if (std::find(rim.nodes.begin(), rim.nodes.end(), mouth) != rim.nodes.end()) rim.polarity = -1;
+  }
+}
+
+std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smooth,
+                                                            const std::vector<double>& q,
+                                                            double radius) const {
+  std::vector<EdgeTarget> edges;
+  const std::vector<double> positions = Positions(q);
+  const Eigen::Vector3d eye = camera_.Center();
+  for (const Rim& rim : rims_) {
+    const int m = static_cast<int>(rim.nodes.size());
+    std::vector<Eigen::Vector2d> pixel(m);
+    std::vector<char> ok(m);
+    for (int i = 0; i < m; ++i) {
+      const int n = rim.nodes[i];
+      ok[i] = camera_.Project(Eigen::Vector3d(positions[3 * n], positions[3 * n + 1], positions[3 * n + 2]),
+                              &pixel[i]);
+    }
+    Eigen::Vector2d centre(0, 0);
+    int count = 0;
+    for (int i = 0; i < m; ++i) {
+      if (ok[i]) centre += pixel[i], ++count;
+    }
+    if (count < 3) continue;
+    centre /= count;
+    for (int i = 0; i < m; ++i) {
+      const int n = rim.nodes[i];
+      // The outline above the eyes runs along the hairline, which real faces
+      // do not share with the mask: only the cheeks, jaw and chin count.
+      if (rim.outline && neutral_y_[n] > 0.0) continue;
+      const int a = (i + m - 1) % m, b = (i + 1) % m;
+      if (!ok[i] || !ok[a] || !ok[b]) continue;
+      const Eigen::Vector2d tangent = pixel[b] - pixel[a];
+      if (tangent.norm() < 1e-6) continue;
+      Eigen::Vector2d normal = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
+      if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop
+      (void)eye;
+      const int steps = static_cast<int>(std::ceil(radius));
+      double best = options_.edge_min_gradient, best_s = NAN;
+      double g_prev = NAN, g_best_prev = NAN, g_best_next = NAN;
+      std::vector<double> g(2 * steps + 1, NAN);
+      for (int k = -steps; k <= steps; ++k) {
+        const Eigen::Vector2d f = pixel[i] + (k + 0.5) * normal, h = pixel[i] + (k - 0.5) * normal;
+        const double change = Sample(smooth, f.x(), f.y()) - Sample(smooth, h.x(), h.y());
+        g[k + steps] = rim.polarity == 0 ? std::fabs(change) : rim.polarity * change;
+      }
+      (void)g_prev;
+      for (int k = -steps; k <= steps; ++k) {
+        const double v = g[k + steps];
+        if (!(v > best)) continue;
+        // A local maximum only (the edge, not its shoulder).
+        if (k > -steps && !(v >= g[k + steps - 1])) continue;
+        if (k < steps && !(v >= g[k + steps + 1])) continue;
+        best = v;
+        best_s = k;
+        g_best_prev = k > -steps ? g[k + steps - 1] : NAN;
+        g_best_next = k < steps ? g[k + steps + 1] : NAN;
+      }
+      if (!std::isfinite(best_s)) continue;
+      if (std::isfinite(g_best_prev) && std::isfinite(g_best_next)) {
+        const double d = g_best_prev - 2 * best + g_best_next;
+        if (d < 0) best_s += std::clamp(0.5 * (g_best_prev - g_best_next) / d, -0.5, 0.5);
+      }
+      edges.push_back({n, normal, pixel[i] + best_s * normal});
+    }
+  }
+  return edges;
+}
+
+void FaceTracker::DrawOverlay(const FrameRecord& record, cv::Mat* image) const {
+  if (record.tracking) {
+    const std::vector<double> positions = Positions(q_);
+    const Mesh mesh = MeshFromPositions(model_, positions.data());
+    std::vector<Eigen::Vector2d> pixel(mesh.vertices.size());
+    std::vector<char> ok(mesh.vertices.size(), 0);
+    for (size_t n = 0; n < mesh.vertices.size(); ++n) ok[n] = camera_.Project(mesh.vertices[n], &pixel[n]);
+    const Eigen::Vector3d eye = camera_.Center();
+    // The mesh at a third of its strength, so the face shows through.
+    cv::Mat wire = image->clone();
+    constexpr int kShift = 2;  // sub-pixel line positions
+    auto fixed = [&](const Eigen::Vector2d& p) {
+      return cv::Point(static_cast<int>(std::lround(p.x() * (1 << kShift))),
+                       static_cast<int>(std::lround(p.y() * (1 << kShift))));
+    };
+    for (const Triangle& t : mesh.triangles) {
+      if (!ok[t[0]] || !ok[t[1]] || !ok[t[2]]) continue;
+      const Eigen::Vector3d& a = mesh.vertices[t[0]];
+      const Eigen::Vector3d normal = (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
+      if (normal.dot(eye - a) <= 0) continue;
+      cv::Point pts[3] = {fixed(pixel[t[0]]), fixed(pixel[t[1]]), fixed(pixel[t[2]])};
+      const cv::Point* poly = pts;
+      const int count = 3;
+      cv::polylines(wire, &poly, &count, 1, true, cv::Scalar(90, 230, 90), 1, cv::LINE_AA, kShift);
+    }
+    cv::addWeighted(wire, 0.45, *image, 0.55, 0.0, *image);
+    for (const Rim& rim : rims_) {
+      std::vector<cv::Point> loop;
+      for (int n : rim.nodes) {
+        if (ok[n]) loop.push_back(fixed(pixel[n]));
+      }
+      const cv::Point* poly = loop.data();
+      const int count = static_cast<int>(loop.size());
+      cv::polylines(*image, &poly, &count, 1, true, cv::Scalar(60, 255, 60), 1, cv::LINE_AA, kShift);
+    }
+    for (const Feature& f : features_) {
+      cv::circle(*image, fixed(Eigen::Vector2d(f.pixel.x, f.pixel.y)), 2 << kShift, cv::Scalar(255, 200, 0),
+                 cv::FILLED, cv::LINE_AA, kShift);
+    }
+    for (const auto& [name, p] : record.landmarks) {
+      cv::circle(*image, fixed(p), 4 << kShift, cv::Scalar(40, 40, 255), cv::FILLED, cv::LINE_AA, kShift);
+    }
+  }
+  const std::string label = "frame " + std::to_string(record.frame) + "  " +
+                            (record.tracking ? "tracking" : "LOST");
+  cv::rectangle(*image, cv::Rect(0, 0, 230, 26), cv::Scalar(0, 0, 0), cv::FILLED);
+  cv::putText(*image, label, cv::Point(6, 19), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+              record.tracking ? cv::Scalar(80, 255, 80) : cv::Scalar(60, 60, 255), 1, cv::LINE_AA);
+}
+
+}  // namespace dag::face

@@ -1,0 +1,177 @@
+// The face tracker of the paper's computer-vision application, on the compiled
+// face model and Ceres:
+//   * acquisition: OpenCV's Haar cascades find the face (and, where they can,
+//     the eyes); a Ceres fit puts the model's landmarks where the detector's box
+//     says they are, solving pose, depth (the scale) and the static shape; the
+//     static parameters are then held fixed for this person (Model::Prepare);
+//   * every frame: features attached to the visible surface (PickSurfacePoints)
+//     are followed by pyramidal Lucas-Kanade flow with a forward-backward check;
+//     a Ceres solve of the global and local parameters fits the model's surface
+//     points to them through the camera (analytic Jacobians, a Cauchy loss, the
+//     model's priors and bounds, a prior towards the last frame's expression);
+//   * drift: features that stop agreeing with the model are dropped and new ones
+//     attached; the detector checks the track every few frames and re-fits when
+//     the two disagree;
+//   * lost: at a shot cut (the picture changes at once), when the flow loses
+//     most features (occlusion), when the solve no longer explains them, or when
+//     the face leaves the picture. Lost frames run the detector until a face is
+//     back.
+#ifndef DAG_APPS_FACE_TRACKER_H_
+#define DAG_APPS_FACE_TRACKER_H_
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/objdetect.hpp>
+#include <string>
+#include <vector>
+
+#include "dag/camera.h"
+#include "dag/ceres_model.h"
+#include "dag/mesh.h"
+#include "dag/model.h"
+#include "scene.h"
+
+namespace dag::face {
+
+// Where Debian's opencv-data puts the cascades.
+std::string DefaultCascadeDir();
+
+struct TrackerOptions {
+  double fov_deg = kDefaultFovDeg;
+  std::string cascade_dir = DefaultCascadeDir();
+  int max_features = 90;        // features followed at once
+  int min_features = 60;        // new ones are attached below this many
+  double cut_threshold = 16.0;  // mean |change| of 64x48 thumbnails, grey levels
+  int verify_interval = 10;     // frames between detector checks of the track
+  double robust_px = 1.5;       // scale of the Cauchy loss on flow residuals
+  double inlier_px = 3.0;       // a feature further from the model is an outlier
+  double min_inlier_fraction = 0.5;
+  int min_inliers = 12;
+  double min_flow_survival = 0.35;  // of the features, per frame (occlusion)
+  int max_iterations = 10;          // Ceres, per frame
+  double expression_sigma = 0.15;   // prior towards the last frame's locals
+  // Image edges on the mask's rims (eye and mouth openings, the outline): the
+  // acquisition fits them (refining the detector's box), and every frame they
+  // hold the track against drift with this weight (0: flow only).
+  double edge_weight = 0.3;
+  double edge_min_gradient = 6.0;  // grey levels per pixel
+};
+
+// Accumulated time per stage (seconds, this thread's CPU time) and solver
+// figures; decode and draw are the caller's, the tracker fills the rest.
+struct StageTimes {
+  double decode = 0, detect = 0, flow = 0, model = 0, solve = 0, draw = 0;
+  long frames = 0, solves = 0, iterations = 0, detections = 0;
+};
+
+// What happened in the last frame, for progress lines and tests.
+struct FrameInfo {
+  int features = 0;  // followed into this frame
+  int inliers = 0;
+  int iterations = 0;
+  double rms_px = 0;   // of the inliers after the solve
+  bool detector_ran = false;
+  std::string event;  // "acquired", "cut", "occluded", "bad solve",
+                      // "left the picture", "re-fitted", "" (nothing)
+};
+
+// This thread's CPU time in seconds.
+double ThreadSeconds();
+
+class TimedModel;
+
+class FaceTracker {
+ public:
+  // The model must be the face model (the six landmarks, the three kinds of
+  // parameters) and outlive the tracker. Throws std::runtime_error when the
+  // cascades cannot be loaded.
+  FaceTracker(const Model& model, TrackerOptions options = TrackerOptions());
+  ~FaceTracker();
+  FaceTracker(const FaceTracker&) = delete;
+  FaceTracker& operator=(const FaceTracker&) = delete;
+
+  // The next frame of the video (CV_8UC3, BGR); all frames the same size.
+  FrameRecord Process(const cv::Mat& frame);
+
+  bool tracking() const { return tracking_; }
+  const std::vector<double>& params() const { return q_; }
+  const FrameInfo& info() const { return info_; }
+  const StageTimes& times() const { return times_; }
+  StageTimes* mutable_times() { return &times_; }
+  const PinholeCamera& camera() const { return camera_; }
+
+  // The model's wireframe (front-facing triangles), the landmarks and the
+  // followed features over `image` (the frame of `record`), with the status and
+  // frame number in the top-left corner.
+  void DrawOverlay(const FrameRecord& record, cv::Mat* image) const;
+
+ private:
+  struct Feature {
+    SurfacePoint point;
+    cv::Point2f pixel;
+  };
+  struct Rim {  // a boundary loop of the mask's triangles
+    std::vector<int> nodes;  // in order around the loop
+    bool outline = false;
+    // The sign of the change of brightness going into the loop: +1 brighter
+    // (the face inside the outline), -1 darker (the mouth), 0 either (the
+    // eyes: white or iris).
+    int polarity = 0;
+  };
+  struct EdgeTarget {
+    int node;
+    Eigen::Vector2d normal;  // unit, in the image
+    Eigen::Vector2d target;  // where the image's edge is
+  };
+  struct Box {
+    double x = 0, y = 0, w = 0, h = 0;
+  };
+
+  bool Acquire(const cv::Mat& gray);
+  bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
+              std::vector<cv::Point2d>* eyes);
+  void Smooth(const cv::Mat& gray, const cv::Rect& roi);
+  void AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem);
+  void FitToDetection(const cv::Mat& gray, const Box& face, const std::vector<cv::Point2d>& eyes,
+                      bool fit_static);
+  bool Track(const cv::Mat& gray);
+  void Solve(std::vector<double>* q, int* iterations);
+  void AttachFeatures(const cv::Mat& gray);
+  void Verify(const cv::Mat& gray);
+  // Along the image normal of every rim node, within +-radius pixels, the
+  // strongest edge of `smooth` (a blurred grey image).
+  std::vector<EdgeTarget> FindEdges(const cv::Mat& smooth, const std::vector<double>& q,
+                                    double radius) const;
+  void FindRims();
+  // The box the detector would give for the model at q.
+  Box ExpectedDetection(const std::vector<double>& q) const;
+  std::vector<double> Positions(const std::vector<double>& q) const;
+
+  const Model& model_;
+  TrackerOptions options_;
+  std::unique_ptr<TimedModel> timed_;
+  cv::CascadeClassifier face_cascade_;
+  cv::CascadeClassifier eye_cascade_;
+  std::vector<int> landmark_nodes_;  // kTrackedLandmarks
+  int right_eye_inner_ = -1, left_eye_inner_ = -1;
+  std::vector<int> static_params_, local_params_, rot_params_;
+  std::vector<Rim> rims_;
+  std::vector<double> neutral_y_;  // per node, at the default parameters
+
+  PinholeCamera camera_;
+  int frame_ = 0;
+  bool tracking_ = false;
+  int since_verify_ = 0;
+  std::vector<double> q_;
+  std::vector<Feature> features_;
+  std::vector<cv::Mat> pyramid_, prev_pyramid_;
+  cv::Mat gray_;
+  cv::Mat smooth_;  // CV_32F, blurred grey, valid around the face
+  cv::Mat prev_thumb_;
+  FrameInfo info_;
+  StageTimes times_;
+};
+
+}  // namespace dag::face
+
+#endif  // DAG_APPS_FACE_TRACKER_H_

@@ -1,0 +1,267 @@
+// The face tracker on face-synth's sequences (the truth is known), the schema
+// of its output, and face-tracker's handling of bad input.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "dag/dag.h"
+#include "scene.h"
+#include "synth.h"
+#include "tracker.h"
+
+namespace dag::face {
+namespace {
+
+const Model& FaceModel() {
+  static const std::unique_ptr<Model> model = LoadModel("face");
+  return *model;
+}
+
+// Mean distance of the six landmarks of two records (both must have them);
+// with `width` > 0, of those whose true place is inside [0, width) only.
+double LandmarkError(const FrameRecord& truth, const FrameRecord& tracked, double width = 0) {
+  double sum = 0;
+  int n = 0;
+  for (const char* name : kTrackedLandmarks) {
+    const Eigen::Vector2d* a = truth.Landmark(name);
+    const Eigen::Vector2d* b = tracked.Landmark(name);
+    if (a == nullptr || b == nullptr) return HUGE_VAL;
+    if (width > 0 && !(a->x() >= 0 && a->x() < width)) continue;
+    sum += (*a - *b).norm();
+    ++n;
+  }
+  return n ? sum / n : 0.0;
+}
+
+struct Sequence {
+  std::vector<FrameRecord> truth, tracked;
+};
+
+// Renders a sequence and tracks it frame by frame, in memory (no video codec).
+Sequence TrackSynthetic(SynthOptions options) {
+  FaceSynth synth(FaceModel(), options);
+  FaceTracker tracker(FaceModel());
+  Sequence run;
+  for (int f = 0; f < options.frames; ++f) {
+    FrameRecord truth;
+    const cv::Mat image = synth.Render(f, &truth);
+    run.truth.push_back(truth);
+    run.tracked.push_back(tracker.Process(image));
+    EXPECT_EQ(run.tracked.back().frame, f);
+  }
+  return run;
+}
+
+SynthOptions Small(int frames) {
+  SynthOptions o;
+  o.width = 320;
+  o.height = 240;
+  o.frames = frames;
+  return o;
+}
+
+TEST(FaceTracker, FollowsASyntheticFaceWithinTwoPixels) {
+  const Sequence run = TrackSynthetic(Small(60));
+  double sum = 0, worst = 0;
+  for (int f = 0; f < 60; ++f) {
+    ASSERT_TRUE(run.truth[f].tracking);
+    ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
+    const double e = LandmarkError(run.truth[f], run.tracked[f]);
+    sum += e;
+    worst = std::max(worst, e);
+  }
+  // At 320x240 the face is about 95 pixels wide.
+  EXPECT_LT(sum / 60, 2.0);
+  EXPECT_LT(worst, 4.0);
+}
+
+TEST(FaceTracker, FollowsTheJawOpening) {
+  const Sequence run = TrackSynthetic(Small(60));
+  // The jaw opens and closes twice in 60 frames (up to 0.64): the track must
+  // follow it, not sit at a constant.
+  double err = 0, lo = HUGE_VAL, hi = -HUGE_VAL;
+  for (int f = 0; f < 60; ++f) {
+    const double jaw = run.tracked[f].Param("jaw");
+    err += std::fabs(jaw - run.truth[f].Param("jaw"));
+    lo = std::min(lo, jaw);
+    hi = std::max(hi, jaw);
+  }
+  EXPECT_LT(err / 60, 0.12);
+  EXPECT_GT(hi - lo, 0.4);
+}
+
+TEST(FaceTracker, LostWhileCoveredAndReacquiredAfter) {
+  SynthOptions o = Small(80);
+  o.occlusions = {{20, 50}};
+  const Sequence run = TrackSynthetic(o);
+  for (int f = 0; f < 18; ++f) EXPECT_TRUE(run.tracked[f].tracking) << "frame " << f;
+  // Fully covered in the middle of the range: never "tracking".
+  for (int f = 30; f < 40; ++f) EXPECT_FALSE(run.tracked[f].tracking) << "frame " << f;
+  // Back soon after the cover has gone, and on the face again.
+  for (int f = 55; f < 80; ++f) {
+    ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
+    EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 4.0) << "frame " << f;
+  }
+}
+
+TEST(FaceTracker, LostWhenTheFaceLeavesThePicture) {
+  SynthOptions o = Small(90);
+  o.exits = {{20, 60}};
+  const Sequence run = TrackSynthetic(o);
+  for (int f = 0; f < 20; ++f) EXPECT_TRUE(run.tracked[f].tracking) << "frame " << f;
+  int lost = 0;
+  for (int f = 20; f < 60; ++f) {
+    // Half out of the picture and moving fast (a face width in 20 frames):
+    // either lost, or still on what is in the picture.
+    if (run.tracked[f].tracking) {
+      EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f], o.width), 8.0) << "frame " << f;
+    }
+    lost += !run.tracked[f].tracking;
+  }
+  EXPECT_GE(lost, 10);
+  for (int f = 70; f < 90; ++f) {
+    ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
+    EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 4.0) << "frame " << f;
+  }
+}
+
+TEST(FaceTracker, LostAtACutAndReacquiresTheNewFace) {
+  SynthOptions o = Small(60);
+  o.cut = 30;
+  const Sequence run = TrackSynthetic(o);
+  for (int f = 0; f < 30; ++f) EXPECT_TRUE(run.tracked[f].tracking) << "frame " << f;
+  EXPECT_FALSE(run.tracked[30].tracking);
+  EXPECT_FALSE(run.tracked[30].Landmark("nose_tip"));
+  for (int f = 35; f < 60; ++f) {
+    ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
+    EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 4.0) << "frame " << f;
+  }
+}
+
+TEST(FrameRecord, JsonLineRoundTrip) {
+  FrameRecord r;
+  r.frame = 7;
+  r.tracking = true;
+  r.params = {{"jaw", 0.25}, {"rot[0]", 1.0}};
+  r.landmarks = {{"nose_tip", Eigen::Vector2d(10.5, 20.25)}};
+  r.face_box = std::array<double, 4>{1, 2, 3, 4};
+  const std::string line = ToJsonLine(r);
+  EXPECT_EQ(line.find('\n'), std::string::npos);
+  EXPECT_NE(line.find("\"status\":\"tracking\""), std::string::npos);
+  const FrameRecord back = ParseJsonLine(line);
+  EXPECT_EQ(back.frame, 7);
+  EXPECT_TRUE(back.tracking);
+  EXPECT_EQ(back.Param("rot[0]"), 1.0);
+  ASSERT_TRUE(back.Landmark("nose_tip"));
+  EXPECT_EQ(*back.Landmark("nose_tip"), Eigen::Vector2d(10.5, 20.25));
+  ASSERT_TRUE(back.face_box);
+  EXPECT_EQ((*back.face_box)[3], 4);
+  EXPECT_THROW(ParseJsonLine("{\"frame\": 1, \"status\": \"lostt\"}"), std::runtime_error);
+}
+
+// Runs a command; returns its exit status, stderr in *err.
+int RunCommand(const std::string& command, std::string* err) {
+  const std::string log = testing::TempDir() + "/face_cmd_stderr.txt";
+  const int status = std::system((command + " 2>" + log).c_str());
+  std::ifstream in(log);
+  err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+bool Exists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0;
+}
+
+int CountLines(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  std::string line;
+  while (std::getline(in, line)) n += !line.empty();
+  return n;
+}
+
+TEST(FaceTrackerProgram, MissingInputIsOneLineAndStatusTwo) {
+  const std::string out = testing::TempDir() + "/missing_track.jsonl";
+  std::remove(out.c_str());
+  std::string err;
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input /nonexistent/video.avi --output " + out +
+                           " --no-display",
+                       &err),
+            2);
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_NE(err.find("error"), std::string::npos) << err;
+  EXPECT_FALSE(Exists(out));
+}
+
+TEST(FaceTrackerProgram, UnreadableInputIsOneLineAndStatusTwo) {
+  const std::string bad = testing::TempDir() + "/not_a_video.avi";
+  {
+    std::ofstream f(bad);
+    f << "this is not a video\n";
+  }
+  const std::string out = testing::TempDir() + "/bad_track.jsonl";
+  const std::string overlay = testing::TempDir() + "/bad_overlay.avi";
+  std::remove(out.c_str());
+  std::string err;
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + bad + " --output " + out + " --overlay " +
+                           overlay + " --no-display",
+                       &err),
+            2);
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_FALSE(Exists(out));
+  EXPECT_FALSE(Exists(overlay));
+}
+
+TEST(FaceTrackerProgram, SurvivesTheCorruptedClip) {
+  const std::string clip = std::string(DAG_OPENCV_DATA) + "/Megamind_bugy.avi";
+  ASSERT_TRUE(Exists(clip)) << clip << " (Debian's opencv-doc) is missing";
+  const std::string out = testing::TempDir() + "/bugy_track.jsonl";
+  std::string err;
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + clip + " --output " + out + " --no-display",
+                       &err),
+            0)
+      << err;
+  const std::vector<FrameRecord> records = ReadJsonLines(out);
+  EXPECT_GT(records.size(), 20u);
+  int tracked = 0;
+  for (size_t i = 0; i < records.size(); ++i) {
+    if (i > 0) {
+      EXPECT_GT(records[i].frame, records[i - 1].frame);
+    }
+    tracked += records[i].tracking;
+  }
+  EXPECT_GT(tracked, 0);
+}
+
+TEST(FaceSynthProgram, WritesVideoAndTruth) {
+  const std::string video = testing::TempDir() + "/synth.avi";
+  const std::string truth = testing::TempDir() + "/synth.jsonl";
+  std::string err;
+  ASSERT_EQ(RunCommand(std::string(DAG_FACE_SYNTH) + " --output " + video + " --truth " + truth +
+                           " --frames 12 --size 160x120",
+                       &err),
+            0)
+      << err;
+  EXPECT_EQ(CountLines(truth), 12);
+  const std::vector<FrameRecord> records = ReadJsonLines(truth);
+  EXPECT_NE(records[0].Param("face_width"), 1.0);  // not the generic mask
+  EXPECT_TRUE(records[0].Landmark("chin"));
+  // The tracker reads what face-synth wrote.
+  const std::string out = testing::TempDir() + "/synth_track.jsonl";
+  ASSERT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + video + " --output " + out + " --no-display",
+                       &err),
+            0)
+      << err;
+  EXPECT_EQ(CountLines(out), 12);
+}
+
+}  // namespace
+}  // namespace dag::face
