@@ -168,7 +168,9 @@ TEST(FrameRecord, JsonLineRoundTrip) {
 
 // Runs a command; returns its exit status, stderr in *err.
 int RunCommand(const std::string& command, std::string* err) {
-  const std::string log = testing::TempDir() + "/face_cmd_stderr.txt";
+  // One log per test: ctest runs the tests in parallel processes.
+  const std::string log = testing::TempDir() + "/face_stderr_" +
+                          testing::UnitTest::GetInstance()->current_test_info()->name() + ".txt";
   const int status = std::system((command + " 2>" + log).c_str());
   std::ifstream in(log);
   err->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
