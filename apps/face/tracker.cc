@@ -144,44 +144,26 @@ double Sample(const cv::Mat& image, double x, double y) {
 
 }  // namespace
 
-// The model with the time of every evaluation added to a counter: the tracker
-// reports model evaluation apart from the rest of the solve.
-class TimedModel final : public Model {
+// The cache with the time of its model evaluations (once per solver point,
+// through the evaluation callback) added to a counter: the tracker reports model
+// evaluation apart from the rest of the solve.
+class TimedCache final : public ModelEvaluationCache {
  public:
-  TimedModel(const Model& inner, double* seconds)
-      : Model(inner.description()), inner_(inner), seconds_(seconds) {}
-  void Evaluate(const double* q, double* positions, double* jacobian) const override {
+  TimedCache(const Model& model, const std::vector<double>& q, std::vector<int> nodes,
+             double* seconds)
+      : ModelEvaluationCache(model, q, std::move(nodes)), seconds_(seconds) {}
+  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override {
     Stopwatch w(seconds_);
-    inner_.Evaluate(q, positions, jacobian);
-  }
-  void EvaluateLod(int lod, const double* q, double* positions,
-                   double* jacobian) const override {
-    Stopwatch w(seconds_);
-    inner_.EvaluateLod(lod, q, positions, jacobian);
-  }
-  void EvaluateNodes(const std::vector<int>& nodes, const double* q, double* positions,
-                     double* jacobian) const override {
-    Stopwatch w(seconds_);
-    inner_.EvaluateNodes(nodes, q, positions, jacobian);
-  }
-  const JacobianPattern& jacobian_pattern() const override {
-    return inner_.jacobian_pattern();
-  }
-  void EvaluateSparse(const double* q, double* positions,
-                      double* jacobian_values) const override {
-    Stopwatch w(seconds_);
-    inner_.EvaluateSparse(q, positions, jacobian_values);
+    ModelEvaluationCache::PrepareForEvaluation(evaluate_jacobians, new_evaluation_point);
   }
 
  private:
-  const Model& inner_;
   double* seconds_;
 };
 
 FaceTracker::FaceTracker(const Model& model, TrackerOptions options)
     : model_(model),
       options_(std::move(options)),
-      timed_(std::make_unique<TimedModel>(model, &times_.model)),
       landmark_nodes_(TrackedLandmarkNodes(model)),
       q_(model.DefaultParams()) {
   const std::string face = options_.cascade_dir + "/haarcascade_frontalface_alt2.xml";
@@ -212,9 +194,26 @@ FaceTracker::FaceTracker(const Model& model, TrackerOptions options)
 
 FaceTracker::~FaceTracker() = default;
 
+int FaceTracker::cache_preparations() const {
+  return cache_preparations_ + (person_cache_ ? person_cache_->preparations() : 0);
+}
+
 std::vector<double> FaceTracker::Positions(const std::vector<double>& q) const {
   std::vector<double> positions(3 * model_.num_nodes());
-  timed_->Evaluate(q.data(), positions.data(), nullptr);
+  Stopwatch w(&times_.model);
+  // While a person is tracked, their shape is prepared: only pose and
+  // expression are evaluated.
+  if (prepared_ && prepared_->prepared()) {
+    bool same = true;
+    for (size_t k = 0; k < static_params_.size(); ++k) {
+      same = same && q[static_params_[k]] == prepared_->static_values()[k];
+    }
+    if (same) {
+      model_.EvaluatePrepared(*prepared_, q.data(), positions.data(), nullptr);
+      return positions;
+    }
+  }
+  model_.Evaluate(q.data(), positions.data(), nullptr);
   return positions;
 }
 
@@ -410,7 +409,7 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     Stopwatch w(&times_.solve, &times_.model);
     std::vector<EdgeTarget> edges;
     if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius));
-    ModelEvaluationCache cache(*timed_, q, nodes);
+    TimedCache cache(model_, q, nodes, &times_.model);
     ceres::Problem::Options problem_options;
     problem_options.evaluation_callback = &cache;
     ceres::Problem problem(problem_options);
@@ -446,6 +445,17 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     q = cache.Params();
   }
   q_ = q;
+  if (fit_static || !prepared_) {
+    // A new person: their shape is prepared once and held from now on.
+    if (!prepared_) prepared_ = model_.NewPreparedState();
+    {
+      Stopwatch w(&times_.model);
+      model_.Prepare(q_.data(), prepared_.get());
+    }
+    ++preparations_;
+    if (person_cache_) cache_preparations_ += person_cache_->preparations();
+    person_cache_.reset();
+  }
 }
 
 void FaceTracker::AttachFeatures(const cv::Mat& gray) {
@@ -599,7 +609,15 @@ void FaceTracker::Solve(std::vector<double>* q, int* iterations) {
   std::sort(nodes.begin(), nodes.end());
   nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
   Stopwatch w(&times_.solve, &times_.model);
-  ModelEvaluationCache cache(*timed_, *q, nodes);
+  // One cache per person: its static block never changes, so the model's
+  // shape stage is prepared once, at the person's first solve.
+  if (!person_cache_) {
+    person_cache_ = std::make_unique<TimedCache>(model_, *q, nodes, &times_.model);
+  } else {
+    person_cache_->SetParams(*q);
+    person_cache_->SetNodes(nodes);
+  }
+  ModelEvaluationCache& cache = *person_cache_;
   ceres::Problem::Options problem_options;
   problem_options.evaluation_callback = &cache;
   ceres::Problem problem(problem_options);

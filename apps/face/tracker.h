@@ -78,7 +78,7 @@ struct FrameInfo {
 // This thread's CPU time in seconds.
 double ThreadSeconds();
 
-class TimedModel;
+class TimedCache;
 
 class FaceTracker {
  public:
@@ -99,6 +99,11 @@ class FaceTracker {
   const StageTimes& times() const { return times_; }
   StageTimes* mutable_times() { return &times_; }
   const PinholeCamera& camera() const { return camera_; }
+  // How often a person's shape was prepared (Model::Prepare): once per
+  // acquisition; and how often the solver's cache prepared it (once per
+  // person too: the static block is held).
+  int preparations() const { return preparations_; }
+  int cache_preparations() const;
 
   // The model's wireframe (front-facing triangles), the landmarks and the
   // followed features over `image` (the frame of `record`), with the status and
@@ -149,7 +154,6 @@ class FaceTracker {
 
   const Model& model_;
   TrackerOptions options_;
-  std::unique_ptr<TimedModel> timed_;
   cv::CascadeClassifier face_cascade_;
   cv::CascadeClassifier eye_cascade_;
   std::vector<int> landmark_nodes_;  // kTrackedLandmarks
@@ -163,13 +167,17 @@ class FaceTracker {
   bool tracking_ = false;
   int since_verify_ = 0;
   std::vector<double> q_;
+  std::unique_ptr<PreparedState> prepared_;  // the person's shape
+  std::unique_ptr<TimedCache> person_cache_;  // the solves' cache, per person
+  int preparations_ = 0;
+  int cache_preparations_ = 0;  // of caches of earlier persons
   std::vector<Feature> features_;
   std::vector<cv::Mat> pyramid_, prev_pyramid_;
   cv::Mat gray_;
   cv::Mat smooth_;  // CV_32F, blurred grey, valid around the face
   cv::Mat prev_thumb_;
   FrameInfo info_;
-  StageTimes times_;
+  mutable StageTimes times_;  // Positions() counts model time
 };
 
 }  // namespace dag::face

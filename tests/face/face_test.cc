@@ -45,17 +45,22 @@ struct Sequence {
 };
 
 // Renders a sequence and tracks it frame by frame, in memory (no video codec).
-Sequence TrackSynthetic(SynthOptions options) {
+Sequence TrackSynthetic(SynthOptions options, int* acquisitions = nullptr,
+                        int* preparations = nullptr, int* cache_preparations = nullptr) {
   FaceSynth synth(FaceModel(), options);
   FaceTracker tracker(FaceModel());
   Sequence run;
+  if (acquisitions) *acquisitions = 0;
   for (int f = 0; f < options.frames; ++f) {
     FrameRecord truth;
     const cv::Mat image = synth.Render(f, &truth);
     run.truth.push_back(truth);
     run.tracked.push_back(tracker.Process(image));
     EXPECT_EQ(run.tracked.back().frame, f);
+    if (acquisitions && tracker.info().event == "acquired") ++*acquisitions;
   }
+  if (preparations) *preparations = tracker.preparations();
+  if (cache_preparations) *cache_preparations = tracker.cache_preparations();
   return run;
 }
 
@@ -68,7 +73,13 @@ SynthOptions Small(int frames) {
 }
 
 TEST(FaceTracker, FollowsASyntheticFaceWithinTwoPixels) {
-  const Sequence run = TrackSynthetic(Small(60));
+  int acquisitions = 0, preparations = 0, cache_preparations = 0;
+  const Sequence run = TrackSynthetic(Small(60), &acquisitions, &preparations, &cache_preparations);
+  // One person, found once: the shape is prepared once (Model::Prepare), and
+  // the solver's cache, whose static block is held, prepares once too.
+  EXPECT_EQ(acquisitions, 1);
+  EXPECT_EQ(preparations, 1);
+  EXPECT_EQ(cache_preparations, 1);
   double sum = 0, worst = 0;
   for (int f = 0; f < 60; ++f) {
     ASSERT_TRUE(run.truth[f].tracking);
