@@ -7,17 +7,14 @@ find_package(Ceres 2.1 REQUIRED)
 add_library(dag_face STATIC cli.cc scene.cc synth.cc tracker.cc plot.cc)
 target_include_directories(dag_face PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(dag_face SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(dag_face PUBLIC dag_runtime ${OpenCV_LIBS} Ceres::ceres
-                      PRIVATE nlohmann_json::nlohmann_json)
-target_compile_options(dag_face PRIVATE -Wall -Wextra)
+target_link_libraries(dag_face PUBLIC dag_ceres dag_vision ${OpenCV_LIBS}
+                      PRIVATE nlohmann_json::nlohmann_json dag_warnings)
 # Debian's opencv-data: the cascades of the face detector.
 target_compile_definitions(dag_face PRIVATE
   DAG_FACE_CASCADE_DIR="/usr/share/opencv4/haarcascades")
 
 add_executable(face-synth face_synth_main.cc)
-target_link_libraries(face-synth PRIVATE dag_face dag_project_models)
-target_compile_options(face-synth PRIVATE -Wall -Wextra)
+target_link_libraries(face-synth PRIVATE dag_face dag_project_models dag_warnings)
 
 add_executable(face-tracker face_tracker_main.cc)
-target_link_libraries(face-tracker PRIVATE dag_face dag_project_models)
-target_compile_options(face-tracker PRIVATE -Wall -Wextra)
+target_link_libraries(face-tracker PRIVATE dag_face dag_project_models dag_warnings)

@@ -5,8 +5,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(dag_face_tests face_test.cc)
-target_link_libraries(dag_face_tests PRIVATE dag_face dag_project_models GTest::gtest GTest::gtest_main)
-target_compile_options(dag_face_tests PRIVATE -Wall -Wextra)
+target_link_libraries(dag_face_tests PRIVATE dag_face dag_project_models GTest::gtest GTest::gtest_main
+                      dag_warnings)
 target_compile_definitions(dag_face_tests PRIVATE
   DAG_FACE_TRACKER="$<TARGET_FILE:face-tracker>"
   DAG_FACE_SYNTH="$<TARGET_FILE:face-synth>"
