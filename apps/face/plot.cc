@@ -30,11 +30,16 @@ cv::Mat PlotParams(const Model& model, const std::vector<FrameRecord>& records) 
       if (r.tracking && std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
     }
     if (!(hi >= lo)) lo = info.default_value - 1, hi = info.default_value + 1;
-    if (info.has_lower() && info.has_upper() && info.upper - info.lower < 20) {
+    // The declared range when the values use a good part of it (expressions),
+    // else the values' own range (pose: a quaternion moves little in [-1, 1]).
+    if (info.has_lower() && info.has_upper() && hi - lo > 0.3 * (info.upper - info.lower)) {
       lo = std::min(lo, info.lower);
       hi = std::max(hi, info.upper);
+    } else {
+      const double pad = 0.1 * std::max(hi - lo, 1e-3);
+      lo -= pad;
+      hi += pad;
     }
-    if (hi - lo < 1e-9) lo -= 0.5, hi += 0.5;
     auto fy = [&](double v) { return y1 - (y1 - y0) * (v - lo) / (hi - lo); };
     cv::rectangle(image, cv::Point(left, y0), cv::Point(width - right, y1), cv::Scalar(150, 150, 150), 1);
     cv::putText(image, info.name, cv::Point(6, y0 + 24), cv::FONT_HERSHEY_SIMPLEX, 0.45,

@@ -275,7 +275,7 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
 }
 
 bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
-                         std::vector<cv::Point2d>* eyes) {
+                         std::vector<cv::Point2d>* eyes, double min_width, double max_width) {
   Stopwatch w(&times_.detect, &times_.model);
   ++times_.detections;
   info_.detector_ran = true;
@@ -285,8 +285,13 @@ bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
   cv::resize(gray(roi), small, cv::Size(), scale, scale, cv::INTER_AREA);
   cv::equalizeHist(small, small);
   std::vector<cv::Rect> faces;
-  face_cascade_.detectMultiScale(small, faces, 1.1, 3, cv::CASCADE_SCALE_IMAGE,
-                                 cv::Size(24, 24));
+  // Only the scales asked for: a check of a track knows the face's size.
+  const int lo = std::max(24, static_cast<int>(min_width * scale));
+  const cv::Size largest = max_width > 0 ? cv::Size(static_cast<int>(max_width * scale),
+                                                    static_cast<int>(max_width * scale))
+                                         : cv::Size();
+  face_cascade_.detectMultiScale(small, faces, 1.1, 3, cv::CASCADE_SCALE_IMAGE, cv::Size(lo, lo),
+                                 largest);
   if (faces.empty()) return false;
   const cv::Rect best = *std::max_element(
       faces.begin(), faces.end(), [](const cv::Rect& a, const cv::Rect& b) { return a.area() < b.area(); });
@@ -416,7 +421,9 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     cache.AddParameterBlocks(&problem);
     cache.HoldKindConstant(&problem, ParamKind::kLocal);
     if (!fit_static) cache.HoldKindConstant(&problem, ParamKind::kStatic);
-    const double anchor = radius > 0 ? 0.3 : 1.0;
+    // Once the edges are in, the box only keeps the fit from wandering: its
+    // layout is the generic mask's, not this person's.
+    const double anchor = radius > 0 ? 0.1 : 1.0;
     for (size_t i = 0; i < points.size(); ++i) {
       problem.AddResidualBlock(
           new ProjectionResidual(&cache, points[i], camera_, targets[i], anchor * weights[i]), nullptr,
@@ -690,13 +697,13 @@ void FaceTracker::Verify(const cv::Mat& gray) {
   const Box expected = ExpectedDetection(q_);
   if (!(expected.w > 0)) return;
   const cv::Rect roi =
-      cv::Rect(static_cast<int>(expected.x - 0.5 * expected.w), static_cast<int>(expected.y - 0.5 * expected.h),
-               static_cast<int>(2 * expected.w), static_cast<int>(2 * expected.h)) &
+      cv::Rect(static_cast<int>(expected.x - 0.35 * expected.w), static_cast<int>(expected.y - 0.35 * expected.h),
+               static_cast<int>(1.7 * expected.w), static_cast<int>(1.7 * expected.h)) &
       cv::Rect(0, 0, gray.cols, gray.rows);
   if (roi.width < 48 || roi.height < 48) return;
   Box found;
   std::vector<cv::Point2d> eyes;
-  if (!Detect(gray, roi, &found, &eyes)) return;
+  if (!Detect(gray, roi, &found, &eyes, 0.7 * expected.w, 1.45 * expected.w)) return;
   const double shift = std::hypot(found.x + found.w / 2 - expected.x - expected.w / 2,
                                   found.y + found.h / 2 - expected.y - expected.h / 2);
   const double ratio = found.w / expected.w;

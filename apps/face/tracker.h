@@ -133,8 +133,9 @@ class FaceTracker {
   };
 
   bool Acquire(const cv::Mat& gray);
+  // The largest face in `roi` of widths in [min_width, max_width] (0: any).
   bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
-              std::vector<cv::Point2d>* eyes);
+              std::vector<cv::Point2d>* eyes, double min_width = 0, double max_width = 0);
   void Smooth(const cv::Mat& gray, const cv::Rect& roi);
   void AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem);
   void FitToDetection(const cv::Mat& gray, const Box& face, const std::vector<cv::Point2d>& eyes,
