@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
+#include <tuple>
 
 #include "dag/ceres_model.h"
 #include "dag/visibility.h"
@@ -293,8 +294,11 @@ bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
   face_cascade_.detectMultiScale(small, faces, 1.1, 3, cv::CASCADE_SCALE_IMAGE, cv::Size(lo, lo),
                                  largest);
   if (faces.empty()) return false;
-  const cv::Rect best = *std::max_element(
-      faces.begin(), faces.end(), [](const cv::Rect& a, const cv::Rect& b) { return a.area() < b.area(); });
+  // The largest; equal ones by place, so the choice never depends on the order
+  // the detector's threads found them in.
+  const cv::Rect best = *std::max_element(faces.begin(), faces.end(), [](const cv::Rect& a, const cv::Rect& b) {
+    return std::make_tuple(a.area(), -a.y, -a.x) < std::make_tuple(b.area(), -b.y, -b.x);
+  });
   face->x = roi.x + best.x / scale;
   face->y = roi.y + best.y / scale;
   face->w = best.width / scale;
@@ -317,7 +321,7 @@ bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
     const double u = (c.x - face->x) / face->w;
     const int s = u < 0.5 ? 0 : 1;  // 0: the image's left, the subject's right
     if (std::fabs(u - (s ? 1 - kEyeBoxX : kEyeBoxX)) > 0.14) continue;
-    if (e.width > best_size[s]) {
+    if (e.width > best_size[s] || (e.width == best_size[s] && c.x < side[s].x)) {
       best_size[s] = e.width;
       side[s] = c;
     }
