@@ -46,6 +46,9 @@ if(DAG_SANITIZE)
   # keep Ceres' choice, so the Eigen objects passed between them are freed as they
   # were allocated. Eigen's own assertions (on in this Debug tree) check the alignment.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  # The generated models unoptimised: a third of the compile time of -O1 for the
+  # large ones, the same checks.
+  set(DAGC_MODEL_COMPILE_OPTIONS -O0)
 endif()
 
 # The compiler: tools/setup passes -DDAGC; else the checkout's own, else dagc on PATH.

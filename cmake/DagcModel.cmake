@@ -8,7 +8,8 @@
 # <ns>::<CamelCaseModel> (default namespace dag_models); see spec/generated-api.md.
 # OPTIONS are passed on to `dagc compile` (e.g. `--stream-bytes 0`, spec/cli.md).
 # The target's properties DAGC_MODEL_NAME, DAGC_MODEL_STRUCT, DAGC_MODEL_HEADER and
-# DAGC_MODEL_NAMESPACE say what was generated.
+# DAGC_MODEL_NAMESPACE say what was generated. The variable DAGC_MODEL_COMPILE_OPTIONS,
+# when set, adds compile options to every generated library (e.g. -march=native).
 #
 # dagc_model_files(<var> <file.dag>...)
 #
@@ -156,6 +157,9 @@ function(dagc_add_model target)
     COMMENT "dagc: ${model} (${ARG_MODEL}) -> ${header_name}, ${source_name}"
     VERBATIM)
   add_library(${target} STATIC "${source}" "${header}")
+  if(DAGC_MODEL_COMPILE_OPTIONS)
+    target_compile_options(${target} PRIVATE ${DAGC_MODEL_COMPILE_OPTIONS})
+  endif()
   target_include_directories(${target} PUBLIC "${ARG_OUTPUT_DIR}")
   target_compile_features(${target} PUBLIC cxx_std_17)
   set_target_properties(${target} PROPERTIES
