@@ -52,12 +52,12 @@ class Ctx:
 class Scopes:
     """The top-level symbols; lookups through a Ctx's block scopes first."""
 
-    def __init__(self):
+    def __init__(self, evaluate: Callable):
+        """`evaluate(expr, ctx)`: the value of a top-level let's expression, computed when
+        the let is first used (the elaborator's Expressions.eval)."""
         self.symbols: dict[str, Symbol] = {}
         self.poisoned: set[str] = set()     # top-level names whose definition failed
-        # Evaluates a top-level let's expression when it is first used (set by the
-        # elaborator: Expressions.eval).
-        self.eval: Callable = None
+        self.evaluate = evaluate
 
     def lookup(self, name: str, loc: Location, ctx: Ctx):
         for scope in reversed(ctx.scopes):
@@ -90,7 +90,7 @@ class Scopes:
             if sym.state == "pending":
                 sym.state = "busy"
                 try:
-                    sym.value = self.eval(sym.expr, Ctx([], None, "", name))
+                    sym.value = self.evaluate(sym.expr, Ctx([], None, "", name))
                 except BaseException:
                     sym.state = "failed"
                     raise

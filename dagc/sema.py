@@ -46,9 +46,9 @@ class Elaborator:
         self.params: list[ir.Param] = []
         self.graph = NodeGraph()
         self.alg = Algebra(ScalarTable(), self.graph, self.params)
-        self.scopes = Scopes()
+        # Lets are evaluated by the expressions, which look names up in the scopes.
+        self.scopes = Scopes(lambda e, ctx: self.x.eval(e, ctx))
         self.x = Expressions(self.alg, self.scopes)
-        self.scopes.eval = self.x.eval
         self.triangles: list[tuple] = []        # (refs..., loc)
         self.landmarks: list[tuple] = []        # (name, ref, loc)
         self.lods: list[tuple] = []             # (name, [refs], loc)
