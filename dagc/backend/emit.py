@@ -39,6 +39,8 @@ def wrap(line: str, indent: int) -> str:
           bbbbbbbbbbbbbbbbbbbbbbbbbbbbbb * c;
     """
     pad = " " * indent
+    if "\n" in line:          # laid out already (a conditional on two lines)
+        return "\n".join(pad + x for x in line.split("\n"))
     if len(pad) + len(line) <= LINE or " = " not in line:
         return pad + line
     head, tail = line.split(" = ", 1)
@@ -292,9 +294,11 @@ class Emitter:
     def _prep_buffer(self) -> list:
         """The local Prepared buffer of Evaluate: on the stack, on the heap when large."""
         size = self.prepared_size
+        if size == 0:
+            return ["double prep[1];  // nothing is prepared"]
         if size <= STACK_DOUBLES:
-            return [f"double prep[{max(size, 1)}];"]
-        return [f"std::unique_ptr<double[]> prep_storage(new double[{size}]);",
+            return ["double prep[kPreparedSize];"]
+        return ["std::unique_ptr<double[]> prep_storage(new double[kPreparedSize]);",
                 "double* const prep = prep_storage.get();"]
 
     # -- the context of the templates -----------------------------------------------
@@ -357,7 +361,8 @@ class Emitter:
                                                      f"{3 * a}, 3 * sizeof(double)", ";")
                         for a, b in dups]
             jac_dups = [signature("    std::memcpy(", f"jacobian + {3 * b * P}, jacobian + "
-                                                       f"{3 * a * P}, {3 * P} * sizeof(double)",
+                                                       f"{3 * a * P}, "
+                                                       f"3 * kNumParams * sizeof(double)",
                                   ";") for a, b in dups] if P else []
             lod_funcs.append({"index": i, "name": fn, "lod": cpp_comment(l.name),
                               "size": len(l.nodes), "set": OutputSets.name(i + 1),
@@ -367,7 +372,7 @@ class Emitter:
         code += [x for k in kernels for it in k.items for x in it.lines + it.head + it.pre]
         code += [x for f in lod_funcs for x in f["pos_dups"]]
         stream = any(k.streams for k in kernels)
-        includes = ["cmath"]        # HUGE_VAL, std::sin, ...
+        includes = ["cassert", "cmath"]     # the preconditions; HUGE_VAL, std::sin, ...
         if stream:                  # the StreamPair helpers: std::uintptr_t, std::memcpy
             includes += ["cstdint", "cstring"]
         for header, uses in (("algorithm", ("std::min(", "std::max(")),
@@ -397,12 +402,25 @@ class Emitter:
             "kernels": kernels, "lod_funcs": lod_funcs,
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
             "prep_buffer": self._prep_buffer(),
+            "prepared_large": _size_text(8 * self.prepared_size)
+            if self.prepared_size > STACK_DOUBLES else "",
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
             "multi": self.sets.multi, "includes": sorted(includes),
             "scratch_size": prog.scratch_size,
             "stream": stream, "stream_mb": f"{dense_jacobian_bytes(m) / 1e6:.1f}",
             "stream_limit": f"{prog.options.stream_bytes:,}",
         }
+
+
+def _size_text(nbytes: int) -> str:
+    """A size for a comment: "16 KiB", "8.4 MiB".
+
+    >>> _size_text(16384), _size_text(8800000)
+    ('16 KiB', '8.4 MiB')
+    """
+    if nbytes < 1 << 20:
+        return f"{nbytes / 1024:.0f} KiB"
+    return f"{nbytes / (1 << 20):.1f} MiB"
 
 
 def generate(model: ir.Model, namespace: str = "dag_models",

@@ -119,6 +119,11 @@ def _stream_lines(arr: str, first: int, values: list) -> list:
     return out
 
 
+def _indented(lines: list) -> list:
+    """Statements one level deeper (every line of a statement laid out on several)."""
+    return ["\n".join("  " + x for x in line.split("\n")) for line in lines]
+
+
 def _spread(g, order: list) -> int:
     """Sum over operand uses of the statements between definition and use."""
     at = {v: i for i, v in enumerate(order)}
@@ -418,7 +423,8 @@ class KernelBuilder:
                 lines.append(f"const double {name} = prep[kPrepFlat + {slot}];")
                 self.uses_prep = True
             elif op == "param":
-                name = self.scope.take(self._param_hint(v))
+                # q_rot_0 = q[4]: named apart from the temporaries t0, t1, ...
+                name = self.scope.take("q_" + self._param_hint(v))
                 lines.append(f"const double {name} = q[{g.args[v][0]}];")
                 self.uses_q = True
             else:
@@ -548,7 +554,7 @@ class KernelBuilder:
             else:
                 out += self._jac_lines("jacobian", 3 * n * P, jst, entries)
         if input_only and self.multi:
-            out = ["if (n >= 0) {"] + ["  " + x for x in out] + ["}"]
+            out = ["if (n >= 0) {"] + _indented(out) + ["}"]
         lines += out
         if guard and not lines:
             guard = ""
@@ -562,11 +568,13 @@ class KernelBuilder:
 
     def _jac_pointer(self) -> str:
         """`jac`: the first Jacobian entry of output row `n` (dense or CSR)."""
-        P3 = 3 * self.params
+        S = self.struct
+        dense = f"jacobian + 3 * {S}::kNumParams * n"
         if self.spec.sparse:
-            return (f"double* const jac = jacobian + (sparse ? "
-                    f"{self.struct}::kJacobianRowStart[3 * n] : {P3} * n);")
-        return f"double* const jac = jacobian + {P3} * n;"
+            head = "double* const jac = sparse ? "
+            return (f"{head}jacobian + {S}::kJacobianRowStart[3 * n]\n"
+                    f"{' ' * (len(head) - 2)}: {dense};")
+        return f"double* const jac = {dense};"
 
     def _shared_from(self, roots: list) -> list:
         """The values other units share that `roots` need (through values of their own):
@@ -651,8 +659,8 @@ class KernelBuilder:
         self.uses_jacobian = self.uses_jacobian or bool(dense)
         if not self.spec.sparse or not dense:
             return dense
-        return (["if (sparse) {"] + ["  " + x for x in csr] +
-                ["} else {"] + ["  " + x for x in dense] + ["}"])
+        return (["if (sparse) {"] + _indented(csr) +
+                ["} else {"] + _indented(dense) + ["}"])
 
     def _comments(self, roots: list, count: int = 0) -> list:
         prog = self.prog
@@ -870,7 +878,7 @@ class KernelBuilder:
                 out += self._jac_lines("jac", 0, [(text[v], d, c) for v, d, c in jac_stores],
                                        entries)
         if input_only:
-            lines += ["if (n >= 0) {"] + ["  " + x for x in pointers + out] + ["}"]
+            lines += ["if (n >= 0) {"] + _indented(pointers + out) + ["}"]
         else:
             lines += out
 
@@ -984,9 +992,9 @@ class KernelBuilder:
         if self.uses_scratch:
             size = self.prog.scratch_size
             if size <= STACK_DOUBLES:
-                pre.append(f"double scratch[{size}];")
+                pre.append("double scratch[kScratchSize];")
             else:
-                pre.append(f"std::unique_ptr<double[]> scratch_storage(new double[{size}]);")
+                pre.append("std::unique_ptr<double[]> scratch_storage(new double[kScratchSize]);")
                 pre.append("double* const scratch = scratch_storage.get();")
         q = "q" if self.uses_q else "/*q*/"
         prep = "prep" if self.uses_prep else "/*prep*/"

@@ -561,11 +561,10 @@ class BodyLowering:
         return self.body
 
 
-def lower_loop(flat: FlatLowering, members: list) -> list:
+def lower_loop(flat: FlatLowering, members: list, loop_min: int) -> list:
     """Lowers a loop group; returns one Body per part (a group splits where members read
-    roots of different layouts). Parts shorter than `LOOP_MIN` come back as lists of
-    roots to emit straight-line: the result is a list of Body or int."""
-    from .plan import LOOP_MIN
+    roots of different layouts). Parts shorter than `loop_min` come back as roots to
+    emit straight-line: the result is a list of Body or int."""
     try:
         body = BodyLowering(flat, members).lower()
     except Split as s:
@@ -574,8 +573,8 @@ def lower_loop(flat: FlatLowering, members: list) -> list:
             parts.setdefault(key, []).append(r)
         out = []
         for part in parts.values():
-            if len(part) >= LOOP_MIN:
-                out.extend(lower_loop(flat, part))
+            if len(part) >= loop_min:
+                out.extend(lower_loop(flat, part, loop_min))
             else:
                 out.extend(part)
         return out

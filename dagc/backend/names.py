@@ -135,18 +135,24 @@ def cpp_comment(s: str, max_len: int = 200) -> str:
 
 
 def cpp_double(v: float) -> str:
-    """A double literal that reads back exactly (shortest round-trip form).
+    """A double literal that reads back exactly, in the fewest digits (Python's shortest
+    round-trip form, the exponent without padding). Zero is `0.0` whatever its sign: the
+    generated code does not tell signed zeros apart (spec/generated-api.md).
 
     >>> cpp_double(1.0), cpp_double(0.35), cpp_double(1e-05), cpp_double(-0.0)
-    ('1.0', '0.35', '1e-05', '-0.0')
-    >>> cpp_double(float("inf"))
-    'HUGE_VAL'
+    ('1.0', '0.35', '1e-5', '0.0')
+    >>> cpp_double(2.5e+16), cpp_double(float("inf"))
+    ('2.5e16', 'HUGE_VAL')
     """
     if math.isinf(v):
         return "HUGE_VAL" if v > 0 else "-HUGE_VAL"
     if math.isnan(v):  # pragma: no cover - the front end rejects non-finite constants
         raise ValueError("NaN constant")
-    return repr(float(v))
+    text = repr(float(v) + 0.0)          # + 0.0: -0.0 becomes 0.0
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        text = f"{mantissa}e{int(exponent)}"
+    return text
 
 
 def strip_indices(name: str) -> str:

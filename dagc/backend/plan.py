@@ -23,7 +23,9 @@ from dataclasses import dataclass, field
 
 from .. import ir
 
-LOOP_MIN = 2
+# Groups of fewer clusters are straight-line code: a loop of four iterations or fewer
+# saves little code and costs its tables, its counter and the constants it cannot fold.
+LOOP_MIN = 5
 
 _EMPTY: tuple = ()
 

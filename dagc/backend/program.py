@@ -108,7 +108,7 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
             # The members each lod needs first (lod 0's, then lod 1's among the rest...),
             # so that a lod's iterations of the loop are a prefix of them.
             members = sorted(u.members, key=lambda r: tuple(r not in s for s in in_lods))
-            for part in lower_loop(flat, members):
+            for part in lower_loop(flat, members, loop_min):
                 if isinstance(part, Body):
                     units.append(LoopUnit(part))
                 else:

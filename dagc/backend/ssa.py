@@ -108,11 +108,6 @@ def fold_column(op: str, cols: list) -> Optional[np.ndarray]:
     return out
 
 
-def _const_key(v: float):
-    # 0.0 and -0.0 are different constants (1 / x tells them apart).
-    return (v, math.copysign(1.0, v))
-
-
 class Graph:
     """A hash-consed SSA graph of scalar values. See the module docstring."""
 
@@ -149,14 +144,16 @@ class Graph:
         return v
 
     def _leaf(self, op: str, args: tuple, stage: int) -> int:
-        key = (op, args if op != "const" else _const_key(args[0]))
+        key = (op, args)
         v = self.index.get(key)
         if v is None:
             v = self._new(op, args, stage, key)
         return v
 
     def const(self, value: float) -> int:
-        return self._leaf("const", (float(value),), STAGE_CONST)
+        # Zeros are unsigned: -0.0 is the constant 0.0 (x * 0 folds to 0 as well), so a
+        # zero never has two names and never reaches the C++ as -0.0.
+        return self._leaf("const", (float(value) + 0.0,), STAGE_CONST)
 
     def param(self, i: int) -> int:
         return self._leaf("param", (i,), self.param_stage[i])
@@ -169,9 +166,9 @@ class Graph:
 
     def table(self, column) -> int:
         """A per-iteration constant; a column whose rows all agree is just a constant."""
-        col = np.asarray(column, dtype=np.float64)
+        col = np.asarray(column, dtype=np.float64) + 0.0     # unsigned zeros, as const()
         first = float(col[0])
-        if bool(np.all(col == first)) and bool(np.all(np.signbit(col) == np.signbit(first))):
+        if bool(np.all(col == first)):
             return self.const(first)
         key = col.tobytes()
         v = self._column_index.get(key)

@@ -2,14 +2,14 @@
 //
 // Model face: 1095 nodes (3773 ghost nodes besides),
 // 16 parameters, 24456 structural Jacobian non-zeros.
-// Operations per evaluation: 120767 with the Jacobian,
-// 30552 positions only; Prepare 2840,
-// EvaluatePrepared 117927.
+// Operations per evaluation: 112689 with the Jacobian,
+// 28824 positions only; Prepare 1463,
+// EvaluatePrepared 111226.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_FACE_H_
 #define DAG_MODELS_FACE_H_
 
-#include <vector>
+#include <array>
 
 namespace dag_models {
 
@@ -54,14 +54,21 @@ struct Face {
   static const int kJacobianRowStart[];
   static const int kJacobianCols[];
 
-  // positions: 3 * kNumNodes doubles (x, y, z per node).
-  // jacobian: nullptr, or (3 * kNumNodes) x kNumParams, row-major;
-  // row 3 * node + axis.
+  // The evaluation functions. Every pointer must be valid for the doubles
+  // stated (q: kNumParams, may be null when kNumParams is 0); a null pointer
+  // where one is required, or a lod out of range, is a precondition violation:
+  // builds without NDEBUG stop there with an assert, others do not check.
+  //
+  // positions: 3 * kNumNodes doubles (x, y, z per node), required.
+  // jacobian: nullptr (positions only), or (3 * kNumNodes) x kNumParams,
+  // row-major, row 3 * node + axis; every entry is written.
   static void Evaluate(const double* q, double* positions, double* jacobian);
-  // The same Jacobian in the CSR pattern kJacobianRowStart / kJacobianCols.
+  // The same Jacobian in the CSR pattern kJacobianRowStart / kJacobianCols:
+  // kJacobianNonZeros doubles, or nullptr (positions only).
   static void EvaluateSparse(const double* q, double* positions,
                              double* jacobian_values);
-  // Level of detail `lod`: rows of its nodes only, in kLodNodes[lod] order.
+  // Level of detail `lod`, 0 <= lod < kNumLods: rows of its nodes only, in
+  // kLodNodes[lod] order (3 * kLodSizes[lod] positions; jacobian as above).
   static void EvaluateLod(int lod, const double* q, double* positions,
                           double* jacobian);
   // lod coarse (242 nodes): EvaluateLod(0, ...).
@@ -70,11 +77,14 @@ struct Face {
 
   // Staged evaluation (tracking): Prepare reads only the static entries of q
   // and computes everything that depends on them alone; EvaluatePrepared then
-  // reads only the global and local entries of q and gives what Evaluate gives.
+  // reads only the global and local entries of q and gives what Evaluate gives
+  // for the static entries Prepare saw. A Prepared is plain data (copy it, keep
+  // one per tracked object, share it read-only); one that Prepare has not
+  // filled holds zeros, and EvaluatePrepared then computes with zeros.
+  static constexpr int kPreparedSize = 392;
   struct Prepared {
-    std::vector<double> values;  // kPreparedSize doubles
+    std::array<double, kPreparedSize> values{};
   };
-  static constexpr int kPreparedSize = 536;
   static void Prepare(const double* q, Prepared* prepared);
   static void EvaluatePrepared(const Prepared& prepared, const double* q,
                                double* positions, double* jacobian);

@@ -36,6 +36,9 @@ int main() {
     jac.pop_back();
     Print("P", pos);
     Print("J", jac);
+    std::vector<double> sp0(3 * N, NAN);
+    M::EvaluateSparse(q.data(), sp0.data(), nullptr);  // positions only
+    Print("SP0", sp0);
     M::EvaluateSparse(q.data(), pos.data(), sp.data());
     sp.pop_back();
     Print("SP", pos);

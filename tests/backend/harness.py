@@ -32,7 +32,7 @@ def build(model: ir.Model, work: str, opt: str = "-O1", extra=(), options=None) 
 
 def run(exe: str, qs: list) -> list:
     """Every entry point's results for each parameter vector: a dict per vector with
-    lists of arrays under P0 P J SP S RP0 RP RJ (and LP0 LP LJ per lod)."""
+    lists of arrays under P0 P J SP0 SP S RP0 RP RJ (and LP0 LP LJ per lod)."""
     text = f"{len(qs)}\n" + "\n".join(" ".join(repr(float(x)) for x in q) for q in qs) + "\n"
     out = subprocess.run([exe], input=text, capture_output=True, text=True, check=True).stdout
     results = []

@@ -91,8 +91,9 @@ def test_empty_arrays_compile_standalone(tmp_path):
     m = b.finish()
     paths = compile_model(m, str(tmp_path), namespace="my::ns")
     cc = [p for p in paths if p.endswith(".cc")][0]
-    subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic",
-                    "-c", cc, "-o", str(tmp_path / "bare.o")], check=True)
+    for ndebug in ([], ["-DNDEBUG"]):        # the precondition checks compiled in or out
+        subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-pedantic",
+                        *ndebug, "-c", cc, "-o", str(tmp_path / "bare.o")], check=True)
 
 
 @needs_cxx
@@ -100,8 +101,9 @@ def test_acceptance_models_compile_standalone(tmp_path):
     for m in acceptance_models():
         paths = compile_model(m, str(tmp_path))
         cc = [p for p in paths if p.endswith(".cc")][0]
-        subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-c", cc,
-                        "-o", str(tmp_path / (m.name + ".o"))], check=True)
+        for ndebug in ([], ["-DNDEBUG"]):
+            subprocess.run([harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", *ndebug,
+                            "-c", cc, "-o", str(tmp_path / (m.name + ".o"))], check=True)
 
 
 @pytest.mark.skipif(shutil.which("clang-format") is None, reason="no clang-format")
@@ -128,3 +130,62 @@ def test_every_block_names_its_source_line():
     for m in models:
         text = generate(m).files[f"{m.name}.cc"]
         assert f"{m.name}.dag:" in text
+
+
+PRECONDITIONS = r"""
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include "%(model)s.h"
+using M = dag_models::%(struct)s;
+int main(int argc, char** argv) {
+  double q[M::kNumParams + 1] = {};
+  static double pos[3 * M::kNumNodes], jac[3 * M::kNumNodes * M::kNumParams + 1];
+  for (int i = 0; i < 3 * M::kNumNodes; ++i) pos[i] = 7.0;
+  const char* what = argc > 1 ? argv[1] : "";
+  if (!std::strcmp(what, "lod")) M::EvaluateLod(M::kNumLods, q, pos, jac);
+  if (!std::strcmp(what, "negative-lod")) M::EvaluateLod(-1, q, pos, jac);
+  if (!std::strcmp(what, "positions")) M::Evaluate(q, nullptr, jac);
+  if (!std::strcmp(what, "sparse-positions")) M::EvaluateSparse(q, nullptr, nullptr);
+  if (!std::strcmp(what, "prepare")) M::Prepare(q, nullptr);
+  if (!std::strcmp(what, "unprepared")) {
+    // A Prepared that Prepare has not filled holds zeros: defined, in bounds.
+    auto prepared = std::make_unique<M::Prepared>();
+    for (double v : prepared->values) if (v != 0.0) return 3;
+    M::EvaluatePrepared(*prepared, q, pos, jac);
+    return 0;
+  }
+  for (int i = 0; i < 3 * M::kNumNodes; ++i) if (pos[i] != 7.0) return 4;  // untouched
+  return 0;
+}
+"""
+
+
+@needs_cxx
+def test_preconditions_are_checked_in_debug_builds(tmp_path):
+    """A lod out of range or a null required pointer stops a debug build with an
+    assert naming the function; with NDEBUG a bad lod writes nothing. A default
+    Prepared is zeros of kPreparedSize (no out-of-bounds read under ASan)."""
+    m = random_model(1)          # static parameters, lods
+    assert any(p.kind == "static" for p in m.params) and m.lods
+    paths = compile_model(m, str(tmp_path))
+    cc = [p for p in paths if p.endswith(".cc")][0]
+    probe = tmp_path / "probe.cc"
+    probe.write_text(PRECONDITIONS % {"model": m.name, "struct": harness.camel_case(m.name)})
+    debug, release = str(tmp_path / "debug"), str(tmp_path / "release")
+    base = [harness.CXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
+            str(probe), cc]
+    subprocess.run(base + ["-O1", "-g", "-fsanitize=address,undefined", "-o", debug],
+                   check=True)
+    subprocess.run(base + ["-O2", "-DNDEBUG", "-o", release], check=True)
+    for what, message in (("lod", "EvaluateLod: lod out of range"),
+                          ("negative-lod", "EvaluateLod: lod out of range"),
+                          ("positions", "Evaluate: positions is null"),
+                          ("sparse-positions", "EvaluateSparse: positions is null"),
+                          ("prepare", "Prepare: prepared is null")):
+        r = subprocess.run([debug, what], capture_output=True, text=True)
+        assert r.returncode != 0 and message in r.stderr, (what, r.returncode, r.stderr)
+    for what in ("lod", "negative-lod"):
+        assert subprocess.run([release, what]).returncode == 0, what
+    r = subprocess.run([debug, "unprepared"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

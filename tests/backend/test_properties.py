@@ -42,6 +42,7 @@ def check_against_reference(model, results, qs, tol=1e-9):
         assert harness.close(r["P0"][0], pos, tol), "Evaluate without Jacobian"
         assert harness.close(r["P"][0], pos, tol), "Evaluate positions"
         assert harness.close(r["J"][0].reshape(3 * N, P), J, tol), "Evaluate Jacobian"
+        assert harness.close(r["SP0"][0], pos, tol), "EvaluateSparse without Jacobian"
         dense = harness.dense_from_sparse(3 * N, P, *r["pattern"], r["S"][0])
         assert harness.close(dense, J, tol), "EvaluateSparse"
         assert harness.close(r["RP0"][0], pos, tol), "EvaluatePrepared without Jacobian"
@@ -114,7 +115,7 @@ def _check_kernel(k):
 
     def visit(lines, scope):
         for line in lines:
-            line = line.strip()
+            line = " ".join(line.split())      # a statement laid out on several lines
             if line in ("if (sparse) {", "} else {", "}", "if (n >= 0) {") or \
                     line.startswith(("std::memset", "std::copy_n", "std::unique_ptr",
                                      "StreamFence();")):

@@ -30,14 +30,16 @@ CXX = os.environ.get("CXX", "g++")
 TIMER = r"""
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <vector>
 #include "MODEL.h"
 int main() {
   using M = dag_models::STRUCT;
   std::vector<double> q(M::kDefaultParams, M::kDefaultParams + M::kNumParams);
   std::vector<double> pos(3 * M::kNumNodes), jac(3.0 * M::kNumNodes * M::kNumParams);
-  M::Prepared prepared;
-  M::Prepare(q.data(), &prepared);
+  auto prepared_storage = std::make_unique<M::Prepared>();  // large: on the heap
+  const M::Prepared& prepared = *prepared_storage;
+  M::Prepare(q.data(), prepared_storage.get());
   for (int mode = 0; mode < 3; ++mode) {
     int reps = 0;
     auto t0 = std::chrono::steady_clock::now();
