@@ -14,7 +14,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from . import ir
+from . import deps, ir
 from .diagnostics import DagError, Diagnostic, Location
 
 
@@ -135,6 +135,49 @@ def _op_failure(op: str, vals, exc: Exception) -> str:
     return f"{text} is not a real number"
 
 
+class DualAlgebra:
+    """The arithmetic of the kinds' formulas (dagc/deps.py) on dual numbers."""
+
+    def __init__(self, zero: np.ndarray):
+        self.zero = zero
+
+    def const(self, x: float) -> D:
+        return D(float(x), self.zero)
+
+    @staticmethod
+    def add(a, b): return a + b
+
+    @staticmethod
+    def sub(a, b): return a - b
+
+    @staticmethod
+    def mul(a, b): return a * b
+
+    @staticmethod
+    def div(a, b): return a / b
+
+    @staticmethod
+    def neg(a): return -a
+
+    @staticmethod
+    def sqrt(a): return _fn("sqrt", a)
+
+    @staticmethod
+    def sin(a): return _fn("sin", a)
+
+    @staticmethod
+    def cos(a): return _fn("cos", a)
+
+    @staticmethod
+    def is_constant(a) -> bool:
+        return False           # the reference evaluates each formula as written
+
+    @staticmethod
+    def singular(a, message: str) -> None:
+        if a.v == 0.0:
+            raise deps.Singular(message)
+
+
 class Evaluator:
     def __init__(self, model: ir.Model, q: Sequence[float], source_path: str = ""):
         self.m = model
@@ -144,6 +187,7 @@ class Evaluator:
         if len(self.q) != self.P:
             raise ValueError(f"expected {self.P} parameters, got {len(self.q)}")
         self.zero = np.zeros(self.P)
+        self.algebra = DualAlgebra(self.zero)
         self.sc: list[Optional[D]] = [None] * len(model.scalars)
         self.pos: list[Optional[list[D]]] = [None] * len(model.nodes)
 
@@ -184,52 +228,14 @@ class Evaluator:
             stack.pop()
         return done[sid]
 
-    def vec(self, sids) -> list[D]:
-        return [self.scalar(s) for s in sids]
-
-    def const_vec(self, c) -> list[D]:
-        return [D(float(x), self.zero) for x in c]
-
     def node(self, n: ir.Node) -> list[D]:
+        """The node's position by its kind's formula (dagc/deps.py) on dual numbers."""
         d = n.dep
-        k = d.kind
-        if k == "fixed":
-            return self.const_vec(d.c)
-        if k in ("linear", "add_vector"):
-            out = self.const_vec(d.c)
-            for w, src in d.terms:
-                p = self.pos[src]
-                out = [o + pi.scale(w) for o, pi in zip(out, p)]
-            for s, l in d.vectors:
-                sv = self.scalar(s)
-                out = [o + sv.scale(li) for o, li in zip(out, l)]
-            return out
-        p = self.pos[d.p] if k in ("rotate", "transform", "affine", "scale") else None
-        if k == "rotate":
-            axis = self.vec(d.axis)
-            c = self.vec(d.center)
-            th = self.scalar(d.angle)
-            nrm = _fn("sqrt", dot(axis, axis))
-            kk = [a / nrm for a in axis]
-            v = [pi - ci for pi, ci in zip(p, c)]
-            cs, sn = _fn("cos", th), _fn("sin", th)
-            kxv = cross(kk, v)
-            kv = dot(kk, v)
-            one_minus = D(1.0, self.zero) - cs
-            return [ci + vi * cs + xi * sn + ki * kv * one_minus
-                    for ci, vi, xi, ki in zip(c, v, kxv, kk)]
-        if k in ("transform", "affine"):
-            M = self.vec(d.R if k == "transform" else d.M)
-            t = self.vec(d.t)
-            return [M[3 * i] * p[0] + M[3 * i + 1] * p[1] + M[3 * i + 2] * p[2] + t[i]
-                    for i in range(3)]
-        if k == "scale":
-            s = self.scalar(d.s)
-            c = self.vec(d.center)
-            return [ci + s * (pi - ci) for pi, ci in zip(p, c)]
-        if k == "expr":
-            return self.vec(d.v)
-        raise ValueError(f"unknown dependency kind {k!r}")
+        spec = d.spec
+        nodes, scalars, numbers = spec.split(d.args)
+        o = spec.view([self.pos[m] for m in nodes], [self.scalar(s) for s in scalars],
+                      [D(float(x), self.zero) for x in numbers])
+        return spec.position(self.algebra, o)
 
     def run(self):
         # numpy would warn about infinities in the gradients; they are found and reported
@@ -249,9 +255,9 @@ class Evaluator:
 
     def dependency_failure(self, n: ir.Node, exc: Exception) -> str:
         kind = n.dep.kind
+        if isinstance(exc, deps.Singular):
+            return str(exc)         # a singular input of the kind (dagc/deps.py)
         if isinstance(exc, ZeroDivisionError):
-            if kind == "rotate":
-                return "its rotation axis has zero length"
             return f"a division by zero in its {kind} dependency"
         if isinstance(exc, OverflowError):
             return f"its {kind} dependency overflows a double"
@@ -292,14 +298,6 @@ class Evaluator:
                   "away from their defaults)")
         return DagError(Diagnostic(Location(path, n.line, max(1, n.col)),
                                    f"'{n.name}' cannot be evaluated {at}: {reason}"))
-
-
-def dot(a, b) -> D:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def cross(a, b) -> list[D]:
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def output_indices(model: ir.Model, lod: Optional[str] = None) -> list[int]:

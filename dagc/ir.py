@@ -12,6 +12,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Optional
 
+from . import deps
+
 FORMAT = "dagc-ir"
 VERSION = 1
 
@@ -21,7 +23,7 @@ PARAM_KINDS = ("static", "global", "local")
 UNARY_OPS = ("neg", "sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "sqrt", "abs")
 BINARY_OPS = ("add", "sub", "mul", "div", "pow", "mod", "min", "max", "atan2")
 
-DEP_KINDS = ("fixed", "linear", "add_vector", "rotate", "transform", "affine", "scale", "expr")
+DEP_KINDS = deps.KIND_NAMES     # each described in dagc/deps.py
 
 
 @dataclass
@@ -47,101 +49,63 @@ class Scalar:
     args: tuple
 
 
-@dataclass(slots=True)
 class Dep:
-    """A dependency: how one node is computed. Fields by kind (see spec/ir.md):
+    """A dependency: how one node is computed. Its kind's descriptor (dagc/deps.py) says
+    which fields it has (`dep.p`, `dep.axis`, `dep.terms`...) and in which order its
+    operands are read; `args` holds the field values in the descriptor's field order."""
 
-    fixed:      c
-    linear:     terms [(w, node)], c
-    add_vector: terms, c, vectors [(scalar, (l1, l2, l3))]
-    rotate:     p, axis (3 scalars), angle (scalar), center (3 scalars)
-    transform:  p, R (9 scalars), t (3 scalars)
-    affine:     p, M (9 scalars), t (3 scalars)
-    scale:      p, s (scalar), center (3 scalars)
-    expr:       v (3 scalars)
-    """
-    kind: str
-    c: tuple = (0.0, 0.0, 0.0)
-    terms: tuple = ()
-    vectors: tuple = ()
-    p: int = -1
-    axis: tuple = ()
-    angle: int = -1
-    center: tuple = ()
-    R: tuple = ()
-    M: tuple = ()
-    t: tuple = ()
-    s: int = -1
-    v: tuple = ()
+    __slots__ = ("kind", "args")
 
-    def node_inputs(self) -> list[int]:
+    def __init__(self, kind: str, **fields):
+        self.kind = kind
+        self.args = deps.kind(kind).make(fields)
+
+    @property
+    def spec(self) -> deps.Kind:
+        return deps.KINDS[self.kind]
+
+    def __getattr__(self, name):
+        i = deps.KINDS[object.__getattribute__(self, "kind")].index.get(name)
+        if i is None:
+            raise AttributeError(f"a {self.kind!r} dependency has no field {name!r}")
+        return self.args[i]
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Dep) and (self.kind, self.args) == (other.kind, other.args)
+
+    def __hash__(self) -> int:
+        return hash((self.kind, self.args))
+
+    def __repr__(self) -> str:
+        fields = ", ".join(f"{f.name}={v!r}" for f, v in zip(self.spec.fields, self.args))
+        return f"Dep({self.kind!r}, {fields})"
+
+    def operands(self) -> tuple:
+        """(nodes, scalars, numbers): the operands in operand order (dagc/deps.py)."""
+        return deps.KINDS[self.kind].split(self.args)
+
+    def node_inputs(self) -> list:
         """Nodes this dependency reads directly (not through scalars)."""
-        if self.kind in ("linear", "add_vector"):
-            return [n for _, n in self.terms]
-        if self.kind in ("rotate", "transform", "affine", "scale"):
-            return [self.p]
-        return []
+        return deps.KINDS[self.kind].split(self.args)[0]
 
-    def scalar_inputs(self) -> list[int]:
+    def scalar_inputs(self) -> list:
         """Scalars this dependency reads directly."""
-        if self.kind == "add_vector":
-            return [s for s, _ in self.vectors]
-        if self.kind == "rotate":
-            return [*self.axis, self.angle, *self.center]
-        if self.kind == "transform":
-            return [*self.R, *self.t]
-        if self.kind == "affine":
-            return [*self.M, *self.t]
-        if self.kind == "scale":
-            return [self.s, *self.center]
-        if self.kind == "expr":
-            return list(self.v)
-        return []
+        return deps.KINDS[self.kind].split(self.args)[1]
+
+    def numbers(self) -> list:
+        """Its constants (weights, offsets, vectors) in operand order."""
+        return deps.KINDS[self.kind].split(self.args)[2]
 
     def to_json(self) -> dict:
-        k = self.kind
-        d: dict = {"kind": k}
-        if k == "fixed":
-            d["c"] = list(self.c)
-        elif k in ("linear", "add_vector"):
-            d["terms"] = [[w, n] for w, n in self.terms]
-            d["c"] = list(self.c)
-            if k == "add_vector":
-                d["vectors"] = [[s, list(l)] for s, l in self.vectors]
-        elif k == "rotate":
-            d.update(p=self.p, axis=list(self.axis), angle=self.angle, center=list(self.center))
-        elif k == "transform":
-            d.update(p=self.p, R=list(self.R), t=list(self.t))
-        elif k == "affine":
-            d.update(p=self.p, M=list(self.M), t=list(self.t))
-        elif k == "scale":
-            d.update(p=self.p, s=self.s, center=list(self.center))
-        elif k == "expr":
-            d["v"] = list(self.v)
-        else:  # pragma: no cover - a bug in the front end
-            raise ValueError(f"unknown dependency kind {k!r}")
-        return d
+        return deps.KINDS[self.kind].to_json(self.args)
 
     @staticmethod
     def from_json(d: dict) -> "Dep":
-        k = d["kind"]
-        if k not in DEP_KINDS:
-            raise ValueError(f"unknown dependency kind {k!r}")
-        return Dep(
-            kind=k,
-            c=tuple(d.get("c", (0.0, 0.0, 0.0))),
-            terms=tuple((float(w), int(n)) for w, n in d.get("terms", ())),
-            vectors=tuple((int(s), tuple(l)) for s, l in d.get("vectors", ())),
-            p=d.get("p", -1),
-            axis=tuple(d.get("axis", ())),
-            angle=d.get("angle", -1),
-            center=tuple(d.get("center", ())),
-            R=tuple(d.get("R", ())),
-            M=tuple(d.get("M", ())),
-            t=tuple(d.get("t", ())),
-            s=d.get("s", -1),
-            v=tuple(d.get("v", ())),
-        )
+        dep = Dep.__new__(Dep)
+        spec = deps.kind(d["kind"])
+        dep.kind = spec.name
+        dep.args = spec.from_json(d)
+        return dep
 
 
 @dataclass(slots=True)

@@ -10,8 +10,10 @@ namespace. `tools/update-generated` rewrites the tree; the freshness test
 from __future__ import annotations
 
 import difflib
+import re
 import os
 
+from . import deps
 from .backend import generate
 from .frontend import load_model, model_name
 
@@ -89,5 +91,46 @@ def update(models_dir: str, generated_dir: str) -> list:
         if rel not in expected:
             path = os.path.join(generated_dir, rel)
             os.remove(path)
+            changed.append(path)
+    return changed
+
+
+# Files elsewhere in the checkout written from dagc/deps.py: the C++ interpreter's view
+# of the dependency kinds, and the table of kinds in spec/ir.md (between its markers).
+KINDS_HEADER = os.path.join("runtime", "src", "dep_kinds.h")
+IR_SPEC = os.path.join("spec", "ir.md")
+_TABLE = re.compile(r"(<!-- dependency kinds:[^\n]*-->\n)(.*?)(<!-- end of dependency kinds -->)",
+                    re.S)
+
+
+def expected_derived(root: str) -> dict:
+    """{path relative to the checkout: text} of the files written from dagc/deps.py."""
+    with open(os.path.join(root, IR_SPEC), encoding="utf-8") as f:
+        spec = f.read()
+    if not _TABLE.search(spec):
+        raise ValueError(f"{IR_SPEC}: the dependency kinds' markers are missing")
+    spec = _TABLE.sub(lambda m: m.group(1) + deps.spec_table() + m.group(3), spec)
+    return {KINDS_HEADER: deps.cpp_header(), IR_SPEC: spec}
+
+
+def actual_derived(root: str) -> dict:
+    out = {}
+    for rel in (KINDS_HEADER, IR_SPEC):
+        path = os.path.join(root, rel)
+        if os.path.exists(path):
+            with open(path, encoding="utf-8") as f:
+                out[rel] = f.read()
+    return out
+
+
+def update_derived(root: str) -> list:
+    """Rewrites the files written from dagc/deps.py; returns the paths that changed."""
+    changed = []
+    actual = actual_derived(root)
+    for rel, text in expected_derived(root).items():
+        if actual.get(rel) != text:
+            path = os.path.join(root, rel)
+            with open(path, "w", encoding="utf-8", newline="\n") as f:
+                f.write(text)
             changed.append(path)
     return changed

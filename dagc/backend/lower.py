@@ -38,13 +38,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import ir
+from .. import deps, ir
 from .frames import Frames
-from .plan import Plan, dep_consts
-from .ssa import (Dual, Graph, _combine, dadd, dmul, dneg, dparam, dsub, dsum, dual_op,
-                  STAGE_OF_KIND)
+from .plan import Plan
+from .ssa import (STAGE_CONST, STAGE_OF_KIND, Dual, Graph, _combine, dadd, dmul, dneg,
+                  dparam, dsub, dsum, dual_op)
 
 AXES = "xyz"
+# Where a rotation's angle is among its scalar operands (dagc/deps.py).
+ANGLE = deps.KINDS["rotate"].offsets["angle"]
 
 
 @dataclass(frozen=True)
@@ -96,81 +98,40 @@ def affine_point(g: Graph, o: list, A: list, c: list) -> list:
             for a in range(3)]
 
 
-def _k(g: Graph, value) -> Dual:
-    return Dual(value if isinstance(value, int) else g.const(value))
+class SsaAlgebra:
+    """The arithmetic of the kinds' formulas (dagc/deps.py) on SSA values with their
+    derivatives: each operation a `Dual` of the graph, folded and shared as it is made."""
 
+    def __init__(self, g: Graph):
+        self.g = g
 
-def _cross(g, a, b):
-    return [dsub(g, dmul(g, a[1], b[2]), dmul(g, a[2], b[1])),
-            dsub(g, dmul(g, a[2], b[0]), dmul(g, a[0], b[2])),
-            dsub(g, dmul(g, a[0], b[1]), dmul(g, a[1], b[0]))]
+    def const(self, x: float) -> Dual:
+        return Dual(self.g.const(x))
 
+    def add(self, a, b): return dadd(self.g, a, b)
+    def sub(self, a, b): return dsub(self.g, a, b)
+    def mul(self, a, b): return dmul(self.g, a, b)
+    def neg(self, a): return dneg(self.g, a)
+    def div(self, a, b): return dual_op(self.g, "div", [a, b])
+    def sqrt(self, a): return dual_op(self.g, "sqrt", [a])
+    def sin(self, a): return dual_op(self.g, "sin", [a])
+    def cos(self, a): return dual_op(self.g, "cos", [a])
 
-def _dot(g, a, b):
-    return dsum(g, [dmul(g, a[i], b[i]) for i in range(3)])
+    def is_constant(self, a) -> bool:
+        """Known when the code is generated: a number, or a table column of a loop."""
+        return not a.d and self.g.stage[a.v] == STAGE_CONST
+
+    @staticmethod
+    def singular(a, message: str) -> None:
+        """Nothing to do: at a singular input the C++ computes on to NaN (spec/ir.md)."""
 
 
 def lower_dep(g: Graph, kind: str, nodes: list, sc: list, k: list) -> list:
-    """The node value (three Duals) of a dependency. `nodes`: values of its node inputs
-    (Dep.node_inputs order), `sc`: Duals of its scalars (Dep.scalar_inputs order), `k`:
-    Duals of its constants (plan.dep_consts order; constants or table columns)."""
-    if kind == "fixed":
-        return [k[0], k[1], k[2]]
-    if kind in ("linear", "add_vector"):
-        nt = len(nodes)
-        out = []
-        for a in range(3):
-            terms = [dmul(g, k[j], nodes[j][a]) for j in range(nt)]
-            terms.append(k[nt + a])
-            if kind == "add_vector":
-                for j in range(len(sc)):
-                    terms.append(dmul(g, sc[j], k[nt + 3 + 3 * j + a]))
-            out.append(dsum(g, terms))
-        return out
-    if kind in ("transform", "affine"):
-        p = nodes[0]
-        m, t = sc[:9], sc[9:12]
-        return [dsum(g, [dmul(g, m[3 * a + j], p[j]) for j in range(3)] + [t[a]])
-                for a in range(3)]
-    if kind == "scale":
-        p = nodes[0]
-        s, c = sc[0], sc[1:4]
-        return [dadd(g, c[a], dmul(g, s, dsub(g, p[a], c[a]))) for a in range(3)]
-    if kind == "expr":
-        return [sc[0], sc[1], sc[2]]
-    if kind == "rotate":
-        return _rotate(g, nodes[0], sc[0:3], sc[3], sc[4:7])
-    raise ValueError(f"unknown dependency kind {kind!r}")
-
-
-def _rotate(g: Graph, p: list, axis: list, angle: Dual, c: list) -> list:
-    v = [dsub(g, p[a], c[a]) for a in range(3)]
-    norm = dual_op(g, "sqrt", [_dot(g, axis, axis)])
-    kk = [dual_op(g, "div", [axis[a], norm]) for a in range(3)]
-    cos = dual_op(g, "cos", [angle])
-    sin = dual_op(g, "sin", [angle])
-    if all(not x.d and g.stage[x.v] == 0 for x in axis):
-        # A constant axis: R = k k^T + (I - k k^T) cos + [k]x sin has constant
-        # coefficients, most of them 0 or 1 for a coordinate axis, so they fold away.
-        one, zero = g.const(1.0), g.const(0.0)
-        kv = [x.v for x in kk]
-        skew = [[zero, g.neg(kv[2]), kv[1]], [kv[2], zero, g.neg(kv[0])],
-                [g.neg(kv[1]), kv[0], zero]]
-        out = []
-        for i in range(3):
-            terms = []
-            for j in range(3):
-                a = g.mul(kv[i], kv[j])
-                b = g.sub(one if i == j else zero, a)
-                rij = dsum(g, [Dual(a), dmul(g, Dual(b), cos), dmul(g, Dual(skew[i][j]), sin)])
-                terms.append(dmul(g, rij, v[j]))
-            out.append(dadd(g, c[i], dsum(g, terms)))
-        return out
-    # Rodrigues: c + v cos + (k x v) sin + k (k . v)(1 - cos)
-    kxv = _cross(g, kk, v)
-    kdv = dmul(g, _dot(g, kk, v), dsub(g, Dual(g.const(1.0)), cos))
-    return [dsum(g, [c[a], dmul(g, v[a], cos), dmul(g, kxv[a], sin), dmul(g, kk[a], kdv)])
-            for a in range(3)]
+    """The node value (three Duals) of a dependency by its kind's lowering (dagc/deps.py).
+    `nodes`, `sc`, `k`: its node values, scalar Duals and number Duals (constants or table
+    columns) in operand order."""
+    spec = deps.kind(kind)
+    return spec.lower(SsaAlgebra(g), spec.view(nodes, sc, k))
 
 
 def _hint_node(g: Graph, val: list, base: str, params: list) -> None:
@@ -181,24 +142,18 @@ def _hint_node(g: Graph, val: list, base: str, params: list) -> None:
 
 
 def _hint_dep(g: Graph, kind: str, sc: list, params: list, outer: Graph = None) -> None:
-    """Names for a dependency's scalars: the pose matrix r00..r22, rotation angles..."""
-    names = []
-    if kind in ("transform", "affine"):
-        m = "r" if kind == "transform" else "m"
-        names = [f"{m}{i}{j}" for i in range(3) for j in range(3)] + \
-            [f"shift_{a}" for a in AXES]
-    elif kind == "rotate":
-        names = [f"axis_{a}" for a in AXES] + ["angle"] + [f"center_{a}" for a in AXES]
-    elif kind == "scale":
-        names = ["factor"] + [f"center_{a}" for a in AXES]
-    elif kind == "add_vector":
-        names = ["amount"] * len(sc)
+    """Names for a dependency's scalars from its kind's field hints (dagc/deps.py): the
+    pose matrix r00..r22, rotation angles, factors..."""
+    names = deps.kind(kind).scalar_hints(len(sc))
+
     def hint(v, name):
         if outer is not None and g.ops[v] == "inv":
             outer.set_hint(g.args[v][0], name)     # a loop invariant: named outside
         else:
             g.set_hint(v, name)
     for d, name in zip(sc, names):
+        if not name:
+            continue
         hint(d.v, name)
         for p, x in d.d.items():
             hint(x, f"{name}_d_{params[p]}")
@@ -371,12 +326,13 @@ class FlatLowering:
                 o, A = self.frame_value(placed[0])
                 val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
             else:
-                ins = [self.node(m) for m in dep.node_inputs()]
-                sc = [self.scalar(s) for s in dep.scalar_inputs()]
+                node_ops, scalar_ops, numbers = dep.operands()
+                ins = [self.node(m) for m in node_ops]
+                sc = [self.scalar(s) for s in scalar_ops]
                 if dep.kind == "rotate":
-                    sc[3] = self.seeded(dep.angle,
-                                        self.names.node_ident(nodes[n].name) + "_angle")
-                k = [Dual(g.const(x)) for x in dep_consts(dep)]
+                    sc[ANGLE] = self.seeded(dep.angle,
+                                            self.names.node_ident(nodes[n].name) + "_angle")
+                k = [Dual(g.const(x)) for x in numbers]
                 _hint_dep(g, dep.kind, sc, self.param_names)
                 val = lower_dep(g, dep.kind, ins, sc, k)
             if n == root and nodes[n].normal:
@@ -517,8 +473,10 @@ class BodyLowering:
         vals: list = []
         frames = self.flat.frames
         for pos in range(len(rep)):
-            deps = [model.nodes[t[pos]].dep for t in trees]
-            d0 = deps[0]
+            # Every member's operands in operand order (equal signatures: equal counts).
+            members = [model.nodes[t[pos]].dep.args for t in trees]
+            dep0 = model.nodes[rep[pos]].dep
+            spec = dep0.spec
             g.current_origin = rep[pos]
             places = [frames.of(t[pos]) for t in trees]
             fid = places[0][0] if places[0] is not None else 0
@@ -534,22 +492,24 @@ class BodyLowering:
                 vals.append(val)
                 continue
             ins = [self._node(vec, treepos, vals)
-                   for vec in zip(*[d.node_inputs() for d in deps])] if d0.node_inputs() else []
+                   for vec in zip(*map(spec.node_inputs, members))] \
+                if spec.node_inputs(members[0]) else []
             sc = [self._scalar(vec, treepos, vals)
-                  for vec in zip(*[d.scalar_inputs() for d in deps])] if d0.scalar_inputs() else []
-            if d0.kind == "rotate" and all(d.angle == d0.angle for d in deps) and \
-                    self._flat_ok(d0.angle):
+                  for vec in zip(*map(spec.scalar_inputs, members))] \
+                if spec.scalar_inputs(members[0]) else []
+            if dep0.kind == "rotate" and \
+                    all(model.nodes[t[pos]].dep.angle == dep0.angle for t in trees) and \
+                    self._flat_ok(dep0.angle):
                 # one angle for every member: a seed of the flat code
-                sc[3] = self._inv(self.flat.seeded(
-                    d0.angle, names.loop_ident(model.nodes[rep[pos]].name) + "_angle"))
-            consts = dep_consts(d0)
-            if consts:
-                table = np.array([dep_consts(d) for d in deps], dtype=np.float64)
-                k = [Dual(g.table(table[:, j])) for j in range(len(consts))]
+                sc[ANGLE] = self._inv(self.flat.seeded(
+                    dep0.angle, names.loop_ident(model.nodes[rep[pos]].name) + "_angle"))
+            if spec.numbers(members[0]):
+                table = np.array(list(map(spec.numbers, members)), dtype=np.float64)
+                k = [Dual(g.table(table[:, j])) for j in range(table.shape[1])]
             else:
                 k = []
-            _hint_dep(g, d0.kind, sc, self.flat.param_names, self.flat.g)
-            val = lower_dep(g, d0.kind, ins, sc, k)
+            _hint_dep(g, dep0.kind, sc, self.flat.param_names, self.flat.g)
+            val = lower_dep(g, dep0.kind, ins, sc, k)
             if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                 val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
             _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),

@@ -61,20 +61,6 @@ class Plan:
     report: dict = field(default_factory=dict)
 
 
-def dep_consts(dep: ir.Dep) -> list:
-    """The constants of a dependency, in the order lowering reads them."""
-    k = dep.kind
-    if k == "fixed":
-        return [float(x) for x in dep.c]
-    if k in ("linear", "add_vector"):
-        out = [float(w) for w, _ in dep.terms] + [float(x) for x in dep.c]
-        if k == "add_vector":
-            for _, l in dep.vectors:
-                out.extend(float(x) for x in l)
-        return out
-    return []
-
-
 def scalar_refs(model: ir.Model) -> list:
     """For each scalar, the nodes it reads through `comp` (first-use order)."""
     refs = [_EMPTY] * len(model.scalars)
@@ -262,9 +248,10 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             for s in sc:
                 g = glob.get(s) if not refs[s] else None
                 sig_sc.append(g if g is not None else shapes.shape(s, treepos, local))
+            # The operand counts follow from the kind and these two (dagc/deps.py).
             dep_sigs.append((
-                dep.kind, len(dep.terms), len(dep.vectors),
-                tuple(treepos.get(m, "X") for m in dep.node_inputs()), tuple(sig_sc)))
+                dep.kind, tuple(treepos.get(m, "X") for m in dep.node_inputs()),
+                tuple(sig_sc)))
         placed = frames.of(r) if frames is not None and len(tree) == 1 else None
         if placed is not None:
             key = (nodes[r].normal, "frame", placed[0])

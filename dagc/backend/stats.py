@@ -10,7 +10,7 @@ ghost nodes are the model's own common subexpressions). *After* is what the gene
 from __future__ import annotations
 
 from .emit import Emitter
-from .lower import Dual, FlatLowering, dep_consts, lower_dep
+from .lower import Dual, FlatLowering, lower_dep
 from .names import Names
 from .ssa import LEAVES, Graph, STAGE_OF_KIND
 
@@ -45,7 +45,7 @@ def naive_cluster_ops(prog, root: int) -> int:
         dep = model.nodes[n].dep
         ins = [low.node(m) for m in dep.node_inputs()]
         sc = [low.scalar(s) for s in dep.scalar_inputs()]
-        k = [Dual(g.const(x)) for x in dep_consts(dep)]
+        k = [Dual(g.const(x)) for x in dep.numbers()]
         low.node_memo[n] = lower_dep(g, dep.kind, ins, sc, k)
     val = low.node_memo[root]
     roots = [val[a].v for a in range(3)] + [d for a in range(3) for d in val[a].d.values()]

@@ -66,45 +66,59 @@ void DagEvaluator::FindColumns() {
       }
       const int node = item - num_scalars_;
       const NodeDef& def = dag.nodes[node];
+      const int* nodes = dag.NodeOperands(def);
+      const int* sc = dag.ScalarOperands(def);
+      const double* numbers = dag.Numbers(def);
       for (int a = 0; a < 3; ++a) {
         const int slot = NodeSlot(node, a);
         switch (def.kind) {
           case DepKind::kFixed:
             break;
           case DepKind::kLinear:
-          case DepKind::kAddVector:
-            for (const auto& term : def.terms)
-              merge(slot, NodeSlot(term.second, a));
-            for (const auto& vec : def.vectors) {
-              if (vec.second[a] != 0.0) merge(slot, vec.first);
+          case DepKind::kAddVector: {
+            // Operands: the terms' nodes; numbers c, the terms' weights, then
+            // the vectors' directions.
+            const int num_terms = def.num_nodes;
+            for (int k = 0; k < num_terms; ++k)
+              merge(slot, NodeSlot(nodes[k], a));
+            const double* l = numbers + 3 + num_terms;
+            for (int k = 0; k < def.num_scalars; ++k) {
+              if (l[3 * k + a] != 0.0) merge(slot, sc[k]);
             }
             break;
+          }
           case DepKind::kTransform:
-          case DepKind::kAffine:
+          case DepKind::kAffine: {
             // Row a of M p + t.
+            static_assert(TransformOperands::kR == AffineOperands::kM &&
+                              TransformOperands::kT == AffineOperands::kT,
+                          "transform and affine share their layout");
+            const int* m = sc + TransformOperands::kR;
             for (int b = 0; b < 3; ++b) {
-              merge(slot, def.m[3 * a + b]);
-              if (!is_zero(def.m[3 * a + b])) merge(slot, NodeSlot(def.p, b));
+              merge(slot, m[3 * a + b]);
+              if (!is_zero(m[3 * a + b]))
+                merge(slot, NodeSlot(nodes[TransformOperands::kP], b));
             }
-            merge(slot, def.t[a]);
+            merge(slot, sc[TransformOperands::kT + a]);
             break;
+          }
           case DepKind::kScale:
-            merge(slot, def.s);
-            merge(slot, def.center[a]);
-            merge(slot, NodeSlot(def.p, a));
+            merge(slot, sc[ScaleOperands::kS]);
+            merge(slot, sc[ScaleOperands::kCenter + a]);
+            merge(slot, NodeSlot(nodes[ScaleOperands::kP], a));
             break;
           case DepKind::kExpr:
-            merge(slot, def.v[a]);
+            merge(slot, sc[ExprOperands::kV + a]);
             break;
           case DepKind::kRotate:
             // Every coordinate mixes all of them (ComputeNode relies on the
             // three sets being equal).
             for (int b = 0; b < 3; ++b) {
-              merge(slot, NodeSlot(def.p, b));
-              merge(slot, def.axis[b]);
-              merge(slot, def.center[b]);
+              merge(slot, NodeSlot(nodes[RotateOperands::kP], b));
+              merge(slot, sc[RotateOperands::kAxis + b]);
+              merge(slot, sc[RotateOperands::kCenter + b]);
             }
-            merge(slot, def.angle);
+            merge(slot, sc[RotateOperands::kAngle]);
             break;
         }
       }
@@ -318,48 +332,61 @@ void DagEvaluator::ComputeNode(int n) {
   double* pos = node_position_.data() + (3 * n);
   double* jac = node_jacobian_.data() + (3 * n * P);  // rows x, y, z
   const bool jacobian = with_jacobian_;
-  const auto value = [this](int s) { return scalar_value_[s]; };
-  const auto grad = [this, P](int s) {
-    return scalar_gradient_.data() + (s * P);
+  // The operands in operand order (dep_kinds.h).
+  const int* nodes = dag_.NodeOperands(node);
+  const int* sc = dag_.ScalarOperands(node);
+  const double* numbers = dag_.Numbers(node);
+  const auto value = [this, sc](int k) { return scalar_value_[sc[k]]; };
+  const auto grad = [this, sc, P](int k) {
+    return scalar_gradient_.data() + (sc[k] * P);
   };
 
   switch (node.kind) {
     case DepKind::kFixed:
-      for (int a = 0; a < 3; ++a) pos[a] = node.c[a];
+      for (int a = 0; a < 3; ++a) pos[a] = numbers[FixedOperands::kC + a];
       break;
 
     case DepKind::kLinear:
     case DepKind::kAddVector: {
-      for (int a = 0; a < 3; ++a) pos[a] = node.c[a];
+      // sum w p + c + sum s l; numbers: c, the weights, the directions l.
+      static_assert(LinearOperands::kC == AddVectorOperands::kC,
+                    "linear and add_vector share their layout");
+      const int num_terms = node.num_nodes;
+      const double* c = numbers + LinearOperands::kC;
+      const double* weights = numbers + 3;
+      const double* l = weights + num_terms;
+      for (int a = 0; a < 3; ++a) pos[a] = c[a];
       if (jacobian) {
         for (int a = 0; a < 3; ++a) {
           for (int k = 0; k < axis_count[a]; ++k)
             jac[a * P + axis_cols[a][k]] = 0.0;
         }
       }
-      for (const auto& [w, other] : node.terms) {
-        const double* p = position(other);
+      for (int t = 0; t < num_terms; ++t) {
+        const double w = weights[t];
+        const double* p = position(nodes[t]);
         for (int a = 0; a < 3; ++a) pos[a] += w * p[a];
         if (!jacobian) continue;
         for (int a = 0; a < 3; ++a) {
-          const double* src = jacobian_row(other, a);
+          const double* src = jacobian_row(nodes[t], a);
           double* dst = jac + a * P;
           const int* cols = axis_cols[a];
           for (int k = 0; k < axis_count[a]; ++k)
             dst[cols[k]] += w * src[cols[k]];
         }
       }
-      for (const auto& [s, l] : node.vectors) {
-        const double sv = value(s);
-        for (int a = 0; a < 3; ++a) pos[a] += sv * l[a];
+      for (int v = 0; v < node.num_scalars; ++v) {
+        const double sv = value(v);
+        const double* lv = l + 3 * v;
+        for (int a = 0; a < 3; ++a) pos[a] += sv * lv[a];
         if (!jacobian) continue;
-        const double* gs = grad(s);
+        const double* gs = grad(v);
         for (int a = 0; a < 3; ++a) {
-          if (l[a] == 0.0) continue;
+          if (lv[a] == 0.0) continue;
           double* dst = jac + a * P;
           const int* cols = axis_cols[a];
           for (int k = 0; k < axis_count[a]; ++k)
-            dst[cols[k]] += l[a] * gs[cols[k]];
+            dst[cols[k]] += lv[a] * gs[cols[k]];
         }
       }
       break;
@@ -368,24 +395,24 @@ void DagEvaluator::ComputeNode(int n) {
     case DepKind::kRotate: {
       // r = c + v cos(t) + (k x v) sin(t) + k (k . v)(1 - cos(t)), v = p - c,
       // k = axis / |axis|.
-      const double* p = position(node.p);
-      const double axis[3] = {value(node.axis[0]), value(node.axis[1]),
-                              value(node.axis[2])};
-      const double c[3] = {value(node.center[0]), value(node.center[1]),
-                           value(node.center[2])};
-      const double angle = value(node.angle);
+      using R = RotateOperands;
+      const int moved = nodes[R::kP];
+      const double* p = position(moved);
+      const double axis[3] = {value(R::kAxis), value(R::kAxis + 1),
+                              value(R::kAxis + 2)};
+      const double c[3] = {value(R::kCenter), value(R::kCenter + 1),
+                           value(R::kCenter + 2)};
+      const double angle = value(R::kAngle);
       const double norm = std::sqrt(Dot(axis, axis));
       const double v[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]};
-      if (!(norm > 0.0)) {
-        // No direction to rotate about: the rotation is undefined, so the node
-        // is left where it is (and its Jacobian is the moved node's).
-        for (int a = 0; a < 3; ++a) pos[a] = p[a];
+      if (norm == 0.0) {
+        // A zero axis is a singular input (spec/ir.md): the rotation is
+        // undefined, the node's position and Jacobian are NaN.
+        for (int a = 0; a < 3; ++a) pos[a] = std::nan("");
         if (jacobian) {
           for (int a = 0; a < 3; ++a) {
-            const double* src = jacobian_row(node.p, a);
-            const int* cols = axis_cols[a];
             for (int j = 0; j < axis_count[a]; ++j)
-              jac[a * P + cols[j]] = src[cols[j]];
+              jac[a * P + axis_cols[a][j]] = std::nan("");
           }
         }
         break;
@@ -400,13 +427,13 @@ void DagEvaluator::ComputeNode(int n) {
         pos[a] = c[a] + v[a] * cs + kxv[a] * sn + k[a] * kv * (1.0 - cs);
       }
       if (!jacobian) break;
-      const double* gaxis[3] = {grad(node.axis[0]), grad(node.axis[1]),
-                                grad(node.axis[2])};
-      const double* gc[3] = {grad(node.center[0]), grad(node.center[1]),
-                             grad(node.center[2])};
-      const double* gangle = grad(node.angle);
-      const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
-                             jacobian_row(node.p, 2)};
+      const double* gaxis[3] = {grad(R::kAxis), grad(R::kAxis + 1),
+                                grad(R::kAxis + 2)};
+      const double* gc[3] = {grad(R::kCenter), grad(R::kCenter + 1),
+                             grad(R::kCenter + 2)};
+      const double* gangle = grad(R::kAngle);
+      const double* jp[3] = {jacobian_row(moved, 0), jacobian_row(moved, 1),
+                             jacobian_row(moved, 2)};
       // The three coordinates share one column set (FindColumns).
       for (int idx = 0; idx < axis_count[0]; ++idx) {
         const int j = axis_cols[0][idx];
@@ -438,20 +465,22 @@ void DagEvaluator::ComputeNode(int n) {
     case DepKind::kTransform:
     case DepKind::kAffine: {
       // r = M p + t
-      const double* p = position(node.p);
+      using T = TransformOperands;  // the same layout as AffineOperands
+      const int moved = nodes[T::kP];
+      const double* p = position(moved);
       double m[9];
-      for (int e = 0; e < 9; ++e) m[e] = value(node.m[e]);
+      for (int e = 0; e < 9; ++e) m[e] = value(T::kR + e);
       for (int a = 0; a < 3; ++a) {
         pos[a] = m[3 * a] * p[0] + m[3 * a + 1] * p[1] + m[3 * a + 2] * p[2] +
-                 value(node.t[a]);
+                 value(T::kT + a);
       }
       if (!jacobian) break;
-      const double* jp[3] = {jacobian_row(node.p, 0), jacobian_row(node.p, 1),
-                             jacobian_row(node.p, 2)};
+      const double* jp[3] = {jacobian_row(moved, 0), jacobian_row(moved, 1),
+                             jacobian_row(moved, 2)};
       const double* gm[9];
-      for (int e = 0; e < 9; ++e) gm[e] = grad(node.m[e]);
+      for (int e = 0; e < 9; ++e) gm[e] = grad(T::kR + e);
       for (int a = 0; a < 3; ++a) {
-        const double* gt = grad(node.t[a]);
+        const double* gt = grad(T::kT + a);
         double* dst = jac + a * P;
         for (int idx = 0; idx < axis_count[a]; ++idx) {
           const int j = axis_cols[a][idx];
@@ -466,18 +495,20 @@ void DagEvaluator::ComputeNode(int n) {
 
     case DepKind::kScale: {
       // r = c + s (p - c)
-      const double* p = position(node.p);
-      const double s = value(node.s);
+      using S = ScaleOperands;
+      const int moved = nodes[S::kP];
+      const double* p = position(moved);
+      const double s = value(S::kS);
       double c[3];
       for (int a = 0; a < 3; ++a) {
-        c[a] = value(node.center[a]);
+        c[a] = value(S::kCenter + a);
         pos[a] = c[a] + s * (p[a] - c[a]);
       }
       if (!jacobian) break;
-      const double* gs = grad(node.s);
+      const double* gs = grad(S::kS);
       for (int a = 0; a < 3; ++a) {
-        const double* gc = grad(node.center[a]);
-        const double* jp = jacobian_row(node.p, a);
+        const double* gc = grad(S::kCenter + a);
+        const double* jp = jacobian_row(moved, a);
         double* dst = jac + a * P;
         for (int idx = 0; idx < axis_count[a]; ++idx) {
           const int j = axis_cols[a][idx];
@@ -489,9 +520,9 @@ void DagEvaluator::ComputeNode(int n) {
 
     case DepKind::kExpr:
       for (int a = 0; a < 3; ++a) {
-        pos[a] = value(node.v[a]);
+        pos[a] = value(ExprOperands::kV + a);
         if (!jacobian) continue;
-        const double* gv = grad(node.v[a]);
+        const double* gv = grad(ExprOperands::kV + a);
         double* dst = jac + a * P;
         const int* cols = axis_cols[a];
         for (int idx = 0; idx < axis_count[a]; ++idx)

@@ -4,7 +4,6 @@
 #ifndef DAG_SRC_IR_DAG_H_
 #define DAG_SRC_IR_DAG_H_
 
-#include <array>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -12,6 +11,7 @@
 #include <vector>
 
 #include "dag/model.h"
+#include "dep_kinds.h"
 
 namespace dag {
 namespace internal {
@@ -56,37 +56,20 @@ struct ScalarDef {
   double value = 0.0;  // const
 };
 
-enum class DepKind : std::uint8_t {
-  kFixed,
-  kLinear,
-  kAddVector,
-  kRotate,
-  kTransform,
-  kAffine,
-  kScale,
-  kExpr,
-};
-
-// A node with its dependency. Node operands index IrDag::nodes, the other
-// operands IrDag::scalars; which fields a kind uses is in spec/ir.md.
+// A node with its dependency. The dependency's operands (dep_kinds.h: its
+// kind's fields in operand order) are ranges of IrDag's operand lists: node
+// operands index IrDag::nodes, scalar operands IrDag::scalars.
 struct NodeDef {
   std::string name;
   bool normal = false;
   int line = 0;
   DepKind kind = DepKind::kFixed;
-  std::array<double, 3> c{};                  // fixed, linear, add_vector
-  std::vector<std::pair<double, int>> terms;  // linear, add_vector: (w, node)
-  std::vector<std::pair<int, std::array<double, 3>>>
-      vectors;                              // add_vector: (s, l)
-  int p = -1;                               // rotate .. scale: the node moved
-  int angle = -1;                           // rotate
-  int s = -1;                               // scale
-  std::array<int, 3> axis{{-1, -1, -1}};    // rotate
-  std::array<int, 3> center{{-1, -1, -1}};  // rotate, scale
-  std::array<int, 9> m{
-      {-1, -1, -1, -1, -1, -1, -1, -1, -1}};  // transform R, affine M
-  std::array<int, 3> t{{-1, -1, -1}};         // transform, affine
-  std::array<int, 3> v{{-1, -1, -1}};         // expr
+  int first_node = 0;  // into IrDag::node_operands
+  int num_nodes = 0;
+  int first_scalar = 0;  // into IrDag::scalar_operands
+  int num_scalars = 0;
+  int first_number = 0;  // into IrDag::numbers
+  int num_numbers = 0;
 };
 
 struct IrDag {
@@ -95,6 +78,20 @@ struct IrDag {
   std::vector<NodeDef> nodes;
   std::vector<int>
       outputs;  // normal nodes (indices into nodes) in output order
+  // Every node's operands, node by node.
+  std::vector<int> node_operands;
+  std::vector<int> scalar_operands;
+  std::vector<double> numbers;
+
+  const int* NodeOperands(const NodeDef& n) const {
+    return node_operands.data() + n.first_node;
+  }
+  const int* ScalarOperands(const NodeDef& n) const {
+    return scalar_operands.data() + n.first_scalar;
+  }
+  const double* Numbers(const NodeDef& n) const {
+    return numbers.data() + n.first_number;
+  }
 };
 
 struct ParsedIr {
@@ -125,30 +122,10 @@ void ForEachOperand(const IrDag& dag, int item, F&& f) {
     return;
   }
   const NodeDef& n = dag.nodes[item - num_scalars];
-  for (const auto& term : n.terms) f(num_scalars + term.second);
-  for (const auto& vec : n.vectors) f(vec.first);
-  if (n.p >= 0) f(num_scalars + n.p);
-  switch (n.kind) {
-    case DepKind::kRotate:
-      for (int k = 0; k < 3; ++k) f(n.axis[k]);
-      f(n.angle);
-      for (int k = 0; k < 3; ++k) f(n.center[k]);
-      break;
-    case DepKind::kTransform:
-    case DepKind::kAffine:
-      for (int k = 0; k < 9; ++k) f(n.m[k]);
-      for (int k = 0; k < 3; ++k) f(n.t[k]);
-      break;
-    case DepKind::kScale:
-      f(n.s);
-      for (int k = 0; k < 3; ++k) f(n.center[k]);
-      break;
-    case DepKind::kExpr:
-      for (int k = 0; k < 3; ++k) f(n.v[k]);
-      break;
-    default:
-      break;
-  }
+  const int* nodes = dag.NodeOperands(n);
+  for (int k = 0; k < n.num_nodes; ++k) f(num_scalars + nodes[k]);
+  const int* scalars = dag.ScalarOperands(n);
+  for (int k = 0; k < n.num_scalars; ++k) f(scalars[k]);
 }
 
 // Demand-driven post-order over the DAG without recursion (a model's layers can

@@ -1,6 +1,7 @@
 // Reading the IR JSON of spec/ir.md. Every check names the field it failed on,
 // so a malformed file gives "model.json: nodes[3].dep.p: ..." instead of a
 // crash.
+#include <array>
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -35,14 +36,11 @@ const std::map<std::string, ScalarOp>& ScalarOps() {
   return *ops;
 }
 
-const std::map<std::string, DepKind>& DepKinds() {
-  static const auto* kinds = new std::map<std::string, DepKind>{
-      {"fixed", DepKind::kFixed},          {"linear", DepKind::kLinear},
-      {"add_vector", DepKind::kAddVector}, {"rotate", DepKind::kRotate},
-      {"transform", DepKind::kTransform},  {"affine", DepKind::kAffine},
-      {"scale", DepKind::kScale},          {"expr", DepKind::kExpr},
-  };
-  return *kinds;
+const KindSpec* FindKind(const std::string& name) {
+  for (const KindSpec& kind : kKindSpecs) {
+    if (name == kind.name) return &kind;
+  }
+  return nullptr;
 }
 
 class IrReader {
@@ -191,18 +189,6 @@ ScalarDef ReadScalar(const IrReader& r, const json& j, const std::string& path,
   return s;
 }
 
-template <size_t N>
-std::array<int, N> ReadScalarRefs(const IrReader& r, const json& dep,
-                                  const char* key, const std::string& path,
-                                  int num_scalars) {
-  const std::string field = IrReader::Join(path, key);
-  const json& a = r.Array(r.Field(dep, key, path), field, N);
-  std::array<int, N> out{};
-  for (size_t k = 0; k < N; ++k)
-    out[k] = r.Index(a[k], IrReader::At(field, k), num_scalars, "scalar");
-  return out;
-}
-
 std::array<double, 3> ReadVec3(const IrReader& r, const json& value,
                                const std::string& path) {
   r.Array(value, path, 3);
@@ -211,23 +197,63 @@ std::array<double, 3> ReadVec3(const IrReader& r, const json& value,
           r.Number(value[2], IrReader::At(path, 2))};
 }
 
-void ReadTerms(const IrReader& r, const json& dep, const std::string& path,
-               int num_nodes, NodeDef* node) {
-  const std::string field = IrReader::Join(path, "terms");
-  const json& terms = r.Array(r.Field(dep, "terms", path), field);
-  for (size_t i = 0; i < terms.size(); ++i) {
-    const std::string tp = IrReader::At(field, i);
-    r.Array(terms[i], tp, 2);
-    node->terms.emplace_back(
-        r.Number(terms[i][0], IrReader::At(tp, 0)),
-        r.Index(terms[i][1], IrReader::At(tp, 1), num_nodes, "node"));
+// One field of a dependency (dep_kinds.h), appended to the node's operands.
+void ReadField(const IrReader& r, const json& dep, const std::string& dp,
+               const FieldSpec& field, int num_nodes, int num_scalars,
+               IrDag* dag) {
+  const std::string path = IrReader::Join(dp, field.name);
+  if (field.optional && !dep.contains(field.name)) {
+    dag->numbers.insert(dag->numbers.end(), field.size, 0.0);
+    return;
   }
-  node->c = dep.contains("c") ? ReadVec3(r, dep["c"], IrReader::Join(path, "c"))
-                              : std::array<double, 3>{0.0, 0.0, 0.0};
+  const json& value = r.Field(dep, field.name, dp);
+  switch (field.form) {
+    case FieldForm::kNode:
+      dag->node_operands.push_back(r.Index(value, path, num_nodes, "node"));
+      break;
+    case FieldForm::kScalar:
+      dag->scalar_operands.push_back(
+          r.Index(value, path, num_scalars, "scalar"));
+      break;
+    case FieldForm::kScalars:
+      r.Array(value, path, field.size);
+      for (int k = 0; k < field.size; ++k) {
+        dag->scalar_operands.push_back(
+            r.Index(value[k], IrReader::At(path, k), num_scalars, "scalar"));
+      }
+      break;
+    case FieldForm::kNumbers:
+      r.Array(value, path, field.size);
+      for (int k = 0; k < field.size; ++k)
+        dag->numbers.push_back(r.Number(value[k], IrReader::At(path, k)));
+      break;
+    case FieldForm::kTerms:
+      r.Array(value, path);
+      for (size_t i = 0; i < value.size(); ++i) {
+        const std::string tp = IrReader::At(path, i);
+        r.Array(value[i], tp, 2);
+        dag->numbers.push_back(r.Number(value[i][0], IrReader::At(tp, 0)));
+        dag->node_operands.push_back(
+            r.Index(value[i][1], IrReader::At(tp, 1), num_nodes, "node"));
+      }
+      break;
+    case FieldForm::kVectors:
+      r.Array(value, path);
+      for (size_t i = 0; i < value.size(); ++i) {
+        const std::string vp = IrReader::At(path, i);
+        r.Array(value[i], vp, 2);
+        dag->scalar_operands.push_back(r.Index(
+            value[i][0], IrReader::At(vp, 0), num_scalars, "scalar"));
+        const std::array<double, 3> l =
+            ReadVec3(r, value[i][1], IrReader::At(vp, 1));
+        dag->numbers.insert(dag->numbers.end(), l.begin(), l.end());
+      }
+      break;
+  }
 }
 
 NodeDef ReadNode(const IrReader& r, const json& j, const std::string& path,
-                 int num_nodes, int num_scalars) {
+                 int num_nodes, int num_scalars, IrDag* dag) {
   NodeDef n;
   n.name = r.String(r.Field(j, "name", path), IrReader::Join(path, "name"));
   const json& normal = r.Field(j, "normal", path);
@@ -241,64 +267,30 @@ NodeDef ReadNode(const IrReader& r, const json& j, const std::string& path,
   const json& dep = r.Field(j, "dep", path);
   const std::string kind =
       r.String(r.Field(dep, "kind", dp), IrReader::Join(dp, "kind"));
-  auto it = DepKinds().find(kind);
-  if (it == DepKinds().end())
+  const KindSpec* spec = FindKind(kind);
+  if (spec == nullptr) {
     r.Fail(IrReader::Join(dp, "kind"),
            "unknown dependency kind '" + kind + "'");
-  n.kind = it->second;
-  const auto node_ref = [&](const char* key) {
-    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_nodes,
-                   "node");
-  };
-  const auto scalar_ref = [&](const char* key) {
-    return r.Index(r.Field(dep, key, dp), IrReader::Join(dp, key), num_scalars,
-                   "scalar");
-  };
-  switch (n.kind) {
-    case DepKind::kFixed:
-      n.c = ReadVec3(r, r.Field(dep, "c", dp), IrReader::Join(dp, "c"));
-      break;
-    case DepKind::kLinear:
-      ReadTerms(r, dep, dp, num_nodes, &n);
-      break;
-    case DepKind::kAddVector: {
-      ReadTerms(r, dep, dp, num_nodes, &n);
-      const std::string field = IrReader::Join(dp, "vectors");
-      const json& vectors = r.Array(r.Field(dep, "vectors", dp), field);
-      for (size_t i = 0; i < vectors.size(); ++i) {
-        const std::string vp = IrReader::At(field, i);
-        r.Array(vectors[i], vp, 2);
-        n.vectors.emplace_back(
-            r.Index(vectors[i][0], IrReader::At(vp, 0), num_scalars, "scalar"),
-            ReadVec3(r, vectors[i][1], IrReader::At(vp, 1)));
-      }
-      break;
-    }
-    case DepKind::kRotate:
-      n.p = node_ref("p");
-      n.axis = ReadScalarRefs<3>(r, dep, "axis", dp, num_scalars);
-      n.angle = scalar_ref("angle");
-      n.center = ReadScalarRefs<3>(r, dep, "center", dp, num_scalars);
-      break;
-    case DepKind::kTransform:
-      n.p = node_ref("p");
-      n.m = ReadScalarRefs<9>(r, dep, "R", dp, num_scalars);
-      n.t = ReadScalarRefs<3>(r, dep, "t", dp, num_scalars);
-      break;
-    case DepKind::kAffine:
-      n.p = node_ref("p");
-      n.m = ReadScalarRefs<9>(r, dep, "M", dp, num_scalars);
-      n.t = ReadScalarRefs<3>(r, dep, "t", dp, num_scalars);
-      break;
-    case DepKind::kScale:
-      n.p = node_ref("p");
-      n.s = scalar_ref("s");
-      n.center = ReadScalarRefs<3>(r, dep, "center", dp, num_scalars);
-      break;
-    case DepKind::kExpr:
-      n.v = ReadScalarRefs<3>(r, dep, "v", dp, num_scalars);
-      break;
   }
+  n.kind = spec->kind;
+  n.first_node = static_cast<int>(dag->node_operands.size());
+  n.first_scalar = static_cast<int>(dag->scalar_operands.size());
+  n.first_number = static_cast<int>(dag->numbers.size());
+  // Operand order: the fixed-size fields in field order, then the
+  // variable-length ones.
+  for (const bool variable : {false, true}) {
+    for (int i = 0; i < spec->num_fields; ++i) {
+      const FieldSpec& field = spec->fields[i];
+      const bool is_variable = field.form == FieldForm::kTerms ||
+                               field.form == FieldForm::kVectors;
+      if (is_variable == variable)
+        ReadField(r, dep, dp, field, num_nodes, num_scalars, dag);
+    }
+  }
+  n.num_nodes = static_cast<int>(dag->node_operands.size()) - n.first_node;
+  n.num_scalars =
+      static_cast<int>(dag->scalar_operands.size()) - n.first_scalar;
+  n.num_numbers = static_cast<int>(dag->numbers.size()) - n.first_number;
   return n;
 }
 
@@ -355,7 +347,7 @@ ParsedIr ParseIr(const std::string& text, const std::string& origin) {
   dag.nodes.reserve(nodes.size());
   for (int i = 0; i < num_nodes; ++i) {
     dag.nodes.push_back(ReadNode(r, nodes[i], IrReader::At("nodes", i),
-                                 num_nodes, num_scalars));
+                                 num_nodes, num_scalars, &dag));
   }
 
   const json& outputs = r.Array(r.Field(root, "outputs", ""), "outputs");

@@ -3,16 +3,17 @@
 Each model has a regular part — a small "mesh" of fixed nodes, layers of deformation over
 random regions (add_vector with per-node weights, rotate about a pivot, scale) and a pose
 (transform with a quaternion rotation matrix) — which the back end turns into loops, and
-an irregular part: random dependencies of every kind on earlier nodes, scalars of random
-operations on parameters and node coordinates (kept inside their domains), normal nodes
-reading other normal nodes, shared ghosts, lods and landmarks.
+an irregular part: random dependencies of every kind (from their descriptors,
+dagc/deps.py) on earlier nodes, scalars of random operations on parameters and node
+coordinates (kept inside their domains), normal nodes reading other normal nodes, shared
+ghosts, lods and landmarks.
 """
 
 from __future__ import annotations
 
 import random
 
-from dagc import ir
+from dagc import deps, ir
 
 
 class Builder:
@@ -99,6 +100,37 @@ def random_scalar(b: Builder, rng: random.Random, leaves: list, depth: int = 3) 
     return b.s(op, a, c)
 
 
+def random_dep(b: Builder, rng: random.Random, kind: str, pick, sc) -> ir.Dep:
+    """A dependency of `kind` with random operands, from its descriptor (dagc/deps.py):
+    `pick()` gives a node, `sc()` a scalar. Fields that must be a rotation are one (of a
+    quaternion), vectors that must not be zero are not (singular inputs are tested
+    apart)."""
+    fields = {}
+    for f in deps.kind(kind).fields:
+        if f.form == deps.NODE:
+            v = pick()
+        elif f.form == deps.SCALAR:
+            v = sc()
+        elif f.form == deps.SCALARS and f.rotation:
+            v = tuple(quat_matrix(b, [sc(), sc(), b.s("add", b.c(3.0), b.s("cos", sc())),
+                                      sc()]))
+        elif f.form == deps.SCALARS and f.nonzero:
+            v = (sc(), b.s("add", b.c(2.0), b.s("sin", sc())), sc())[:f.size]
+        elif f.form == deps.SCALARS:
+            v = tuple(sc() if rng.random() < 0.8 else b.c(float(rng.randint(0, 1)))
+                      for _ in range(f.size))
+        elif f.form == deps.NUMBERS:
+            v = tuple(round(rng.uniform(-1, 1), 3) if rng.random() < 0.7 else 0.0
+                      for _ in range(f.size))
+        elif f.form == deps.TERMS:
+            v = tuple((round(rng.uniform(-1, 1), 3), pick()) for _ in range(rng.randint(1, 3)))
+        else:
+            v = tuple((sc(), (rng.uniform(-1, 1), 0.0, rng.uniform(-1, 1)))
+                      for _ in range(rng.randint(1, 2)))
+        fields[f.name] = v
+    return ir.Dep(kind, **fields)
+
+
 def random_model(seed: int, mesh: int = 12) -> ir.Model:
     rng = random.Random(seed)
     b = Builder(f"rand{seed}")
@@ -146,31 +178,9 @@ def random_model(seed: int, mesh: int = 12) -> ir.Model:
     nodes = list(range(len(b.m.nodes)))
     for j in range(rng.randint(4, 10)):
         leaves = P + [b.comp(rng.choice(nodes), rng.randrange(3)) for _ in range(2)]
-        kind = rng.choice(["fixed", "linear", "add_vector", "rotate", "transform", "affine",
-                           "scale", "expr"])
-        pick = lambda: rng.choice(nodes)
-        sc = lambda: random_scalar(b, rng, leaves)
-        if kind == "fixed":
-            dep = ir.Dep("fixed", c=(rng.uniform(-1, 1), rng.uniform(-1, 1), 0.5))
-        elif kind in ("linear", "add_vector"):
-            terms = tuple((round(rng.uniform(-1, 1), 3), pick()) for _ in range(rng.randint(1, 3)))
-            vecs = ((sc(), (rng.uniform(-1, 1), 0.0, rng.uniform(-1, 1))),) \
-                if kind == "add_vector" else ()
-            dep = ir.Dep(kind, terms=terms, c=(0.1, 0.0, -0.2), vectors=vecs)
-        elif kind == "rotate":
-            axis = (sc(), b.s("add", b.c(2.0), b.s("sin", sc())), sc())   # never zero
-            dep = ir.Dep("rotate", p=pick(), axis=axis, angle=sc(),
-                         center=(sc(), b.c(0.0), sc()))
-        elif kind == "transform":
-            dep = ir.Dep("transform", p=pick(), R=tuple(quat_matrix(b, [sc(), sc(), b.s(
-                "add", b.c(3.0), b.s("cos", sc())), sc()])), t=(sc(), sc(), b.c(0.0)))
-        elif kind == "affine":
-            dep = ir.Dep("affine", p=pick(), M=tuple(sc() for _ in range(9)),
-                         t=(sc(), b.c(1.0), sc()))
-        elif kind == "scale":
-            dep = ir.Dep("scale", p=pick(), s=sc(), center=(sc(), sc(), b.c(0.0)))
-        else:
-            dep = ir.Dep("expr", v=(sc(), sc(), sc()))
+        kind = rng.choice(deps.KIND_NAMES)
+        dep = random_dep(b, rng, kind, lambda: rng.choice(nodes),
+                         lambda: random_scalar(b, rng, leaves))
         n = b.node(f"x{j}", dep, normal=rng.random() < 0.6, line=line + j)
         nodes.append(n)
     m = b.finish()

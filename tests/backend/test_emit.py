@@ -166,7 +166,7 @@ def test_preconditions_are_checked_in_debug_builds(tmp_path):
     """A lod out of range or a null required pointer stops a debug build with an
     assert naming the function; with NDEBUG a bad lod writes nothing. A default
     Prepared is zeros of kPreparedSize (no out-of-bounds read under ASan)."""
-    m = random_model(1)          # static parameters, lods
+    m = random_model(0)          # static parameters, lods
     assert any(p.kind == "static" for p in m.params) and m.lods
     paths = compile_model(m, str(tmp_path))
     cc = [p for p in paths if p.endswith(".cc")][0]

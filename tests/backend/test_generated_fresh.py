@@ -1,4 +1,5 @@
-"""generated/ holds exactly what dagc generates for every model in models/.
+"""generated/ holds exactly what dagc generates for every model in models/, and the
+files written from the dependency kinds (dagc/deps.py) are what it writes.
 
 Fails with the unified diff when it is stale; `tools/update-generated` rewrites it.
 """
@@ -16,6 +17,12 @@ def test_generated_tree_is_fresh():
     d = tree.diff(expected, actual)
     assert not d, ("generated/ is stale; run tools/update-generated. Diff (first 200 lines):\n"
                    + "\n".join(d.splitlines()[:200]))
+
+
+def test_files_written_from_the_dependency_kinds_are_fresh():
+    """runtime/src/dep_kinds.h and spec/ir.md's table of kinds match dagc/deps.py."""
+    d = tree.diff(tree.expected_derived(ROOT), tree.actual_derived(ROOT))
+    assert not d, "stale; run tools/update-generated. Diff:\n" + d
 
 
 def test_every_model_has_generated_code():

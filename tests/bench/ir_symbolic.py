@@ -6,7 +6,13 @@ the DAG that turns every scalar and every dependency into the package's expressi
 The Jacobian is then the package's own business (its `jacobian`), not ours.
 """
 import math
+import os
 import sys
+
+# dagc/deps.py is plain Python: the benchmark's own venv reads it from the checkout.
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
+    __file__)))))
+from dagc import deps  # noqa: E402
 
 
 class FloatOps:
@@ -54,11 +60,41 @@ def _sub(a, b):
     return a - b
 
 
-def _sum(items):
-    total = 0.0
-    for x in items:
-        total = _add(total, x)
-    return total
+class _Algebra:
+    """The arithmetic of the kinds' formulas over a package's expressions, without the
+    multiplications by 0 and 1 that a user would not write."""
+
+    def __init__(self, ops):
+        self.ops = ops
+        self.add, self.sub, self.mul = _add, _sub, _mul
+
+    def const(self, v):
+        return float(v)
+
+    @staticmethod
+    def div(a, b):
+        return a / b
+
+    @staticmethod
+    def neg(a):
+        return -a
+
+    def sqrt(self, a):
+        return self.ops.sqrt(a)
+
+    def sin(self, a):
+        return self.ops.sin(a)
+
+    def cos(self, a):
+        return self.ops.cos(a)
+
+    @staticmethod
+    def is_constant(a):
+        return False
+
+    @staticmethod
+    def singular(a, message):
+        pass         # the package's expressions go to NaN, as the C++ does
 
 
 def build_positions(ir, q, ops):
@@ -110,59 +146,18 @@ def build_positions(ir, q, ops):
         svals[i] = v
         return v
 
-    def vec(idx):
-        return [scalar(k) for k in idx]
+    algebra = _Algebra(ops)
 
     def node(i):
         v = nvals[i]
         if v is not None:
             return v
-        d = nodes[i]["dep"]
-        kind = d["kind"]
-        if kind == "fixed":
-            v = [ops.const(c) for c in d["c"]]
-        elif kind in ("linear", "add_vector"):
-            v = []
-            for a in range(3):
-                parts = [_mul(w, node(n)[a]) for w, n in d["terms"]]
-                if d["c"][a] != 0.0:
-                    parts.append(ops.const(d["c"][a]))
-                for s, l in d.get("vectors", []):
-                    if l[a] != 0.0:
-                        parts.append(_mul(scalar(s), ops.const(l[a])))
-                v.append(_sum(parts))
-        elif kind == "rotate":
-            p = node(d["p"])
-            k = vec(d["axis"])
-            c = vec(d["center"])
-            ang = scalar(d["angle"])
-            norm = ops.sqrt(_sum(_mul(x, x) for x in k))
-            k = [x / norm for x in k]
-            vv = [_sub(p[a], c[a]) for a in range(3)]
-            ca, sa = ops.cos(ang), ops.sin(ang)
-            kxv = [_sub(_mul(k[1], vv[2]), _mul(k[2], vv[1])),
-                   _sub(_mul(k[2], vv[0]), _mul(k[0], vv[2])),
-                   _sub(_mul(k[0], vv[1]), _mul(k[1], vv[0]))]
-            kdv = _sum(_mul(k[a], vv[a]) for a in range(3))
-            omc = _sub(1.0, ca)
-            v = [_sum([c[a], _mul(vv[a], ca), _mul(kxv[a], sa), _mul(_mul(k[a], kdv), omc)])
-                 for a in range(3)]
-        elif kind in ("transform", "affine"):
-            p = node(d["p"])
-            m = vec(d["R"] if kind == "transform" else d["M"])
-            t = vec(d["t"])
-            v = [_sum([_mul(m[3 * r], p[0]), _mul(m[3 * r + 1], p[1]), _mul(m[3 * r + 2], p[2]), t[r]])
-                 for r in range(3)]
-        elif kind == "scale":
-            p = node(d["p"])
-            s = scalar(d["s"])
-            c = vec(d["center"])
-            v = [_add(c[a], _mul(s, _sub(p[a], c[a]))) for a in range(3)]
-        elif kind == "expr":
-            v = vec(d["v"])
-        else:
-            raise ValueError(f"unknown dependency kind {kind!r} at node {i}")
-        nvals[i] = v
+        # The kind's formula (dagc/deps.py), on the package's expressions.
+        spec = deps.kind(nodes[i]["dep"]["kind"])
+        node_ops, scalar_ops, numbers = spec.split(spec.from_json(nodes[i]["dep"]))
+        o = spec.view([node(n) for n in node_ops], [scalar(s) for s in scalar_ops],
+                      [float(x) for x in numbers])
+        v = nvals[i] = spec.position(algebra, o)
         return v
 
     out = []

@@ -142,7 +142,9 @@ TEST(InterpreterTest, DeepChainsDoNotRecurse) {
   EXPECT_NEAR(e.jacobian[2], depth * 0.001, 1e-6);
 }
 
-TEST(InterpreterTest, ZeroRotationAxisLeavesThePointInPlace) {
+// A zero rotation axis is a singular input (spec/ir.md): the node's position
+// and Jacobian are NaN, as in the generated code; dagc eval reports it.
+TEST(InterpreterTest, ZeroRotationAxisIsNotANumber) {
   const std::string ir =
       R"({"format": "dagc-ir", "version": 1, "model": "degenerate",
     "params": [{"name": "a", "kind": "global", "default": 0.5, "lo": null, "hi": null}],
@@ -154,8 +156,8 @@ TEST(InterpreterTest, ZeroRotationAxisLeavesThePointInPlace) {
     "outputs": [1]})";
   const auto model = dag::InterpretedModel::FromJson(ir, "degenerate.json");
   const dag::Evaluation e = model->EvaluateAt({0.5});
-  EXPECT_EQ(e.positions, (std::vector<double>{1, 2, 3}));
-  EXPECT_EQ(e.jacobian, (std::vector<double>{0, 0, 0}));
+  for (double x : e.positions) EXPECT_TRUE(std::isnan(x));
+  for (double x : e.jacobian) EXPECT_TRUE(std::isnan(x));
 }
 
 // A zero pose quaternion normalised by the model divides 0 by 0: the result is
