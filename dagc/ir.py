@@ -142,6 +142,9 @@ class Model:
     landmarks: list[Landmark] = field(default_factory=list)
     lods: list[Lod] = field(default_factory=list)
     inputs: list[str] = field(default_factory=list)   # every file read (model, imports, data)
+    # The text of the source lines that define nodes: {(file, line): text}, file as in
+    # Node.file ("" for the main file).
+    lines: dict = field(default_factory=dict)
 
     @property
     def num_params(self) -> int:
@@ -163,7 +166,11 @@ class Model:
             "triangles": [list(t) for t in self.triangles],
             "landmarks": [{"name": l.name, "node": l.node} for l in self.landmarks],
             "lods": [{"name": l.name, "nodes": list(l.nodes)} for l in self.lods],
+            "lines": self._line_rows(),
         }
+
+    def _line_rows(self) -> list:
+        return [[f, n, t] for (f, n), t in sorted(self.lines.items())]
 
     def dumps(self) -> str:
         out = io.StringIO()
@@ -190,7 +197,8 @@ class Model:
                         ("nodes", (self._node_json(n) for n in self.nodes)),
                         ("outputs", None), ("triangles", (list(t) for t in self.triangles)),
                         ("landmarks", ({"name": l.name, "node": l.node} for l in self.landmarks)),
-                        ("lods", ({"name": l.name, "nodes": list(l.nodes)} for l in self.lods))):
+                        ("lods", ({"name": l.name, "nodes": list(l.nodes)} for l in self.lods)),
+                        ("lines", self._line_rows())):
             key(k)
             if rows is None:
                 f.write(json.dumps(self.outputs))
@@ -234,4 +242,5 @@ class Model:
             triangles=[tuple(t) for t in d["triangles"]],
             landmarks=[Landmark(l["name"], l["node"]) for l in d["landmarks"]],
             lods=[Lod(l["name"], list(l["nodes"])) for l in d["lods"]],
+            lines={(f, int(n)): t for f, n, t in d.get("lines", ())},
         )

@@ -13,7 +13,7 @@ import os
 from typing import Callable
 
 from . import ir
-from .diagnostics import DagError, Diagnostic, Note
+from .diagnostics import SOURCES, DagError, Diagnostic, Note
 from .nodes import NodeGraph, NodeVar, resolve
 from .values import Sc, ScalarTable
 
@@ -249,6 +249,15 @@ class IRBuilder:
         def out(slot):
             return out_index[id(slot.final())]
 
+        # The source line of each node, quoted by the generated code's comments (the
+        # back end reads no file).
+        lines: dict = {}
+        for var in order:
+            loc = var.loc
+            key = (loc.file, loc.line)
+            if loc.line > 0 and key not in lines:
+                lines[key] = SOURCES.line(loc.file, loc.line)
+
         model = ir.Model(
             name=self.name,
             source=os.path.basename(self.main_path),
@@ -260,6 +269,8 @@ class IRBuilder:
             landmarks=[ir.Landmark(n, out(s)) for n, s, _ in self.landmarks],
             lods=[ir.Lod(n, [out(s) for s in slots]) for n, slots, _ in self.lods],
             inputs=list(dict.fromkeys(self.inputs)),
+            lines={(self.rel(f), n): text for (f, n), text in lines.items()
+                   if text is not None},
         )
         return model
 

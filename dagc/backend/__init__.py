@@ -6,8 +6,10 @@ Pipeline (one module per stage, each taking and returning plain data):
     lower.py    IR -> scalar SSA with forward-mode derivatives (ssa.py: folding,
                 simplification, hash-consing CSE), straight-line or loop bodies
     program.py  the lowered model: units, scratch storage, Jacobian pattern
-    kernels.py  per output set and mode: culling, staging, scheduling
-    emit.py     tables and kernels -> jinja templates (dagc/templates)
+    kernels.py  per output set and mode: culling, staging, scheduling; each kernel
+                built as the typed kernel IR of kir.py (definitions, stores, loops)
+    printer.py  the kernel IR as C++: the one place the kernels become text
+    emit.py     tables and printed kernels -> jinja templates (dagc/templates)
 
 `compile_model` writes `<model>.h` and `<model>.cc`; `optimisation_stats` gives the
 figures of `dagc stats`.

@@ -1,9 +1,11 @@
 """Emission: the kernels and tables of a program, handed to the jinja templates.
 
-`generate` cuts every kernel the generated API needs out of the program (kernels.py),
-lays out the Prepared buffer, formats the tables and renders `MODEL.h.jinja` and
-`MODEL.cc.jinja`. The templates only format: every number and name they print has been
-made into C++ text here (names.py), so a model can never inject code.
+`generate` cuts every kernel the generated API needs out of the program (kernels.py, as
+kernel IR), lays out the Prepared buffer, formats the tables and renders `MODEL.h.jinja`
+and `MODEL.cc.jinja`. The templates only format: every number and name they print has
+been made into C++ text here, by the printer (printer.py: the kernels) and by names.py,
+so a model can never inject code. What the code needs (headers, helpers) is read from the
+kernel IR and the model, never from the text.
 """
 
 from __future__ import annotations
@@ -14,51 +16,21 @@ from dataclasses import dataclass, field
 import jinja2
 
 from .. import ir
+from . import kir, printer
 from .kernels import (STACK_DOUBLES, Kernel, KernelBuilder, KernelSpec, OutputSets, SourceText,
                       Staging, Table, dense_jacobian_bytes)
+from .printer import LINE, signature, wrap
 from .names import (camel_case, cpp_comment, cpp_double, cpp_string, generated_files,
                     is_identifier, sanitize, valid_namespace)
 from .program import LoopUnit, Options, Program, build_program
+from .ssa import STAGE_STATIC
 
 TEMPLATE_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
                             "templates")
-LINE = 80
 
 
 class EmitError(ValueError):
     """A model or option that cannot become valid C++ (bad namespace, say)."""
-
-
-def wrap(line: str, indent: int) -> str:
-    """One statement at `indent`, broken after `=` like clang-format when too long.
-
-    >>> print(wrap("const double a = b * c;", 2))
-      const double a = b * c;
-    >>> print(wrap("const double " + "a" * 40 + " = " + "b" * 30 + " * c;", 2))
-      const double aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa =
-          bbbbbbbbbbbbbbbbbbbbbbbbbbbbbb * c;
-    """
-    pad = " " * indent
-    if "\n" in line:          # laid out already (a conditional on two lines)
-        return "\n".join(pad + x for x in line.split("\n"))
-    if len(pad) + len(line) <= LINE or " = " not in line:
-        return pad + line
-    head, tail = line.split(" = ", 1)
-    cont = pad + " " * (len(line) - len(line.lstrip()) + 4)
-    if len(cont) + len(tail) <= LINE:
-        return f"{pad}{head} =\n{cont}{tail}"
-    # Break the right-hand side at its operators (rare: very long names).
-    parts = tail.split(" ")
-    out_lines = [f"{pad}{head} ="]
-    cur = cont
-    for p in parts:
-        if cur.strip() and len(cur) + 1 + len(p) > LINE:
-            out_lines.append(cur.rstrip())
-            cur = cont + p
-        else:
-            cur = cur + (" " if cur.strip() else "") + p
-    out_lines.append(cur)
-    return "\n".join(out_lines)
 
 
 def number_lines(values: list, fmt, indent: int = 4) -> list:
@@ -146,43 +118,6 @@ def _member_array(struct: str, ctype: str, name: str, values: list, count: int,
     return Array(f"{ctype} {name}[]{dims}", f"{ctype} {struct}::{name}[{n}]{dims}", lines)
 
 
-def signature(prefix: str, args: str, suffix: str = " {") -> str:
-    """A function head broken like clang-format's Google style when too long.
-
-    >>> print(signature("void F(", "int a, int b"))
-    void F(int a, int b) {
-    """
-    one = f"{prefix}{args}){suffix}"
-    if len(one) <= LINE:
-        return one
-    parts = [a.strip() for a in args.split(",")]
-    pad = " " * len(prefix)
-    if all(len(pad) + len(p) + 2 + len(suffix) <= LINE for p in parts):
-        lines, cur = [], prefix
-        for i, p in enumerate(parts):
-            tail = "," if i < len(parts) - 1 else ")" + suffix
-            piece = p + tail
-            if cur not in (prefix,) and len(cur) + 1 + len(piece) > LINE:
-                lines.append(cur.rstrip())
-                cur = pad + piece
-            else:
-                cur = cur + ("" if cur == prefix else " ") + piece
-        lines.append(cur)
-        return "\n".join(lines)
-    pad = "    "
-    lines, cur = [prefix.rstrip()], pad
-    for i, p in enumerate(parts):
-        tail = "," if i < len(parts) - 1 else ")" + suffix
-        piece = p + tail
-        if cur.strip() and len(cur) + 1 + len(piece) > LINE:
-            lines.append(cur.rstrip())
-            cur = pad + piece
-        else:
-            cur = cur + (" " if cur.strip() else "") + piece
-    lines.append(cur)
-    return "\n".join(lines)
-
-
 class Emitter:
     def __init__(self, model: ir.Model, namespace: str = "dag_models",
                  options: Options = Options()):
@@ -242,7 +177,7 @@ class Emitter:
             full = self.kernels["EvaluateJacobian"]
             pos = self.kernels["EvaluatePositions"]
         self._layout_prepared()
-        none = Kernel(None, "", [], [], 0)
+        none = Kernel(None, None, 0)
         prep = self.kernels.get("PrepareStatic", none)
         self.reports.append(("cull", "; ".join(
             f"{name}: {k.ops} operations" +
@@ -279,7 +214,8 @@ class Emitter:
         if not self.staged:
             self.prep_consts, self.prepared_size = [], 0
             return
-        static_scratch = any(min(prog.layouts[r].stages) <= 1 for r in prog.materialized)
+        static_scratch = any(min(prog.layouts[r].stages) <= STAGE_STATIC
+                             for r in prog.materialized)
         cursor = prog.scratch_size if static_scratch else 0
         self.prep_consts = [("kPrepFlat", cursor)]
         cursor += len(self.staging.flat_slot)
@@ -368,18 +304,20 @@ class Emitter:
                               "size": len(l.nodes), "set": OutputSets.name(i + 1),
                               "pos_dups": pos_dups, "jac_dups": jac_dups})
         kernels = [self.kernels[k] for k in self.kernels]
-        code = [x for k in kernels for x in k.preamble] + self._prep_buffer()
-        code += [x for k in kernels for it in k.items for x in it.lines + it.head + it.pre]
-        code += [x for f in lod_funcs for x in f["pos_dups"]]
-        stream = any(k.streams for k in kernels)
-        includes = ["cassert", "cmath"]     # the preconditions; HUGE_VAL, std::sin, ...
-        if stream:                  # the StreamPair helpers: std::uintptr_t, std::memcpy
+        # What the code uses, from the kernel IR and the API functions' own needs.
+        uses = kir.features(k.function for k in kernels)
+        stream = "stream" in uses
+        includes = ["cassert"]          # the API's precondition checks
+        if "cmath" in uses or any(p.lo is None or p.hi is None for p in m.params):
+            includes.append("cmath")    # std::sin, ...; HUGE_VAL (also unbounded parameters)
+        if stream:                      # the StreamPair helpers: std::uintptr_t, std::memcpy
             includes += ["cstdint", "cstring"]
-        for header, uses in (("algorithm", ("std::min(", "std::max(")),
-                             ("cstring", ("std::memset(", "std::memcpy(")),
-                             ("memory", ("std::unique_ptr",))):
-            if header not in includes and any(u in x for x in code for u in uses):
-                includes.append(header)
+        if "minmax" in uses:
+            includes.append("algorithm")
+        if "memset" in uses or any(f["pos_dups"] for f in lod_funcs):
+            includes.append("cstring")  # std::memset, std::memcpy of repeated lod nodes
+        if "heap" in uses or self.prepared_size > STACK_DOUBLES:
+            includes.append("memory")   # std::unique_ptr of large local buffers
         params = []
         for i, p in enumerate(m.params):
             bounds = "" if p.lo is None and p.hi is None else \
@@ -399,13 +337,14 @@ class Emitter:
             "num_lods": len(m.lods), "nnz": len(cols), "params": params,
             "arrays": arrays, "lod_tables": [table_text(t) for t in lod_tables],
             "tables": [table_text(self.tables[k]) for k in self.tables],
-            "kernels": kernels, "lod_funcs": lod_funcs,
+            "kernels": [printer.function(k.function) for k in kernels],
+            "lod_funcs": lod_funcs,
             "prep_consts": self.prep_consts, "prepared_size": self.prepared_size,
             "prep_buffer": self._prep_buffer(),
             "prepared_large": _size_text(8 * self.prepared_size)
             if self.prepared_size > STACK_DOUBLES else "",
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
-            "multi": self.sets.multi, "includes": sorted(includes),
+            "multi": self.sets.multi, "includes": sorted(set(includes)),
             "scratch_size": prog.scratch_size,
             "stream": stream, "stream_mb": f"{dense_jacobian_bytes(m) / 1e6:.1f}",
             "stream_limit": f"{prog.options.stream_bytes:,}",

@@ -13,7 +13,7 @@ int, so value order is a topological order. Leaves:
 
 Every value carries a *stage*: 0 for constants and tables, 1 when it depends on static
 parameters only, 2 when it depends on a global or local parameter. Staging splits a kernel
-at the 1 -> 2 boundary (see passes.split_stages).
+at the static -> dynamic boundary (kernels.py, `Mode`).
 
 Construction folds constants (`x*1`, `x+0`, `x*0`, `-(-x)`, all-constant operands), puts
 the operands of `add`/`mul` in a canonical order and hash-conses (op, operands), so equal

@@ -5473,7 +5473,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
                               double* positions, double* jacobian, bool sparse,
                               int set) {
   // Shared by every iteration of the loop below.
-  const double m11 = prep[kPrepFlat + 0];
+  const double m11 = prep[kPrepFlat];
   const double q_rot_3 = q[7];
   const double t0 = q_rot_3 * q_rot_3;
   const double t1 = q_rot_3 + q_rot_3;
@@ -7646,7 +7646,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t157 = t156 + t115;
     const double face_270_z_d_rot_3 = t120 + t157;
     const double face_270_z_d_eye_spacing = r20 * -0.12731743930447934;
-    positions[3 * n + 0] = face_270_x;
+    positions[3 * n] = face_270_x;
     positions[3 * n + 1] = face_270_y;
     positions[3 * n + 2] = face_270_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -7835,7 +7835,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t234 = t233 + t192;
     const double face_271_z_d_rot_3 = t197 + t234;
     const double face_271_z_d_eye_spacing = r20 * -0.02329820541842975;
-    positions[3 * n + 0] = face_271_x;
+    positions[3 * n] = face_271_x;
     positions[3 * n + 1] = face_271_y;
     positions[3 * n + 2] = face_271_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -8154,7 +8154,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t274 = t192 + t273;
     const double face_277_z_d_rot_3 = t197 + t274;
     const double face_277_z_d_eye_spacing = r20 * 0.02329820541842975;
-    positions[3 * n + 0] = face_277_x;
+    positions[3 * n] = face_277_x;
     positions[3 * n + 1] = face_277_y;
     positions[3 * n + 2] = face_277_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -8289,7 +8289,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t307 = t115 + t306;
     const double face_278_z_d_rot_3 = t120 + t307;
     const double face_278_z_d_eye_spacing = r20 * 0.12731743930447934;
-    positions[3 * n + 0] = face_278_x;
+    positions[3 * n] = face_278_x;
     positions[3 * n + 1] = face_278_y;
     positions[3 * n + 2] = face_278_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -8923,7 +8923,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t378 = t377 + t338;
     const double face_303_z_d_rot_3 = t343 + t378;
     const double face_303_z_d_face_width = r20 * -62.901248;
-    positions[3 * n + 0] = face_303_x;
+    positions[3 * n] = face_303_x;
     positions[3 * n + 1] = face_303_y;
     positions[3 * n + 2] = face_303_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9086,7 +9086,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_304_z_d_rot_2 = t428 + t448;
     const double t449 = t419 + t424;
     const double face_304_z_d_rot_3 = t429 + t449;
-    positions[3 * n + 0] = face_304_x;
+    positions[3 * n] = face_304_x;
     positions[3 * n + 1] = face_304_y;
     positions[3 * n + 2] = face_304_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9263,7 +9263,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_305_shape_eye_spacing_x_d_face_width;
     const double face_305_z_d_eye_spacing =
         r20 * face_305_shape_eye_spacing_x_d_eye_spacing;
-    positions[3 * n + 0] = face_305_x;
+    positions[3 * n] = face_305_x;
     positions[3 * n + 1] = face_305_y;
     positions[3 * n + 2] = face_305_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9447,7 +9447,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t597 = t596 + t555;
     const double face_306_z_d_rot_3 = t560 + t597;
     const double face_306_z_d_eye_spacing = r20 * -0.10671637481247935;
-    positions[3 * n + 0] = face_306_x;
+    positions[3 * n] = face_306_x;
     positions[3 * n + 1] = face_306_y;
     positions[3 * n + 2] = face_306_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9626,7 +9626,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t674 = t673 + t632;
     const double face_307_z_d_rot_3 = t637 + t674;
     const double face_307_z_d_eye_spacing = r20 * -0.014466144677305786;
-    positions[3 * n + 0] = face_307_x;
+    positions[3 * n] = face_307_x;
     positions[3 * n + 1] = face_307_y;
     positions[3 * n + 2] = face_307_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9790,7 +9790,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t744 = r20_d_rot_3 * -3.49263;
     const double t745 = t744 + t705;
     const double face_308_z_d_rot_3 = t710 + t745;
-    positions[3 * n + 0] = face_308_x;
+    positions[3 * n] = face_308_x;
     positions[3 * n + 1] = face_308_y;
     positions[3 * n + 2] = face_308_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -9918,7 +9918,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t785 = r21_d_rot_3 * face_309_brow_raise_y;
     const double t786 = r22_d_rot_3 * face_309_brow_raise_z;
     const double face_309_z_d_rot_3 = t785 + t786;
-    positions[3 * n + 0] = face_309_x;
+    positions[3 * n] = face_309_x;
     positions[3 * n + 1] = face_309_y;
     positions[3 * n + 2] = face_309_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10032,7 +10032,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t818 = r20_d_rot_3 * 3.49263;
     const double t819 = t705 + t818;
     const double face_310_z_d_rot_3 = t710 + t819;
-    positions[3 * n + 0] = face_310_x;
+    positions[3 * n] = face_310_x;
     positions[3 * n + 1] = face_310_y;
     positions[3 * n + 2] = face_310_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10151,7 +10151,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t852 = t632 + t851;
     const double face_311_z_d_rot_3 = t637 + t852;
     const double face_311_z_d_eye_spacing = r20 * 0.014466144677305786;
-    positions[3 * n + 0] = face_311_x;
+    positions[3 * n] = face_311_x;
     positions[3 * n + 1] = face_311_y;
     positions[3 * n + 2] = face_311_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10276,7 +10276,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t885 = t555 + t884;
     const double face_312_z_d_rot_3 = t560 + t885;
     const double face_312_z_d_eye_spacing = r20 * 0.10671637481247935;
-    positions[3 * n + 0] = face_312_x;
+    positions[3 * n] = face_312_x;
     positions[3 * n + 1] = face_312_y;
     positions[3 * n + 2] = face_312_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10414,7 +10414,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_313_shape_eye_spacing_x_d_face_width;
     const double face_313_z_d_eye_spacing =
         r20 * face_313_shape_eye_spacing_x_d_eye_spacing;
-    positions[3 * n + 0] = face_313_x;
+    positions[3 * n] = face_313_x;
     positions[3 * n + 1] = face_313_y;
     positions[3 * n + 2] = face_313_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10543,7 +10543,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_314_z_d_rot_2 = t428 + t950;
     const double t951 = t424 + t933;
     const double face_314_z_d_rot_3 = t429 + t951;
-    positions[3 * n + 0] = face_314_x;
+    positions[3 * n] = face_314_x;
     positions[3 * n + 1] = face_314_y;
     positions[3 * n + 2] = face_314_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10663,7 +10663,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t984 = t338 + t983;
     const double face_315_z_d_rot_3 = t343 + t984;
     const double face_315_z_d_face_width = r20 * 62.901248;
-    positions[3 * n + 0] = face_315_x;
+    positions[3 * n] = face_315_x;
     positions[3 * n + 1] = face_315_y;
     positions[3 * n + 2] = face_315_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10824,7 +10824,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1053 = t1052 + t1013;
     const double face_324_z_d_rot_3 = t1018 + t1053;
     const double face_324_z_d_eye_spacing = r20 * -0.25619834710743805;
-    positions[3 * n + 0] = face_324_x;
+    positions[3 * n] = face_324_x;
     positions[3 * n + 1] = face_324_y;
     positions[3 * n + 2] = face_324_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -10942,7 +10942,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1086 = t1013 + t1085;
     const double face_325_z_d_rot_3 = t1018 + t1086;
     const double face_325_z_d_eye_spacing = r20 * 0.25619834710743805;
-    positions[3 * n + 0] = face_325_x;
+    positions[3 * n] = face_325_x;
     positions[3 * n + 1] = face_325_y;
     positions[3 * n + 2] = face_325_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -11070,7 +11070,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_327_z_d_rot_2 = t1115 + t1133;
     const double t1134 = t419 + t1111;
     const double face_327_z_d_rot_3 = t1116 + t1134;
-    positions[3 * n + 0] = face_327_x;
+    positions[3 * n] = face_327_x;
     positions[3 * n + 1] = face_327_y;
     positions[3 * n + 2] = face_327_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -11657,7 +11657,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_337_z_d_rot_2 = t1115 + t1151;
     const double t1152 = t933 + t1111;
     const double face_337_z_d_rot_3 = t1116 + t1152;
-    positions[3 * n + 0] = face_337_x;
+    positions[3 * n] = face_337_x;
     positions[3 * n + 1] = face_337_y;
     positions[3 * n + 2] = face_337_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -11779,7 +11779,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_356_z_d_rot_2 = t1181 + t1199;
     const double t1200 = t419 + t1177;
     const double face_356_z_d_rot_3 = t1182 + t1200;
-    positions[3 * n + 0] = face_356_x;
+    positions[3 * n] = face_356_x;
     positions[3 * n + 1] = face_356_y;
     positions[3 * n + 2] = face_356_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -11871,7 +11871,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double face_380_z_d_rot_2 = t1181 + t1217;
     const double t1218 = t933 + t1177;
     const double face_380_z_d_rot_3 = t1182 + t1218;
-    positions[3 * n + 0] = face_380_x;
+    positions[3 * n] = face_380_x;
     positions[3 * n + 1] = face_380_y;
     positions[3 * n + 2] = face_380_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -12536,7 +12536,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1287 = t1286 + t1247;
     const double face_394_z_d_rot_3 = t1252 + t1287;
     const double face_394_z_d_eye_spacing = r20 * -0.0442273571338843;
-    positions[3 * n + 0] = face_394_x;
+    positions[3 * n] = face_394_x;
     positions[3 * n + 1] = face_394_y;
     positions[3 * n + 2] = face_394_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -12705,7 +12705,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1356 = t1355 + t1316;
     const double face_395_z_d_rot_3 = t1321 + t1356;
     const double face_395_z_d_eye_spacing = r20 * -2.7685269256198348e-5;
-    positions[3 * n + 0] = face_395_x;
+    positions[3 * n] = face_395_x;
     positions[3 * n + 1] = face_395_y;
     positions[3 * n + 2] = face_395_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -12998,7 +12998,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1389 = t1316 + t1388;
     const double face_401_z_d_rot_3 = t1321 + t1389;
     const double face_401_z_d_eye_spacing = r20 * 2.7685269256198348e-5;
-    positions[3 * n + 0] = face_401_x;
+    positions[3 * n] = face_401_x;
     positions[3 * n + 1] = face_401_y;
     positions[3 * n + 2] = face_401_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -13126,7 +13126,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1422 = t1247 + t1421;
     const double face_402_z_d_rot_3 = t1252 + t1422;
     const double face_402_z_d_eye_spacing = r20 * 0.0442273571338843;
-    positions[3 * n + 0] = face_402_x;
+    positions[3 * n] = face_402_x;
     positions[3 * n + 1] = face_402_y;
     positions[3 * n + 2] = face_402_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -13473,7 +13473,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1512 = t1511 + t1470;
     const double face_624_z_d_rot_3 = t1475 + t1512;
     const double face_624_z_d_face_width = r20 * -68.721273;
-    positions[3 * n + 0] = face_624_x;
+    positions[3 * n] = face_624_x;
     positions[3 * n + 1] = face_624_y;
     positions[3 * n + 2] = face_624_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -13598,7 +13598,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t1545 = t1470 + t1544;
     const double face_625_z_d_rot_3 = t1475 + t1545;
     const double face_625_z_d_face_width = r20 * 68.721273;
-    positions[3 * n + 0] = face_625_x;
+    positions[3 * n] = face_625_x;
     positions[3 * n + 1] = face_625_y;
     positions[3 * n + 2] = face_625_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -13768,7 +13768,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_626_shape_jaw_width_x_d_face_width;
     const double face_626_z_d_jaw_width =
         r20 * face_626_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_626_x;
+    positions[3 * n] = face_626_x;
     positions[3 * n + 1] = face_626_y;
     positions[3 * n + 2] = face_626_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -14423,7 +14423,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_654_shape_jaw_width_x_d_face_width;
     const double face_654_z_d_jaw_width =
         r20 * face_654_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_654_x;
+    positions[3 * n] = face_654_x;
     positions[3 * n + 1] = face_654_y;
     positions[3 * n + 2] = face_654_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -14630,7 +14630,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_655_shape_jaw_width_x_d_face_width;
     const double face_655_z_d_jaw_width =
         r20 * face_655_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_655_x;
+    positions[3 * n] = face_655_x;
     positions[3 * n + 1] = face_655_y;
     positions[3 * n + 2] = face_655_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -14773,7 +14773,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_656_shape_jaw_width_x_d_face_width;
     const double face_656_z_d_jaw_width =
         r20 * face_656_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_656_x;
+    positions[3 * n] = face_656_x;
     positions[3 * n + 1] = face_656_y;
     positions[3 * n + 2] = face_656_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -14986,7 +14986,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_657_shape_jaw_width_x_d_face_width;
     const double face_657_z_d_jaw_width =
         r20 * face_657_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_657_x;
+    positions[3 * n] = face_657_x;
     positions[3 * n + 1] = face_657_y;
     positions[3 * n + 2] = face_657_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -15129,7 +15129,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_685_shape_jaw_width_x_d_face_width;
     const double face_685_z_d_jaw_width =
         r20 * face_685_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_685_x;
+    positions[3 * n] = face_685_x;
     positions[3 * n + 1] = face_685_y;
     positions[3 * n + 2] = face_685_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -15342,7 +15342,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_686_shape_jaw_width_x_d_face_width;
     const double face_686_z_d_jaw_width =
         r20 * face_686_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_686_x;
+    positions[3 * n] = face_686_x;
     positions[3 * n + 1] = face_686_y;
     positions[3 * n + 2] = face_686_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -15852,7 +15852,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2064 = t2063 + t2024;
     const double face_694_z_d_rot_3 = t2029 + t2064;
     const double face_694_z_d_jaw_width = r20 * -0.251859714533;
-    positions[3 * n + 0] = face_694_x;
+    positions[3 * n] = face_694_x;
     positions[3 * n + 1] = face_694_y;
     positions[3 * n + 2] = face_694_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16021,7 +16021,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2133 = t2132 + t2093;
     const double face_695_z_d_rot_3 = t2098 + t2133;
     const double face_695_z_d_jaw_width = r20 * -0.04373244303200001;
-    positions[3 * n + 0] = face_695_x;
+    positions[3 * n] = face_695_x;
     positions[3 * n + 1] = face_695_y;
     positions[3 * n + 2] = face_695_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16317,7 +16317,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2166 = t2093 + t2165;
     const double face_705_z_d_rot_3 = t2098 + t2166;
     const double face_705_z_d_jaw_width = r20 * 0.04373244303200001;
-    positions[3 * n + 0] = face_705_x;
+    positions[3 * n] = face_705_x;
     positions[3 * n + 1] = face_705_y;
     positions[3 * n + 2] = face_705_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16445,7 +16445,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2199 = t2024 + t2198;
     const double face_706_z_d_rot_3 = t2029 + t2199;
     const double face_706_z_d_jaw_width = r20 * 0.251859714533;
-    positions[3 * n + 0] = face_706_x;
+    positions[3 * n] = face_706_x;
     positions[3 * n + 1] = face_706_y;
     positions[3 * n + 2] = face_706_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16585,7 +16585,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_714_shape_jaw_width_x_d_face_width;
     const double face_714_z_d_jaw_width =
         r20 * face_714_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_714_x;
+    positions[3 * n] = face_714_x;
     positions[3 * n + 1] = face_714_y;
     positions[3 * n + 2] = face_714_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16798,7 +16798,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_715_shape_jaw_width_x_d_face_width;
     const double face_715_z_d_jaw_width =
         r20 * face_715_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_715_x;
+    positions[3 * n] = face_715_x;
     positions[3 * n + 1] = face_715_y;
     positions[3 * n + 2] = face_715_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -16941,7 +16941,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_716_shape_jaw_width_x_d_face_width;
     const double face_716_z_d_jaw_width =
         r20 * face_716_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_716_x;
+    positions[3 * n] = face_716_x;
     positions[3 * n + 1] = face_716_y;
     positions[3 * n + 2] = face_716_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -17550,7 +17550,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2439 = t2437 + t2438;
     const double face_724_z_d_rot_3 = t2436 + t2439;
     const double face_724_z_d_jaw_width = r20 * -0.527426983334;
-    positions[3 * n + 0] = face_724_x;
+    positions[3 * n] = face_724_x;
     positions[3 * n + 1] = face_724_y;
     positions[3 * n + 2] = face_724_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -17750,7 +17750,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2523 = t2521 + t2522;
     const double face_725_z_d_rot_3 = t2520 + t2523;
     const double face_725_z_d_jaw_width = r20 * -0.09156875732000001;
-    positions[3 * n + 0] = face_725_x;
+    positions[3 * n] = face_725_x;
     positions[3 * n + 1] = face_725_y;
     positions[3 * n + 2] = face_725_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -17945,7 +17945,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2606 = r21_d_rot_3 * face_726_smile_r_y;
     const double t2607 = t2605 + t2606;
     const double face_726_z_d_rot_3 = t2604 + t2607;
-    positions[3 * n + 0] = face_726_x;
+    positions[3 * n] = face_726_x;
     positions[3 * n + 1] = face_726_y;
     positions[3 * n + 2] = face_726_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -18118,7 +18118,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2678 = r21_d_rot_3 * face_734_smile_l_y;
     const double t2679 = t2677 + t2678;
     const double face_734_z_d_rot_3 = t2676 + t2679;
-    positions[3 * n + 0] = face_734_x;
+    positions[3 * n] = face_734_x;
     positions[3 * n + 1] = face_734_y;
     positions[3 * n + 2] = face_734_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -18295,7 +18295,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2751 = t2749 + t2750;
     const double face_735_z_d_rot_3 = t2748 + t2751;
     const double face_735_z_d_jaw_width = r20 * 0.09156875732000001;
-    positions[3 * n + 0] = face_735_x;
+    positions[3 * n] = face_735_x;
     positions[3 * n + 1] = face_735_y;
     positions[3 * n + 2] = face_735_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -18478,7 +18478,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2823 = t2821 + t2822;
     const double face_736_z_d_rot_3 = t2820 + t2823;
     const double face_736_z_d_jaw_width = r20 * 0.527426983334;
-    positions[3 * n + 0] = face_736_x;
+    positions[3 * n] = face_736_x;
     positions[3 * n + 1] = face_736_y;
     positions[3 * n + 2] = face_736_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -18872,7 +18872,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_747_shape_jaw_width_x_d_face_width;
     const double face_747_z_d_jaw_width =
         r20 * face_747_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_747_x;
+    positions[3 * n] = face_747_x;
     positions[3 * n + 1] = face_747_y;
     positions[3 * n + 2] = face_747_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19069,7 +19069,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t2985 = t2983 + t2984;
     const double face_751_z_d_rot_3 = t2982 + t2985;
     const double face_751_z_d_jaw_width = r20 * -0.8733677914769999;
-    positions[3 * n + 0] = face_751_x;
+    positions[3 * n] = face_751_x;
     positions[3 * n + 1] = face_751_y;
     positions[3 * n + 2] = face_751_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19269,7 +19269,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3069 = t3067 + t3068;
     const double face_752_z_d_rot_3 = t3066 + t3069;
     const double face_752_z_d_jaw_width = r20 * -0.151626291736;
-    positions[3 * n + 0] = face_752_x;
+    positions[3 * n] = face_752_x;
     positions[3 * n + 1] = face_752_y;
     positions[3 * n + 2] = face_752_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19464,7 +19464,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3152 = r21_d_rot_3 * face_753_smile_r_y;
     const double t3153 = t3151 + t3152;
     const double face_753_z_d_rot_3 = t3150 + t3153;
-    positions[3 * n + 0] = face_753_x;
+    positions[3 * n] = face_753_x;
     positions[3 * n + 1] = face_753_y;
     positions[3 * n + 2] = face_753_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19643,7 +19643,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3230 = r21_d_rot_3 * face_754_smile_r_y;
     const double t3231 = t3229 + t3230;
     const double face_754_z_d_rot_3 = t3228 + t3231;
-    positions[3 * n + 0] = face_754_x;
+    positions[3 * n] = face_754_x;
     positions[3 * n + 1] = face_754_y;
     positions[3 * n + 2] = face_754_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19815,7 +19815,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3302 = r21_d_rot_3 * face_760_smile_l_y;
     const double t3303 = t3301 + t3302;
     const double face_760_z_d_rot_3 = t3300 + t3303;
-    positions[3 * n + 0] = face_760_x;
+    positions[3 * n] = face_760_x;
     positions[3 * n + 1] = face_760_y;
     positions[3 * n + 2] = face_760_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -19987,7 +19987,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3374 = r21_d_rot_3 * face_761_smile_l_y;
     const double t3375 = t3373 + t3374;
     const double face_761_z_d_rot_3 = t3372 + t3375;
-    positions[3 * n + 0] = face_761_x;
+    positions[3 * n] = face_761_x;
     positions[3 * n + 1] = face_761_y;
     positions[3 * n + 2] = face_761_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -20164,7 +20164,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3447 = t3445 + t3446;
     const double face_762_z_d_rot_3 = t3444 + t3447;
     const double face_762_z_d_jaw_width = r20 * 0.151626291736;
-    positions[3 * n + 0] = face_762_x;
+    positions[3 * n] = face_762_x;
     positions[3 * n + 1] = face_762_y;
     positions[3 * n + 2] = face_762_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -20347,7 +20347,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3519 = t3517 + t3518;
     const double face_763_z_d_rot_3 = t3516 + t3519;
     const double face_763_z_d_jaw_width = r20 * 0.8733677914769999;
-    positions[3 * n + 0] = face_763_x;
+    positions[3 * n] = face_763_x;
     positions[3 * n + 1] = face_763_y;
     positions[3 * n + 2] = face_763_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -20542,7 +20542,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_767_shape_jaw_width_x_d_face_width;
     const double face_767_z_d_jaw_width =
         r20 * face_767_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_767_x;
+    positions[3 * n] = face_767_x;
     positions[3 * n + 1] = face_767_y;
     positions[3 * n + 2] = face_767_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -20947,7 +20947,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3674 = r21_d_rot_3 * face_775_smile_r_y;
     const double t3675 = t3673 + t3674;
     const double face_775_z_d_rot_3 = t3672 + t3675;
-    positions[3 * n + 0] = face_775_x;
+    positions[3 * n] = face_775_x;
     positions[3 * n + 1] = face_775_y;
     positions[3 * n + 2] = face_775_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -21110,7 +21110,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t3746 = r21_d_rot_3 * face_776_smile_l_y;
     const double t3747 = t3745 + t3746;
     const double face_776_z_d_rot_3 = t3744 + t3747;
-    positions[3 * n + 0] = face_776_x;
+    positions[3 * n] = face_776_x;
     positions[3 * n + 1] = face_776_y;
     positions[3 * n + 2] = face_776_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -21346,7 +21346,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_780_shape_jaw_width_x_d_face_width;
     const double face_780_z_d_jaw_width =
         r20 * face_780_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_780_x;
+    positions[3 * n] = face_780_x;
     positions[3 * n + 1] = face_780_y;
     positions[3 * n + 2] = face_780_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -21550,7 +21550,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_781_shape_jaw_width_x_d_face_width;
     const double face_781_z_d_jaw_width =
         r20 * face_781_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_781_x;
+    positions[3 * n] = face_781_x;
     positions[3 * n + 1] = face_781_y;
     positions[3 * n + 2] = face_781_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -21742,7 +21742,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_788_shape_jaw_width_x_d_face_width;
     const double face_788_z_d_jaw_width =
         r20 * face_788_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_788_x;
+    positions[3 * n] = face_788_x;
     positions[3 * n + 1] = face_788_y;
     positions[3 * n + 2] = face_788_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -21960,7 +21960,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_789_shape_jaw_width_x_d_face_width;
     const double face_789_z_d_jaw_width =
         r20 * face_789_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_789_x;
+    positions[3 * n] = face_789_x;
     positions[3 * n + 1] = face_789_y;
     positions[3 * n + 2] = face_789_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -22150,7 +22150,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4174 = r21_d_rot_3 * face_801_smile_r_y;
     const double t4175 = t4173 + t4174;
     const double face_801_z_d_rot_3 = t4172 + t4175;
-    positions[3 * n + 0] = face_801_x;
+    positions[3 * n] = face_801_x;
     positions[3 * n + 1] = face_801_y;
     positions[3 * n + 2] = face_801_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -22313,7 +22313,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4246 = r21_d_rot_3 * face_802_smile_l_y;
     const double t4247 = t4245 + t4246;
     const double face_802_z_d_rot_3 = t4244 + t4247;
-    positions[3 * n + 0] = face_802_x;
+    positions[3 * n] = face_802_x;
     positions[3 * n + 1] = face_802_y;
     positions[3 * n + 2] = face_802_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -22764,7 +22764,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_811_shape_jaw_width_x_d_face_width;
     const double face_811_z_d_jaw_width =
         r20 * face_811_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_811_x;
+    positions[3 * n] = face_811_x;
     positions[3 * n + 1] = face_811_y;
     positions[3 * n + 2] = face_811_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -23013,7 +23013,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_812_shape_jaw_width_x_d_face_width;
     const double face_812_z_d_jaw_width =
         r20 * face_812_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_812_x;
+    positions[3 * n] = face_812_x;
     positions[3 * n + 1] = face_812_y;
     positions[3 * n + 2] = face_812_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -23711,7 +23711,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_817_shape_jaw_width_x_d_face_width;
     const double face_817_z_d_jaw_width =
         r20 * face_817_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_817_x;
+    positions[3 * n] = face_817_x;
     positions[3 * n + 1] = face_817_y;
     positions[3 * n + 2] = face_817_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -23935,7 +23935,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_818_shape_jaw_width_x_d_face_width;
     const double face_818_z_d_jaw_width =
         r20 * face_818_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_818_x;
+    positions[3 * n] = face_818_x;
     positions[3 * n + 1] = face_818_y;
     positions[3 * n + 2] = face_818_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -24125,7 +24125,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4724 = r21_d_rot_3 * face_831_smile_r_y;
     const double t4725 = t4723 + t4724;
     const double face_831_z_d_rot_3 = t4722 + t4725;
-    positions[3 * n + 0] = face_831_x;
+    positions[3 * n] = face_831_x;
     positions[3 * n + 1] = face_831_y;
     positions[3 * n + 2] = face_831_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -24288,7 +24288,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4796 = r21_d_rot_3 * face_832_smile_l_y;
     const double t4797 = t4795 + t4796;
     const double face_832_z_d_rot_3 = t4794 + t4797;
-    positions[3 * n + 0] = face_832_x;
+    positions[3 * n] = face_832_x;
     positions[3 * n + 1] = face_832_y;
     positions[3 * n + 2] = face_832_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -24968,7 +24968,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4902 = r21_d_rot_3 * face_858_jaw_open_y;
     const double t4903 = t4901 + t4902;
     const double face_858_z_d_rot_3 = t4900 + t4903;
-    positions[3 * n + 0] = face_858_x;
+    positions[3 * n] = face_858_x;
     positions[3 * n + 1] = face_858_y;
     positions[3 * n + 2] = face_858_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -25160,7 +25160,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t4992 = r21_d_rot_3 * face_859_jaw_open_y;
     const double t4993 = t4991 + t4992;
     const double face_859_z_d_rot_3 = t4990 + t4993;
-    positions[3 * n + 0] = face_859_x;
+    positions[3 * n] = face_859_x;
     positions[3 * n + 1] = face_859_y;
     positions[3 * n + 2] = face_859_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -25581,7 +25581,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_867_shape_jaw_width_x_d_face_width;
     const double face_867_z_d_jaw_width =
         r20 * face_867_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_867_x;
+    positions[3 * n] = face_867_x;
     positions[3 * n + 1] = face_867_y;
     positions[3 * n + 2] = face_867_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -25814,7 +25814,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_868_shape_jaw_width_x_d_face_width;
     const double face_868_z_d_jaw_width =
         r20 * face_868_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_868_x;
+    positions[3 * n] = face_868_x;
     positions[3 * n + 1] = face_868_y;
     positions[3 * n + 2] = face_868_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -26035,7 +26035,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_873_shape_jaw_width_x_d_face_width;
     const double face_873_z_d_jaw_width =
         r20 * face_873_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_873_x;
+    positions[3 * n] = face_873_x;
     positions[3 * n + 1] = face_873_y;
     positions[3 * n + 2] = face_873_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -26259,7 +26259,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_874_shape_jaw_width_x_d_face_width;
     const double face_874_z_d_jaw_width =
         r20 * face_874_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_874_x;
+    positions[3 * n] = face_874_x;
     positions[3 * n + 1] = face_874_y;
     positions[3 * n + 2] = face_874_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -26489,7 +26489,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t5484 = r21_d_rot_3 * face_885_jaw_open_y;
     const double t5485 = t5483 + t5484;
     const double face_885_z_d_rot_3 = t5482 + t5485;
-    positions[3 * n + 0] = face_885_x;
+    positions[3 * n] = face_885_x;
     positions[3 * n + 1] = face_885_y;
     positions[3 * n + 2] = face_885_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -26681,7 +26681,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t5574 = r21_d_rot_3 * face_886_jaw_open_y;
     const double t5575 = t5573 + t5574;
     const double face_886_z_d_rot_3 = t5572 + t5575;
-    positions[3 * n + 0] = face_886_x;
+    positions[3 * n] = face_886_x;
     positions[3 * n + 1] = face_886_y;
     positions[3 * n + 2] = face_886_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -26918,7 +26918,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_894_shape_jaw_width_x_d_face_width;
     const double face_894_z_d_jaw_width =
         r20 * face_894_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_894_x;
+    positions[3 * n] = face_894_x;
     positions[3 * n + 1] = face_894_y;
     positions[3 * n + 2] = face_894_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -27139,7 +27139,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_899_shape_jaw_width_x_d_face_width;
     const double face_899_z_d_jaw_width =
         r20 * face_899_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_899_x;
+    positions[3 * n] = face_899_x;
     positions[3 * n + 1] = face_899_y;
     positions[3 * n + 2] = face_899_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -27369,7 +27369,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t5876 = r21_d_rot_3 * face_904_jaw_open_y;
     const double t5877 = t5875 + t5876;
     const double face_904_z_d_rot_3 = t5874 + t5877;
-    positions[3 * n + 0] = face_904_x;
+    positions[3 * n] = face_904_x;
     positions[3 * n + 1] = face_904_y;
     positions[3 * n + 2] = face_904_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -27561,7 +27561,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     const double t5966 = r21_d_rot_3 * face_905_jaw_open_y;
     const double t5967 = t5965 + t5966;
     const double face_905_z_d_rot_3 = t5964 + t5967;
-    positions[3 * n + 0] = face_905_x;
+    positions[3 * n] = face_905_x;
     positions[3 * n + 1] = face_905_y;
     positions[3 * n + 2] = face_905_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -27798,7 +27798,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_912_shape_jaw_width_x_d_face_width;
     const double face_912_z_d_jaw_width =
         r20 * face_912_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_912_x;
+    positions[3 * n] = face_912_x;
     positions[3 * n + 1] = face_912_y;
     positions[3 * n + 2] = face_912_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -28019,7 +28019,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
         r20 * face_923_shape_jaw_width_x_d_face_width;
     const double face_923_z_d_jaw_width =
         r20 * face_923_shape_jaw_width_x_d_jaw_width;
-    positions[3 * n + 0] = face_923_x;
+    positions[3 * n] = face_923_x;
     positions[3 * n + 1] = face_923_y;
     positions[3 * n + 2] = face_923_z;
     double* const jac = sparse ? jacobian + Face::kJacobianRowStart[3 * n]
@@ -28516,7 +28516,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 void EvaluatePreparedPositions(const double* prep, const double* q,
                                double* positions) {
   // Shared by every iteration of the loop below.
-  const double m11 = prep[kPrepFlat + 0];
+  const double m11 = prep[kPrepFlat];
   const double q_rot_3 = q[7];
   const double t0 = q_rot_3 * q_rot_3;
   const double q_rot_2 = q[6];
@@ -33275,7 +33275,7 @@ void PrepareStatic(const double* q, double* prep, int set) {
   const double q_face_height = q[12];
   const double t0 = q_face_height - 1.0;
   const double m11 = 1.0 + t0;
-  prep[kPrepFlat + 0] = m11;
+  prep[kPrepFlat] = m11;
 
   // Shared static values that EvaluatePrepared reads.
   const double q_face_width = q[11];
@@ -35147,7 +35147,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t49 = t48 + t40;
     const double t50 = t41 + t49;
     const double face_270_z = q_t_2 + t50;
-    positions[3 * n + 0] = face_270_x;
+    positions[3 * n] = face_270_x;
     positions[3 * n + 1] = face_270_y;
     positions[3 * n + 2] = face_270_z;
   }
@@ -35190,7 +35190,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t70 = t69 + t61;
     const double t71 = t62 + t70;
     const double face_271_z = q_t_2 + t71;
-    positions[3 * n + 0] = face_271_x;
+    positions[3 * n] = face_271_x;
     positions[3 * n + 1] = face_271_y;
     positions[3 * n + 2] = face_271_z;
   }
@@ -35259,7 +35259,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t81 = t61 + t80;
     const double t82 = t62 + t81;
     const double face_277_z = q_t_2 + t82;
-    positions[3 * n + 0] = face_277_x;
+    positions[3 * n] = face_277_x;
     positions[3 * n + 1] = face_277_y;
     positions[3 * n + 2] = face_277_z;
   }
@@ -35285,7 +35285,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t90 = t40 + t89;
     const double t91 = t41 + t90;
     const double face_278_z = q_t_2 + t91;
-    positions[3 * n + 0] = face_278_x;
+    positions[3 * n] = face_278_x;
     positions[3 * n + 1] = face_278_y;
     positions[3 * n + 2] = face_278_z;
   }
@@ -35419,7 +35419,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t107 = t106 + t98;
     const double t108 = t99 + t107;
     const double face_303_z = q_t_2 + t108;
-    positions[3 * n + 0] = face_303_x;
+    positions[3 * n] = face_303_x;
     positions[3 * n + 1] = face_303_y;
     positions[3 * n + 2] = face_303_z;
   }
@@ -35455,7 +35455,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t125 = t118 + t119;
     const double t126 = t120 + t125;
     const double face_304_z = q_t_2 + t126;
-    positions[3 * n + 0] = face_304_x;
+    positions[3 * n] = face_304_x;
     positions[3 * n + 1] = face_304_y;
     positions[3 * n + 2] = face_304_z;
   }
@@ -35497,7 +35497,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t145 = t144 + t136;
     const double t146 = t137 + t145;
     const double face_305_z = q_t_2 + t146;
-    positions[3 * n + 0] = face_305_x;
+    positions[3 * n] = face_305_x;
     positions[3 * n + 1] = face_305_y;
     positions[3 * n + 2] = face_305_z;
   }
@@ -35539,7 +35539,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t166 = t165 + t157;
     const double t167 = t158 + t166;
     const double face_306_z = q_t_2 + t167;
-    positions[3 * n + 0] = face_306_x;
+    positions[3 * n] = face_306_x;
     positions[3 * n + 1] = face_306_y;
     positions[3 * n + 2] = face_306_z;
   }
@@ -35581,7 +35581,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t187 = t186 + t178;
     const double t188 = t179 + t187;
     const double face_307_z = q_t_2 + t188;
-    positions[3 * n + 0] = face_307_x;
+    positions[3 * n] = face_307_x;
     positions[3 * n + 1] = face_307_y;
     positions[3 * n + 2] = face_307_z;
   }
@@ -35615,7 +35615,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t204 = t203 + t195;
     const double t205 = t196 + t204;
     const double face_308_z = q_t_2 + t205;
-    positions[3 * n + 0] = face_308_x;
+    positions[3 * n] = face_308_x;
     positions[3 * n + 1] = face_308_y;
     positions[3 * n + 2] = face_308_z;
   }
@@ -35643,7 +35643,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t215 = r22 * face_309_brow_raise_z;
     const double t216 = t214 + t215;
     const double face_309_z = q_t_2 + t216;
-    positions[3 * n + 0] = face_309_x;
+    positions[3 * n] = face_309_x;
     positions[3 * n + 1] = face_309_y;
     positions[3 * n + 2] = face_309_z;
   }
@@ -35666,7 +35666,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t224 = t195 + t223;
     const double t225 = t196 + t224;
     const double face_310_z = q_t_2 + t225;
-    positions[3 * n + 0] = face_310_x;
+    positions[3 * n] = face_310_x;
     positions[3 * n + 1] = face_310_y;
     positions[3 * n + 2] = face_310_z;
   }
@@ -35691,7 +35691,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t233 = t178 + t232;
     const double t234 = t179 + t233;
     const double face_311_z = q_t_2 + t234;
-    positions[3 * n + 0] = face_311_x;
+    positions[3 * n] = face_311_x;
     positions[3 * n + 1] = face_311_y;
     positions[3 * n + 2] = face_311_z;
   }
@@ -35716,7 +35716,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t242 = t157 + t241;
     const double t243 = t158 + t242;
     const double face_312_z = q_t_2 + t243;
-    positions[3 * n + 0] = face_312_x;
+    positions[3 * n] = face_312_x;
     positions[3 * n + 1] = face_312_y;
     positions[3 * n + 2] = face_312_z;
   }
@@ -35743,7 +35743,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t251 = t136 + t250;
     const double t252 = t137 + t251;
     const double face_313_z = q_t_2 + t252;
-    positions[3 * n + 0] = face_313_x;
+    positions[3 * n] = face_313_x;
     positions[3 * n + 1] = face_313_y;
     positions[3 * n + 2] = face_313_z;
   }
@@ -35767,7 +35767,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t260 = t119 + t255;
     const double t261 = t120 + t260;
     const double face_314_z = q_t_2 + t261;
-    positions[3 * n + 0] = face_314_x;
+    positions[3 * n] = face_314_x;
     positions[3 * n + 1] = face_314_y;
     positions[3 * n + 2] = face_314_z;
   }
@@ -35791,7 +35791,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t269 = t98 + t268;
     const double t270 = t99 + t269;
     const double face_315_z = q_t_2 + t270;
-    positions[3 * n + 0] = face_315_x;
+    positions[3 * n] = face_315_x;
     positions[3 * n + 1] = face_315_y;
     positions[3 * n + 2] = face_315_z;
   }
@@ -35825,7 +35825,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t286 = t285 + t277;
     const double t287 = t278 + t286;
     const double face_324_z = q_t_2 + t287;
-    positions[3 * n + 0] = face_324_x;
+    positions[3 * n] = face_324_x;
     positions[3 * n + 1] = face_324_y;
     positions[3 * n + 2] = face_324_z;
   }
@@ -35849,7 +35849,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t295 = t277 + t294;
     const double t296 = t278 + t295;
     const double face_325_z = q_t_2 + t296;
-    positions[3 * n + 0] = face_325_x;
+    positions[3 * n] = face_325_x;
     positions[3 * n + 1] = face_325_y;
     positions[3 * n + 2] = face_325_z;
   }
@@ -35874,7 +35874,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t307 = t118 + t301;
     const double t308 = t302 + t307;
     const double face_327_z = q_t_2 + t308;
-    positions[3 * n + 0] = face_327_x;
+    positions[3 * n] = face_327_x;
     positions[3 * n + 1] = face_327_y;
     positions[3 * n + 2] = face_327_z;
   }
@@ -36007,7 +36007,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t313 = t255 + t301;
     const double t314 = t302 + t313;
     const double face_337_z = q_t_2 + t314;
-    positions[3 * n + 0] = face_337_x;
+    positions[3 * n] = face_337_x;
     positions[3 * n + 1] = face_337_y;
     positions[3 * n + 2] = face_337_z;
   }
@@ -36032,7 +36032,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t325 = t118 + t319;
     const double t326 = t320 + t325;
     const double face_356_z = q_t_2 + t326;
-    positions[3 * n + 0] = face_356_x;
+    positions[3 * n] = face_356_x;
     positions[3 * n + 1] = face_356_y;
     positions[3 * n + 2] = face_356_z;
   }
@@ -36051,7 +36051,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t331 = t255 + t319;
     const double t332 = t320 + t331;
     const double face_380_z = q_t_2 + t332;
-    positions[3 * n + 0] = face_380_x;
+    positions[3 * n] = face_380_x;
     positions[3 * n + 1] = face_380_y;
     positions[3 * n + 2] = face_380_z;
   }
@@ -36213,7 +36213,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t351 = t350 + t342;
     const double t352 = t343 + t351;
     const double face_394_z = q_t_2 + t352;
-    positions[3 * n + 0] = face_394_x;
+    positions[3 * n] = face_394_x;
     positions[3 * n + 1] = face_394_y;
     positions[3 * n + 2] = face_394_z;
   }
@@ -36252,7 +36252,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t370 = t369 + t361;
     const double t371 = t362 + t370;
     const double face_395_z = q_t_2 + t371;
-    positions[3 * n + 0] = face_395_x;
+    positions[3 * n] = face_395_x;
     positions[3 * n + 1] = face_395_y;
     positions[3 * n + 2] = face_395_z;
   }
@@ -36316,7 +36316,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t379 = t361 + t378;
     const double t380 = t362 + t379;
     const double face_401_z = q_t_2 + t380;
-    positions[3 * n + 0] = face_401_x;
+    positions[3 * n] = face_401_x;
     positions[3 * n + 1] = face_401_y;
     positions[3 * n + 2] = face_401_z;
   }
@@ -36341,7 +36341,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t388 = t342 + t387;
     const double t389 = t343 + t388;
     const double face_402_z = q_t_2 + t389;
-    positions[3 * n + 0] = face_402_x;
+    positions[3 * n] = face_402_x;
     positions[3 * n + 1] = face_402_y;
     positions[3 * n + 2] = face_402_z;
   }
@@ -36423,7 +36423,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t413 = t412 + t404;
     const double t414 = t405 + t413;
     const double face_624_z = q_t_2 + t414;
-    positions[3 * n + 0] = face_624_x;
+    positions[3 * n] = face_624_x;
     positions[3 * n + 1] = face_624_y;
     positions[3 * n + 2] = face_624_z;
   }
@@ -36448,7 +36448,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t422 = t404 + t421;
     const double t423 = t405 + t422;
     const double face_625_z = q_t_2 + t423;
-    positions[3 * n + 0] = face_625_x;
+    positions[3 * n] = face_625_x;
     positions[3 * n + 1] = face_625_y;
     positions[3 * n + 2] = face_625_z;
   }
@@ -36487,7 +36487,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t440 = t439 + t431;
     const double t441 = t432 + t440;
     const double face_626_z = q_t_2 + t441;
-    positions[3 * n + 0] = face_626_x;
+    positions[3 * n] = face_626_x;
     positions[3 * n + 1] = face_626_y;
     positions[3 * n + 2] = face_626_z;
   }
@@ -36636,7 +36636,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t449 = t431 + t448;
     const double t450 = t432 + t449;
     const double face_654_z = q_t_2 + t450;
-    positions[3 * n + 0] = face_654_x;
+    positions[3 * n] = face_654_x;
     positions[3 * n + 1] = face_654_y;
     positions[3 * n + 2] = face_654_z;
   }
@@ -36687,7 +36687,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t475 = t474 + t466;
     const double t476 = t467 + t475;
     const double face_655_z = q_t_2 + t476;
-    positions[3 * n + 0] = face_655_x;
+    positions[3 * n] = face_655_x;
     positions[3 * n + 1] = face_655_y;
     positions[3 * n + 2] = face_655_z;
   }
@@ -36715,7 +36715,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t484 = t466 + t483;
     const double t485 = t467 + t484;
     const double face_656_z = q_t_2 + t485;
-    positions[3 * n + 0] = face_656_x;
+    positions[3 * n] = face_656_x;
     positions[3 * n + 1] = face_656_y;
     positions[3 * n + 2] = face_656_z;
   }
@@ -36765,7 +36765,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t510 = t509 + t501;
     const double t511 = t502 + t510;
     const double face_657_z = q_t_2 + t511;
-    positions[3 * n + 0] = face_657_x;
+    positions[3 * n] = face_657_x;
     positions[3 * n + 1] = face_657_y;
     positions[3 * n + 2] = face_657_z;
   }
@@ -36792,7 +36792,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t519 = t501 + t518;
     const double t520 = t502 + t519;
     const double face_685_z = q_t_2 + t520;
-    positions[3 * n + 0] = face_685_x;
+    positions[3 * n] = face_685_x;
     positions[3 * n + 1] = face_685_y;
     positions[3 * n + 2] = face_685_z;
   }
@@ -36840,7 +36840,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t544 = t543 + t535;
     const double t545 = t536 + t544;
     const double face_686_z = q_t_2 + t545;
-    positions[3 * n + 0] = face_686_x;
+    positions[3 * n] = face_686_x;
     positions[3 * n + 1] = face_686_y;
     positions[3 * n + 2] = face_686_z;
   }
@@ -36955,7 +36955,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t565 = t564 + t556;
     const double t566 = t557 + t565;
     const double face_694_z = q_t_2 + t566;
-    positions[3 * n + 0] = face_694_x;
+    positions[3 * n] = face_694_x;
     positions[3 * n + 1] = face_694_y;
     positions[3 * n + 2] = face_694_z;
   }
@@ -36993,7 +36993,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t583 = t582 + t574;
     const double t584 = t575 + t583;
     const double face_695_z = q_t_2 + t584;
-    positions[3 * n + 0] = face_695_x;
+    positions[3 * n] = face_695_x;
     positions[3 * n + 1] = face_695_y;
     positions[3 * n + 2] = face_695_z;
   }
@@ -37055,7 +37055,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t592 = t574 + t591;
     const double t593 = t575 + t592;
     const double face_705_z = q_t_2 + t593;
-    positions[3 * n + 0] = face_705_x;
+    positions[3 * n] = face_705_x;
     positions[3 * n + 1] = face_705_y;
     positions[3 * n + 2] = face_705_z;
   }
@@ -37080,7 +37080,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t601 = t556 + t600;
     const double t602 = t557 + t601;
     const double face_706_z = q_t_2 + t602;
-    positions[3 * n + 0] = face_706_x;
+    positions[3 * n] = face_706_x;
     positions[3 * n + 1] = face_706_y;
     positions[3 * n + 2] = face_706_z;
   }
@@ -37107,7 +37107,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t610 = t535 + t609;
     const double t611 = t536 + t610;
     const double face_714_z = q_t_2 + t611;
-    positions[3 * n + 0] = face_714_x;
+    positions[3 * n] = face_714_x;
     positions[3 * n + 1] = face_714_y;
     positions[3 * n + 2] = face_714_z;
   }
@@ -37156,7 +37156,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t635 = t634 + t626;
     const double t636 = t627 + t635;
     const double face_715_z = q_t_2 + t636;
-    positions[3 * n + 0] = face_715_x;
+    positions[3 * n] = face_715_x;
     positions[3 * n + 1] = face_715_y;
     positions[3 * n + 2] = face_715_z;
   }
@@ -37184,7 +37184,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t644 = t626 + t643;
     const double t645 = t627 + t644;
     const double face_716_z = q_t_2 + t645;
-    positions[3 * n + 0] = face_716_x;
+    positions[3 * n] = face_716_x;
     positions[3 * n + 1] = face_716_y;
     positions[3 * n + 2] = face_716_z;
   }
@@ -37329,7 +37329,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t665 = t663 + t664;
     const double t666 = t662 + t665;
     const double face_724_z = q_t_2 + t666;
-    positions[3 * n + 0] = face_724_x;
+    positions[3 * n] = face_724_x;
     positions[3 * n + 1] = face_724_y;
     positions[3 * n + 2] = face_724_z;
   }
@@ -37374,7 +37374,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t686 = t684 + t685;
     const double t687 = t683 + t686;
     const double face_725_z = q_t_2 + t687;
-    positions[3 * n + 0] = face_725_x;
+    positions[3 * n] = face_725_x;
     positions[3 * n + 1] = face_725_y;
     positions[3 * n + 2] = face_725_z;
   }
@@ -37415,7 +37415,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t706 = t704 + t705;
     const double t707 = t703 + t706;
     const double face_726_z = q_t_2 + t707;
-    positions[3 * n + 0] = face_726_x;
+    positions[3 * n] = face_726_x;
     positions[3 * n + 1] = face_726_y;
     positions[3 * n + 2] = face_726_z;
   }
@@ -37452,7 +37452,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t724 = t722 + t723;
     const double t725 = t721 + t724;
     const double face_734_z = q_t_2 + t725;
-    positions[3 * n + 0] = face_734_x;
+    positions[3 * n] = face_734_x;
     positions[3 * n + 1] = face_734_y;
     positions[3 * n + 2] = face_734_z;
   }
@@ -37490,7 +37490,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t742 = t740 + t741;
     const double t743 = t739 + t742;
     const double face_735_z = q_t_2 + t743;
-    positions[3 * n + 0] = face_735_x;
+    positions[3 * n] = face_735_x;
     positions[3 * n + 1] = face_735_y;
     positions[3 * n + 2] = face_735_z;
   }
@@ -37528,7 +37528,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t760 = t758 + t759;
     const double t761 = t757 + t760;
     const double face_736_z = q_t_2 + t761;
-    positions[3 * n + 0] = face_736_x;
+    positions[3 * n] = face_736_x;
     positions[3 * n + 1] = face_736_y;
     positions[3 * n + 2] = face_736_z;
   }
@@ -37616,7 +37616,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t780 = t778 + t779;
     const double t781 = t777 + t780;
     const double face_747_z = q_t_2 + t781;
-    positions[3 * n + 0] = face_747_x;
+    positions[3 * n] = face_747_x;
     positions[3 * n + 1] = face_747_y;
     positions[3 * n + 2] = face_747_z;
   }
@@ -37661,7 +37661,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t801 = t799 + t800;
     const double t802 = t798 + t801;
     const double face_751_z = q_t_2 + t802;
-    positions[3 * n + 0] = face_751_x;
+    positions[3 * n] = face_751_x;
     positions[3 * n + 1] = face_751_y;
     positions[3 * n + 2] = face_751_z;
   }
@@ -37706,7 +37706,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t822 = t820 + t821;
     const double t823 = t819 + t822;
     const double face_752_z = q_t_2 + t823;
-    positions[3 * n + 0] = face_752_x;
+    positions[3 * n] = face_752_x;
     positions[3 * n + 1] = face_752_y;
     positions[3 * n + 2] = face_752_z;
   }
@@ -37747,7 +37747,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t842 = t840 + t841;
     const double t843 = t839 + t842;
     const double face_753_z = q_t_2 + t843;
-    positions[3 * n + 0] = face_753_x;
+    positions[3 * n] = face_753_x;
     positions[3 * n + 1] = face_753_y;
     positions[3 * n + 2] = face_753_z;
   }
@@ -37784,7 +37784,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t860 = t858 + t859;
     const double t861 = t857 + t860;
     const double face_754_z = q_t_2 + t861;
-    positions[3 * n + 0] = face_754_x;
+    positions[3 * n] = face_754_x;
     positions[3 * n + 1] = face_754_y;
     positions[3 * n + 2] = face_754_z;
   }
@@ -37820,7 +37820,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t878 = t876 + t877;
     const double t879 = t875 + t878;
     const double face_760_z = q_t_2 + t879;
-    positions[3 * n + 0] = face_760_x;
+    positions[3 * n] = face_760_x;
     positions[3 * n + 1] = face_760_y;
     positions[3 * n + 2] = face_760_z;
   }
@@ -37856,7 +37856,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t896 = t894 + t895;
     const double t897 = t893 + t896;
     const double face_761_z = q_t_2 + t897;
-    positions[3 * n + 0] = face_761_x;
+    positions[3 * n] = face_761_x;
     positions[3 * n + 1] = face_761_y;
     positions[3 * n + 2] = face_761_z;
   }
@@ -37894,7 +37894,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t914 = t912 + t913;
     const double t915 = t911 + t914;
     const double face_762_z = q_t_2 + t915;
-    positions[3 * n + 0] = face_762_x;
+    positions[3 * n] = face_762_x;
     positions[3 * n + 1] = face_762_y;
     positions[3 * n + 2] = face_762_z;
   }
@@ -37932,7 +37932,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t932 = t930 + t931;
     const double t933 = t929 + t932;
     const double face_763_z = q_t_2 + t933;
-    positions[3 * n + 0] = face_763_x;
+    positions[3 * n] = face_763_x;
     positions[3 * n + 1] = face_763_y;
     positions[3 * n + 2] = face_763_z;
   }
@@ -37972,7 +37972,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t950 = t948 + t949;
     const double t951 = t947 + t950;
     const double face_767_z = q_t_2 + t951;
-    positions[3 * n + 0] = face_767_x;
+    positions[3 * n] = face_767_x;
     positions[3 * n + 1] = face_767_y;
     positions[3 * n + 2] = face_767_z;
   }
@@ -38061,7 +38061,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t971 = t969 + t970;
     const double t972 = t968 + t971;
     const double face_775_z = q_t_2 + t972;
-    positions[3 * n + 0] = face_775_x;
+    positions[3 * n] = face_775_x;
     positions[3 * n + 1] = face_775_y;
     positions[3 * n + 2] = face_775_z;
   }
@@ -38096,7 +38096,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t989 = t987 + t988;
     const double t990 = t986 + t989;
     const double face_776_z = q_t_2 + t990;
-    positions[3 * n + 0] = face_776_x;
+    positions[3 * n] = face_776_x;
     positions[3 * n + 1] = face_776_y;
     positions[3 * n + 2] = face_776_z;
   }
@@ -38155,7 +38155,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1019 = t1017 + t1018;
     const double t1020 = t1016 + t1019;
     const double face_780_z = q_t_2 + t1020;
-    positions[3 * n + 0] = face_780_x;
+    positions[3 * n] = face_780_x;
     positions[3 * n + 1] = face_780_y;
     positions[3 * n + 2] = face_780_z;
   }
@@ -38196,7 +38196,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1038 = t1036 + t1037;
     const double t1039 = t1035 + t1038;
     const double face_781_z = q_t_2 + t1039;
-    positions[3 * n + 0] = face_781_x;
+    positions[3 * n] = face_781_x;
     positions[3 * n + 1] = face_781_y;
     positions[3 * n + 2] = face_781_z;
   }
@@ -38235,7 +38235,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1056 = t1054 + t1055;
     const double t1057 = t1053 + t1056;
     const double face_788_z = q_t_2 + t1057;
-    positions[3 * n + 0] = face_788_x;
+    positions[3 * n] = face_788_x;
     positions[3 * n + 1] = face_788_y;
     positions[3 * n + 2] = face_788_z;
   }
@@ -38286,7 +38286,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1082 = t1080 + t1081;
     const double t1083 = t1079 + t1082;
     const double face_789_z = q_t_2 + t1083;
-    positions[3 * n + 0] = face_789_x;
+    positions[3 * n] = face_789_x;
     positions[3 * n + 1] = face_789_y;
     positions[3 * n + 2] = face_789_z;
   }
@@ -38322,7 +38322,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1100 = t1098 + t1099;
     const double t1101 = t1097 + t1100;
     const double face_801_z = q_t_2 + t1101;
-    positions[3 * n + 0] = face_801_x;
+    positions[3 * n] = face_801_x;
     positions[3 * n + 1] = face_801_y;
     positions[3 * n + 2] = face_801_z;
   }
@@ -38357,7 +38357,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1118 = t1116 + t1117;
     const double t1119 = t1115 + t1118;
     const double face_802_z = q_t_2 + t1119;
-    positions[3 * n + 0] = face_802_x;
+    positions[3 * n] = face_802_x;
     positions[3 * n + 1] = face_802_y;
     positions[3 * n + 2] = face_802_z;
   }
@@ -38463,7 +38463,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1147 = t1145 + t1146;
     const double t1148 = t1144 + t1147;
     const double face_811_z = q_t_2 + t1148;
-    positions[3 * n + 0] = face_811_x;
+    positions[3 * n] = face_811_x;
     positions[3 * n + 1] = face_811_y;
     positions[3 * n + 2] = face_811_z;
   }
@@ -38518,7 +38518,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1176 = t1174 + t1175;
     const double t1177 = t1173 + t1176;
     const double face_812_z = q_t_2 + t1177;
-    positions[3 * n + 0] = face_812_x;
+    positions[3 * n] = face_812_x;
     positions[3 * n + 1] = face_812_y;
     positions[3 * n + 2] = face_812_z;
   }
@@ -38682,7 +38682,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1202 = t1200 + t1201;
     const double t1203 = t1199 + t1202;
     const double face_817_z = q_t_2 + t1203;
-    positions[3 * n + 0] = face_817_x;
+    positions[3 * n] = face_817_x;
     positions[3 * n + 1] = face_817_y;
     positions[3 * n + 2] = face_817_z;
   }
@@ -38732,7 +38732,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1228 = t1226 + t1227;
     const double t1229 = t1225 + t1228;
     const double face_818_z = q_t_2 + t1229;
-    positions[3 * n + 0] = face_818_x;
+    positions[3 * n] = face_818_x;
     positions[3 * n + 1] = face_818_y;
     positions[3 * n + 2] = face_818_z;
   }
@@ -38768,7 +38768,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1246 = t1244 + t1245;
     const double t1247 = t1243 + t1246;
     const double face_831_z = q_t_2 + t1247;
-    positions[3 * n + 0] = face_831_x;
+    positions[3 * n] = face_831_x;
     positions[3 * n + 1] = face_831_y;
     positions[3 * n + 2] = face_831_z;
   }
@@ -38803,7 +38803,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1264 = t1262 + t1263;
     const double t1265 = t1261 + t1264;
     const double face_832_z = q_t_2 + t1265;
-    positions[3 * n + 0] = face_832_x;
+    positions[3 * n] = face_832_x;
     positions[3 * n + 1] = face_832_y;
     positions[3 * n + 2] = face_832_z;
   }
@@ -38958,7 +38958,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1290 = t1288 + t1289;
     const double t1291 = t1287 + t1290;
     const double face_858_z = q_t_2 + t1291;
-    positions[3 * n + 0] = face_858_x;
+    positions[3 * n] = face_858_x;
     positions[3 * n + 1] = face_858_y;
     positions[3 * n + 2] = face_858_z;
   }
@@ -39004,7 +39004,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1316 = t1314 + t1315;
     const double t1317 = t1313 + t1316;
     const double face_859_z = q_t_2 + t1317;
-    positions[3 * n + 0] = face_859_x;
+    positions[3 * n] = face_859_x;
     positions[3 * n + 1] = face_859_y;
     positions[3 * n + 2] = face_859_z;
   }
@@ -39099,7 +39099,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1343 = t1341 + t1342;
     const double t1344 = t1340 + t1343;
     const double face_867_z = q_t_2 + t1344;
-    positions[3 * n + 0] = face_867_x;
+    positions[3 * n] = face_867_x;
     positions[3 * n + 1] = face_867_y;
     positions[3 * n + 2] = face_867_z;
   }
@@ -39151,7 +39151,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1370 = t1368 + t1369;
     const double t1371 = t1367 + t1370;
     const double face_868_z = q_t_2 + t1371;
-    positions[3 * n + 0] = face_868_x;
+    positions[3 * n] = face_868_x;
     positions[3 * n + 1] = face_868_y;
     positions[3 * n + 2] = face_868_z;
   }
@@ -39201,7 +39201,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1396 = t1394 + t1395;
     const double t1397 = t1393 + t1396;
     const double face_873_z = q_t_2 + t1397;
-    positions[3 * n + 0] = face_873_x;
+    positions[3 * n] = face_873_x;
     positions[3 * n + 1] = face_873_y;
     positions[3 * n + 2] = face_873_z;
   }
@@ -39251,7 +39251,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1422 = t1420 + t1421;
     const double t1423 = t1419 + t1422;
     const double face_874_z = q_t_2 + t1423;
-    positions[3 * n + 0] = face_874_x;
+    positions[3 * n] = face_874_x;
     positions[3 * n + 1] = face_874_y;
     positions[3 * n + 2] = face_874_z;
   }
@@ -39298,7 +39298,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1448 = t1446 + t1447;
     const double t1449 = t1445 + t1448;
     const double face_885_z = q_t_2 + t1449;
-    positions[3 * n + 0] = face_885_x;
+    positions[3 * n] = face_885_x;
     positions[3 * n + 1] = face_885_y;
     positions[3 * n + 2] = face_885_z;
   }
@@ -39344,7 +39344,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1474 = t1472 + t1473;
     const double t1475 = t1471 + t1474;
     const double face_886_z = q_t_2 + t1475;
-    positions[3 * n + 0] = face_886_x;
+    positions[3 * n] = face_886_x;
     positions[3 * n + 1] = face_886_y;
     positions[3 * n + 2] = face_886_z;
   }
@@ -39397,7 +39397,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1501 = t1499 + t1500;
     const double t1502 = t1498 + t1501;
     const double face_894_z = q_t_2 + t1502;
-    positions[3 * n + 0] = face_894_x;
+    positions[3 * n] = face_894_x;
     positions[3 * n + 1] = face_894_y;
     positions[3 * n + 2] = face_894_z;
   }
@@ -39447,7 +39447,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1527 = t1525 + t1526;
     const double t1528 = t1524 + t1527;
     const double face_899_z = q_t_2 + t1528;
-    positions[3 * n + 0] = face_899_x;
+    positions[3 * n] = face_899_x;
     positions[3 * n + 1] = face_899_y;
     positions[3 * n + 2] = face_899_z;
   }
@@ -39494,7 +39494,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1553 = t1551 + t1552;
     const double t1554 = t1550 + t1553;
     const double face_904_z = q_t_2 + t1554;
-    positions[3 * n + 0] = face_904_x;
+    positions[3 * n] = face_904_x;
     positions[3 * n + 1] = face_904_y;
     positions[3 * n + 2] = face_904_z;
   }
@@ -39540,7 +39540,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1579 = t1577 + t1578;
     const double t1580 = t1576 + t1579;
     const double face_905_z = q_t_2 + t1580;
-    positions[3 * n + 0] = face_905_x;
+    positions[3 * n] = face_905_x;
     positions[3 * n + 1] = face_905_y;
     positions[3 * n + 2] = face_905_z;
   }
@@ -39593,7 +39593,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1606 = t1604 + t1605;
     const double t1607 = t1603 + t1606;
     const double face_912_z = q_t_2 + t1607;
-    positions[3 * n + 0] = face_912_x;
+    positions[3 * n] = face_912_x;
     positions[3 * n + 1] = face_912_y;
     positions[3 * n + 2] = face_912_z;
   }
@@ -39643,7 +39643,7 @@ void EvaluatePositions(const double* q, double* positions, int set) {
     const double t1632 = t1630 + t1631;
     const double t1633 = t1629 + t1632;
     const double face_923_z = q_t_2 + t1633;
-    positions[3 * n + 0] = face_923_x;
+    positions[3 * n] = face_923_x;
     positions[3 * n + 1] = face_923_y;
     positions[3 * n + 2] = face_923_z;
   }

@@ -189,3 +189,20 @@ def test_preconditions_are_checked_in_debug_builds(tmp_path):
         assert subprocess.run([release, what]).returncode == 0, what
     r = subprocess.run([debug, "unprepared"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_generated_code_is_a_function_of_the_ir_alone(tmp_path, monkeypatch):
+    """The comments quote the .dag lines from the IR (ir.Model.lines): compiling the IR's
+    JSON elsewhere, with no source file in reach, gives the same files."""
+    import json
+    from dagc.frontend import load_model
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    models = [load_model(os.path.join(root, "models", "face", "face.dag"))]
+    models += acceptance_models()
+    monkeypatch.chdir(tmp_path)
+    for m in models:
+        assert m.lines, m.name
+        again = ir.Model.from_json(json.loads(m.dumps()))
+        assert generate(again).files == generate(m).files, m.name
+    text = generate(models[0]).files["face.cc"]
+    assert "// face.dag:170  face[i] = face[i] + (brow * w) * brow_lift;" in text

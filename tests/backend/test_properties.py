@@ -9,14 +9,13 @@
 from __future__ import annotations
 
 import random
-import re
 import shutil
 
 import numpy as np
 import pytest
 
 import harness
-from dagc.backend import Options
+from dagc.backend import Options, kir, printer
 from dagc.backend.emit import Emitter
 from dagc.backend.plan import node_inputs, scalar_refs
 from dagc.evaluate import evaluate
@@ -92,80 +91,67 @@ def test_passes_never_change_results(seed, tmp_path):
         check_against_reference(model, other, qs)
 
 
-# -- static checks of the kernels ------------------------------------------------------
-_DEF = re.compile(r"^(?:const )?(?:double|int)(?:\*)? ?(?:const )?([A-Za-z_]\w*)"
-                  r"(?:\[\d+\])? = (.*);$")
-_STORE = re.compile(r"^(.+?) = (.*);$")
-_NUMBER = re.compile(r"\b\d+(?:\.\d*)?(?:e[+-]?\d+)?\b")
-_ALLOWED = {"sparse", "set", "q", "positions", "jacobian", "prep", "scratch", "HUGE_VAL", "i",
-            "j"}
-
-
-def _tokens(expr: str) -> list:
-    expr = re.sub(r"(std|[A-Z]\w*)::\w+", "", expr)     # std:: and the struct's members
-    expr = _NUMBER.sub("", expr)
-    return re.findall(r"[A-Za-z_]\w*", expr)
-
+# -- static checks of the kernels (on the kernel IR) -----------------------------------
 
 def _check_kernel(k):
-    """Defined before use, used after definition (SSA values), per scope."""
-    defined = set(_ALLOWED)
+    """Every name a statement uses is an argument, a constant of the file (kFoo) or
+    defined before it in an enclosing scope; every SSA value defined is used; no name is
+    defined twice in one function."""
+    fn = k.function
+    args = {name for _, name in fn.args}
     uses: dict = {}
+    last_use: dict = {}      # name -> how many SSA values were defined at its last use
     ssa_defs = []
 
-    def visit(lines, scope):
-        for line in lines:
-            line = " ".join(line.split())      # a statement laid out on several lines
-            if line in ("if (sparse) {", "} else {", "}", "if (n >= 0) {") or \
-                    line.startswith(("std::memset", "std::copy_n", "std::unique_ptr",
-                                     "StreamFence();")):
-                continue
-            stream = re.fullmatch(r"Stream(?:One|Pair)\((.*)\);", line)
-            if stream:      # non-temporal stores: its arguments are uses
-                for t in _tokens(stream.group(1)):
-                    assert t in scope, f"{k.spec.name}: {t!r} used before definition: {line}"
-                    uses[t] = uses.get(t, 0) + 1
-                continue
-            m = _DEF.match(line)
-            target = None
-            if m:
-                name, rhs = m.group(1), m.group(2)
-            else:
-                s = _STORE.match(line)
-                assert s, f"{k.spec.name}: unexpected line {line!r}"
-                target, rhs = s.group(1), s.group(2)
-                name = None
-            for t in _tokens(rhs) + (_tokens(target) if target else []):
-                if t.startswith("k") and t[1:2].isupper():
-                    continue      # tables and constants of the file
-                assert t in scope, f"{k.spec.name}: {t!r} used before its definition: {line}"
-                uses[t] = uses.get(t, 0) + 1
-            if name:
-                scope.add(name)
-                if line.startswith("const double "):
-                    ssa_defs.append(name)
+    def use(names, scope, where):
+        for t in names:
+            if t.startswith("k") and t[1:2].isupper():
+                continue      # tables and constants of the file
+            assert t in scope, f"{fn.name}: {t!r} used before its definition: {where}"
+            uses[t] = uses.get(t, 0) + 1
+            last_use[t] = len(ssa_defs)
 
-    if k.preamble:
-        for line in k.preamble:
-            m = re.match(r"^double (\w+)\[\d+\];$", line) or \
-                re.match(r"^double\* const (\w+) = ", line)
-            if m:
-                defined.add(m.group(1))
-    for item in k.items:
-        if item.loop:
-            inner = set(defined) | {"i", "j"}
-            visit(item.head + item.lines, inner)
-        else:
-            visit(item.pre, defined)
-            if item.guard:      # a node skipped in some output sets: its values are its own
-                assert re.fullmatch(r"if \((const int n = kFlatRow\[set\]\[\d+\]; n (>= 0|!= -2)"
-                                    r"|kFlatRow\[set\]\[\d+\] != -2)\) \{", item.guard), item.guard
-                inner = set(defined) | ({"n"} if "const int n" in item.guard else set())
-                visit(item.lines, inner)
+    def define(name, scope, ssa):
+        assert name not in scope, f"{fn.name}: {name!r} defined twice in one scope"
+        scope.add(name)
+        if ssa:
+            ssa_defs.append((name, len(ssa_defs)))
+
+    def visit(stmts, scope):
+        for s in stmts:
+            if isinstance(s, kir.Def):
+                use(s.symbols(), scope, s)
+                define(s.name, scope, s.ctype == "const double")
+            elif isinstance(s, kir.Buffer):
+                define(s.name, scope, False)
+            elif isinstance(s, kir.If):
+                inner = set(scope)
+                if s.init is not None:
+                    use(s.init.symbols(), scope, s)
+                    inner.add(s.init.name)
+                use(kir.expr_symbols(s.test), inner, s)
+                visit(s.then, set(inner))
+                visit(s.otherwise, set(inner))
+            elif isinstance(s, kir.For):
+                use(kir.expr_symbols(s.count), scope, s)
+                visit(s.body, set(scope) | {s.var})
+            elif isinstance(s, kir.Block):
+                visit(s.body, scope)
             else:
-                visit(item.lines, defined)
-    unused = [n for n in ssa_defs if uses.get(n, 0) == 0]
-    assert not unused, f"{k.spec.name}: values defined but never used: {unused[:5]}"
+                use(s.symbols(), scope, s)
+
+    visit(fn.body, set(args))
+    # A value is used after its definition (names repeat across loops: compare positions).
+    unused = [n for n, at in ssa_defs if last_use.get(n, -1) <= at]
+    assert not unused, f"{fn.name}: values defined but never used: {unused[:5]}"
+    # Every argument the body reads is named, the others are not.
+    text = printer.function(fn)
+    for ctype, name in fn.args:
+        assert (f"{ctype} {name}" in text) == (name in fn.symbols()), (fn.name, name)
+    # A guarded straight-line node: the guard reads its row of kFlatRow.
+    for s in fn.statements():
+        if isinstance(s, kir.If) and s.init is not None:
+            assert s.init.name == "n" and printer.expr(s.init.value).startswith("kFlatRow[set]")
 
 
 def reachable_roots(model, plan, output_nodes) -> set:
@@ -225,23 +211,26 @@ def test_streamed_kernels_are_well_formed(seed):
     P3 = 3 * model.num_params
     for k in em.kernels.values():
         _check_kernel(k)
-        lines = [x.strip() for it in k.items for x in it.lines]
+        stmts = list(k.function.statements())
+        streams = [s for s in stmts if isinstance(s, kir.Stream)]
         if not (k.spec.jac and k.spec.mode != "prepare"):
-            assert not any(x.startswith("Stream") for x in lines), k.spec.name
+            assert not streams, k.spec.name
             continue
-        assert k.streams and k.epilogue == ["StreamFence();  // the streamed stores are complete"]
-        assert not any(x.startswith(("jac[", "jacobian[", "std::memset")) for x in lines)
-        # each dense block: pairs at 0, 2, 4, ... then one single when 3P is odd
-        block = []
-        for x in lines + ["} else {"]:
-            m = re.match(r"Stream(One|Pair)\((jac|jacobian)(?: \+ (\d+))?, ", x)
-            if m:
-                block.append((m.group(1), int(m.group(3) or 0)))
-            elif block:
-                starts = [o for _, o in block]
-                assert starts == list(range(starts[0], starts[0] + 2 * len(block), 2)), x
-                assert all(kind == "Pair" for kind, _ in block[:-1])
-                block = []
+        assert k.streams and isinstance(k.function.body[-1], kir.Fence)
+        assert sum(isinstance(s, kir.Fence) for s in stmts) == 1
+        assert not any(isinstance(s, kir.ZeroFill) for s in stmts)
+        assert not any(isinstance(s, kir.Store) and
+                       printer.expr(s.target).startswith(("jac[", "jacobian[")) for s in stmts)
+        # each block of streamed stores: pairs at 0, 2, 4, ... then one single when odd
+        for s in stmts:
+            blocks = [s.then, s.otherwise] if isinstance(s, kir.If) else []
+            for block in blocks:
+                run = [x for x in block if isinstance(x, kir.Stream)]
+                if not run:
+                    continue
+                starts = [x.offset for x in run]
+                assert starts == list(range(starts[0], starts[0] + 2 * len(run), 2)), starts
+                assert all(len(x.values) == 2 for x in run[:-1])
 
 
 def test_small_models_do_not_stream():
