@@ -100,34 +100,47 @@ class Kind:
             elif f.form == NUMBERS:
                 offsets[f.name], k = k, k + f.size
         set_(self, "offsets", offsets)   # fixed-size fields: start in their operand list
+        # Per operand list, the fields that contribute, fixed-size ones first.
+        order = sorted(range(len(self.fields)), key=lambda i: self.fields[i].form in VARIABLE)
+        parts = {"node": [], "scalar": [], "number": []}
+        for i in order:
+            form = self.fields[i].form
+            if form == NODE:
+                parts["node"].append(f"a[{i}]")
+            elif form == SCALAR:
+                parts["scalar"].append(f"a[{i}]")
+            elif form == SCALARS:
+                parts["scalar"].append(f"*a[{i}]")
+            elif form == NUMBERS:
+                parts["number"].append(f"*a[{i}]")
+            elif form == TERMS:
+                parts["node"].append(f"*[n for _, n in a[{i}]]")
+                parts["number"].append(f"*[w for w, _ in a[{i}]]")
+            else:
+                parts["scalar"].append(f"*[s for s, _ in a[{i}]]")
+                parts["number"].append(f"*[x for _, l in a[{i}] for x in l]")
+        for name, key in (("node_inputs", "node"), ("scalar_inputs", "scalar"),
+                          ("numbers", "number")):
+            set_(self, name, eval(f"lambda a: [{', '.join(parts[key])}]"))  # noqa: S307
+        params = []
+        for f in self.fields:
+            if f.default is not None:
+                params.append(f"{f.name}={f.default!r}")
+            elif f.form in VARIABLE:
+                params.append(f"{f.name}=()")
+            else:
+                params.append(f.name)
+        names = ", ".join(f.name for f in self.fields)
+        set_(self, "make", eval(f"lambda {', '.join(params)}: ({names},)"))  # noqa: S307
 
     # -- the operand order -----------------------------------------------------------
     def split(self, args: tuple) -> tuple:
         """(nodes, scalars, numbers): a dependency's operands in operand order."""
-        nodes, scalars, numbers = [], [], []
-        later = []
-        for f, v in zip(self.fields, args):
-            form = f.form
-            if form == NODE:
-                nodes.append(v)
-            elif form == SCALAR:
-                scalars.append(v)
-            elif form == SCALARS:
-                scalars.extend(v)
-            elif form == NUMBERS:
-                numbers.extend(v)
-            else:
-                later.append((f, v))
-        for f, v in later:
-            if f.form == TERMS:
-                for w, n in v:
-                    numbers.append(w)
-                    nodes.append(n)
-            else:
-                for s, l in v:
-                    scalars.append(s)
-                    numbers.extend(l)
-        return nodes, scalars, numbers
+        return self.node_inputs(args), self.scalar_inputs(args), self.numbers(args)
+
+    # node_inputs(args), scalar_inputs(args), numbers(args): the three operand lists,
+    # each a function made for the kind in __post_init__ (they run for every node, many
+    # times, in the plan and the lowering).
 
     def view(self, nodes: list, scalars: list, numbers: list):
         """The operands by field name (`o.p`, `o.axis`, `o.terms`) from their flat lists
@@ -160,15 +173,6 @@ class Kind:
                           for j in range(v)]
                 k += 3 * v
         return self.operands(*out)
-
-    def node_inputs(self, args: tuple) -> list:
-        return self.split(args)[0]
-
-    def scalar_inputs(self, args: tuple) -> list:
-        return self.split(args)[1]
-
-    def numbers(self, args: tuple) -> list:
-        return self.split(args)[2]
 
     def scalar_hints(self, count: int) -> list:
         """C++ name hints of the `count` scalar operands, in operand order."""
@@ -210,22 +214,9 @@ class Kind:
             out.append(_convert(f, v))
         return tuple(out)
 
-    def make(self, fields: dict) -> tuple:
-        """The args tuple from keyword fields (ir.Dep(kind, p=..., axis=...))."""
-        unknown = set(fields) - set(self.index)
-        if unknown:
-            raise TypeError(f"dependency {self.name!r} has no field {sorted(unknown)[0]!r}")
-        out = []
-        for f in self.fields:
-            if f.name in fields:
-                out.append(_convert(f, fields[f.name]))
-            elif f.default is not None:
-                out.append(f.default)
-            elif f.form in VARIABLE:
-                out.append(())
-            else:
-                raise TypeError(f"dependency {self.name!r} needs the field {f.name!r}")
-        return tuple(out)
+    # make(**fields): the args tuple from keyword fields (ir.Dep(kind, p=..., axis=...)),
+    # defaults filled in; made for the kind in __post_init__ (the front end makes one per
+    # node). Unlike from_json it trusts its caller's types.
 
 
 def _convert(f: Field, v):

@@ -50,24 +50,22 @@ class Scalar:
 
 
 class Dep:
-    """A dependency: how one node is computed. Its kind's descriptor (dagc/deps.py) says
-    which fields it has (`dep.p`, `dep.axis`, `dep.terms`...) and in which order its
-    operands are read; `args` holds the field values in the descriptor's field order."""
+    """A dependency: how one node is computed. Its kind's descriptor (dagc/deps.py, also
+    `dep.spec`) says which fields it has (`dep.p`, `dep.axis`, `dep.terms`...) and in
+    which order its operands are read; `args` holds the field values in field order."""
 
-    __slots__ = ("kind", "args")
+    __slots__ = ("kind", "args", "spec")
 
     def __init__(self, kind: str, **fields):
-        self.kind = kind
-        self.args = deps.kind(kind).make(fields)
-
-    @property
-    def spec(self) -> deps.Kind:
-        return deps.KINDS[self.kind]
+        self.spec = deps.kind(kind)
+        self.kind = self.spec.name
+        self.args = self.spec.make(**fields)
 
     def __getattr__(self, name):
-        i = deps.KINDS[object.__getattribute__(self, "kind")].index.get(name)
+        spec = object.__getattribute__(self, "spec")
+        i = spec.index.get(name)
         if i is None:
-            raise AttributeError(f"a {self.kind!r} dependency has no field {name!r}")
+            raise AttributeError(f"a {spec.name!r} dependency has no field {name!r}")
         return self.args[i]
 
     def __eq__(self, other) -> bool:
@@ -82,29 +80,29 @@ class Dep:
 
     def operands(self) -> tuple:
         """(nodes, scalars, numbers): the operands in operand order (dagc/deps.py)."""
-        return deps.KINDS[self.kind].split(self.args)
+        return self.spec.split(self.args)
 
     def node_inputs(self) -> list:
         """Nodes this dependency reads directly (not through scalars)."""
-        return deps.KINDS[self.kind].split(self.args)[0]
+        return self.spec.node_inputs(self.args)
 
     def scalar_inputs(self) -> list:
         """Scalars this dependency reads directly."""
-        return deps.KINDS[self.kind].split(self.args)[1]
+        return self.spec.scalar_inputs(self.args)
 
     def numbers(self) -> list:
         """Its constants (weights, offsets, vectors) in operand order."""
-        return deps.KINDS[self.kind].split(self.args)[2]
+        return self.spec.numbers(self.args)
 
     def to_json(self) -> dict:
-        return deps.KINDS[self.kind].to_json(self.args)
+        return self.spec.to_json(self.args)
 
     @staticmethod
     def from_json(d: dict) -> "Dep":
         dep = Dep.__new__(Dep)
-        spec = deps.kind(d["kind"])
-        dep.kind = spec.name
-        dep.args = spec.from_json(d)
+        dep.spec = deps.kind(d["kind"])
+        dep.kind = dep.spec.name
+        dep.args = dep.spec.from_json(d)
         return dep
 
 

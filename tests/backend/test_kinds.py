@@ -50,6 +50,10 @@ def dag_eval(model: ir.Model, q: list, tmp_path, name: str = "m"):
     return pos, jac, r.returncode
 
 
+def _tuples(v):
+    return tuple(_tuples(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
 def test_every_kind_round_trips_through_its_json_and_operand_order():
     rng = random.Random(1)
     for name, spec in deps.KINDS.items():
@@ -63,8 +67,7 @@ def test_every_kind_round_trips_through_its_json_and_operand_order():
         assert ir.Dep.from_json(json.loads(json.dumps(dep.to_json()))) == dep, name
         nodes, scalars, numbers = dep.operands()
         o = spec.view(nodes, scalars, numbers)
-        again = ir.Dep(name, **{f: (v if not isinstance(v, list) else tuple(
-            tuple(x) if isinstance(x, list) else x for x in v)) for f, v in o._asdict().items()})
+        again = ir.Dep(name, **{f: _tuples(v) for f, v in o._asdict().items()})
         assert again == dep, name
         assert set(dep.to_json()) == {"kind"} | {f.name for f in spec.fields}, name
 
