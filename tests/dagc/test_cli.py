@@ -115,7 +115,7 @@ def test_the_defaults_evaluate_and_the_json_is_strict(tmp_path):
 
 
 FRONT_END = ["ast", "parser", "frontend", "sema", "scopes", "expressions", "algebra",
-             "builtins", "nodes", "irbuild", "values", "data", "diagnostics", "ir"]
+             "builtins", "nodes", "irbuild", "values", "data", "diagnostics", "ir", "deps"]
 
 
 def test_dagc_check_loads_only_the_front_end(tmp_path):
