@@ -33,8 +33,21 @@ DAG_EVAL = os.path.join(ROOT, "build", "bin", "dag-eval")
 ALL_KINDS = os.path.join(ROOT, "tests", "runtime", "data", "all_kinds.json")
 
 
+def _interpreter(tmp_path) -> str:
+    """tests/backend/interp_driver.cc built against the runtime's core (build/lib)."""
+    lib = os.path.join(ROOT, "build", "lib", "libdag_core.a")
+    assert os.path.exists(lib), f"{lib} is missing: build the project first (tools/setup)"
+    exe = str(tmp_path / "interp_driver")
+    subprocess.run([harness.CXX, "-std=c++17", "-O1", "-I", os.path.join(ROOT, "runtime",
+                                                                         "include"),
+                    os.path.join(os.path.dirname(__file__), "interp_driver.cc"), lib,
+                    "-o", exe], check=True)
+    return exe
+
+
 def dag_eval(model: ir.Model, q: list, tmp_path, name: str = "m"):
-    """The interpreter's positions (N x 3) and Jacobian (3N x P), and its exit status."""
+    """The interpreter's positions (N x 3) and Jacobian (3N x P) and whether they are
+    finite: dag-eval's exit status, which reports a result that is not (status 1)."""
     assert os.path.exists(DAG_EVAL), f"{DAG_EVAL} is missing: build the project first " \
                                      "(tools/setup)"
     path = tmp_path / f"{name}.json"
@@ -43,10 +56,17 @@ def dag_eval(model: ir.Model, q: list, tmp_path, name: str = "m"):
     for p, v in zip(model.params, q):
         cmd += ["--set", f"{p.name}={v!r}"]
     r = subprocess.run(cmd, capture_output=True, text=True)
-    assert r.stdout, r.stderr
-    out = json.loads(r.stdout)
-    pos = np.array(out["positions"], dtype=float).reshape(-1, 3)
-    jac = np.array(out["jacobian"], dtype=float).reshape(3 * len(pos), model.num_params)
+    exe = tmp_path / "interp_driver"
+    exe = str(exe) if exe.exists() else _interpreter(tmp_path)
+    text = f"1\n{' '.join(repr(float(x)) for x in q)}\n"
+    out = subprocess.run([exe, str(path)], input=text, capture_output=True, text=True,
+                         check=True).stdout.split("\n")
+    pos = np.array([float(x) for x in out[0].split()[1:]]).reshape(-1, 3)
+    jac = np.array([float(x) for x in out[1].split()[1:]]).reshape(3 * len(pos),
+                                                                   model.num_params)
+    if r.returncode == 0:     # dag-eval printed the same numbers as JSON
+        got = json.loads(r.stdout)
+        assert np.array_equal(np.array(got["positions"], dtype=float).ravel(), pos.ravel())
     return pos, jac, r.returncode
 
 
