@@ -18,6 +18,14 @@ the axis normalised at every node. This analysis finds the structure again:
   in the frame `(o + A c_centre, A Rot(c_axis, angle))` when F is orthonormal, and its
   local coordinates become `c - c_centre`.
 
+A turn about an axis that is no coordinate axis of its frame (a finger whose rest axes
+are its own) changes basis once, so that its axis is a coordinate axis in the turned
+frame (`Frame.basis`). A node on the axis of exactly one turn of its frame (a joint's
+origin and axis point, which the front end leaves where they are) is placed in that
+turn. A `linear` node of nodes of several frames (skin over a joint: the mean of its two
+segments' points) is a *blend*, `sum_F (w o_F + A_F s_F)`, lowered from the frames too,
+and a ring of such nodes is one loop.
+
 Orthonormal (A a rotation): the world frame; a rotated orthonormal frame; a `transform`
 of one by a matrix that is a rotation for every parameter value, which `is_rotation`
 proves by expanding R^T R = I and det R = 1 as polynomials (the rotation of a quaternion,
@@ -45,8 +53,14 @@ IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 @dataclass(frozen=True)
 class Frame:
-    """kind "world"; "map" (parent, R/M scalars `m`, t scalars, `rigid`: m is a proven
-    rotation); "turn" (parent, constant local axis and centre, angle scalar)."""
+    """kind "world"; "map" (parent, R/M scalars `m`, t scalars); "turn" (parent,
+    constant unit axis and centre in the parent's coordinates, angle scalar).
+
+    A turn's axes are `A B Rot(turn_axis, angle)` with a constant orthonormal `basis` B
+    (row-major) whose column `turn_axis` is the axis, so that in the turned frame the
+    axis is a coordinate axis: its points keep their coordinates (the origin and axis
+    point of a joint), and a frame built at rest with axes of its own (a finger's
+    direction) costs the basis change once, its joints after it turn about e_x."""
     kind: str
     parent: int = -1
     m: tuple = ()
@@ -55,6 +69,8 @@ class Frame:
     center: tuple = ()
     angle: int = -1
     name: str = "world"      # after the first node placed in it (for the C++ names)
+    basis: tuple = IDENTITY
+    turn_axis: tuple = ()
 
 
 @dataclass
@@ -62,6 +78,10 @@ class Frames:
     frames: list = field(default_factory=list)     # frame id -> Frame
     placed: dict = field(default_factory=dict)     # node id -> (frame id, c)
     turned: set = field(default_factory=set)       # frames that are turns or in one
+    # node id -> (((frame id, w, s), ...), c): sum of w o + A s over frames, plus c, for
+    # an affine combination of nodes of several frames (skin that bends over a joint as
+    # the mean of its two segments' points)
+    blended: dict = field(default_factory=dict)
 
     def of(self, n: int):
         """Where node `n` is lowered as `o + A c`: (frame id, c) for the nodes of frames
@@ -69,6 +89,15 @@ class Frames:
         nothing the dependency does not compute as cheaply), else None."""
         got = self.placed.get(n)
         return got if got is not None and got[0] in self.turned else None
+
+    def blend_of(self, n: int):
+        """Where node `n` is lowered as a sum over frames of `w o + A s` (plus a constant):
+        a combination of nodes of several frames, one of which turns; else None. It comes
+        before `of`: a ring point that also lies in one frame stays with its ring."""
+        got = self.blended.get(n)
+        if got is None or not any(fid in self.turned for fid, _, _ in got[0]):
+            return None
+        return got
 
 
 def _base(name: str) -> str:
@@ -85,6 +114,34 @@ def _reads_nodes(model: ir.Model) -> list:
         elif sc.op not in ("const", "param"):
             out[sid] = any(out[a] for a in sc.args)
     return out
+
+
+def _basis(k) -> tuple:
+    """(B, turn axis): B orthonormal with det 1 (row-major) and B turn_axis = k. A
+    coordinate axis (or its opposite) needs none."""
+    for a in range(3):
+        if abs(abs(k[a]) - 1.0) <= SNAP:
+            return IDENTITY, tuple(k)
+    a = max(range(3), key=lambda i: abs(k[i]))
+    b, c = (a + 1) % 3, (a + 2) % 3
+    e = [0.0, 0.0, 0.0]
+    e[b] = 1.0
+    d = sum(k[i] * e[i] for i in range(3))
+    u = [e[i] - d * k[i] for i in range(3)]
+    n = math.sqrt(sum(x * x for x in u))
+    u = [x / n for x in u]
+    w = [k[1] * u[2] - k[2] * u[1], k[2] * u[0] - k[0] * u[2], k[0] * u[1] - k[1] * u[0]]
+    B = [0.0] * 9
+    for i in range(3):
+        B[3 * i + a], B[3 * i + b], B[3 * i + c] = k[i], u[i], w[i]
+    axis = [0.0, 0.0, 0.0]
+    axis[a] = 1.0
+    return tuple(B), tuple(axis)
+
+
+def _bt(B, v) -> list:
+    """B^T v."""
+    return [sum(B[3 * i + j] * v[i] for i in range(3)) for j in range(3)]
 
 
 def _snap(c) -> tuple:
@@ -199,7 +256,7 @@ def analyse(model: ir.Model) -> Frames:
                      d[0] * k[1] - d[1] * k[0])
             if max(abs(x) for x in cross) > SNAP * max(1.0, max(abs(x) for x in d)):
                 return None
-            c = d
+            c = _snap(_bt(fr.basis, d))
         return c
 
     def local(coef: dict, const: tuple, point: bool, target=None):
@@ -242,6 +299,7 @@ def analyse(model: ir.Model) -> Frames:
             c = [c[a] + const[a] for a in range(3)]
         return fid, _snap(c)
 
+    pending = []            # combinations of several frames' nodes, for after the loop
     for n, node in enumerate(model.nodes):
         dep = node.dep
         k = dep.kind
@@ -253,6 +311,8 @@ def analyse(model: ir.Model) -> Frames:
             for w, m in dep.terms:
                 coef[m] = coef.get(m, 0.0) + w
             got = local(coef, tuple(dep.c), True)
+            if all(m in out.placed for m in coef):
+                pending.append((n, coef, tuple(float(x) for x in dep.c)))
         elif k in ("transform", "affine") and dep.p in out.placed and \
                 not any(reads[s] for s in dep.scalar_inputs()):
             fp, c = out.placed[dep.p]
@@ -276,13 +336,41 @@ def analyse(model: ir.Model) -> Frames:
                     norm = math.sqrt(sum(x * x for x in la[1]))
                     axis = _snap(tuple(x / norm for x in la[1]))
                     center = lc[1]
+                    B, turn_axis = _basis(axis)
                     fid = frame(("turn", fp, axis, dep.angle, center),
                                 lambda: Frame("turn", fp, axis=axis, center=center,
-                                              angle=dep.angle, name=_base(node.name)))
-                    got = (fid, _snap(tuple(c[1][a] - center[a] for a in range(3))))
+                                              angle=dep.angle, name=_base(node.name),
+                                              basis=B, turn_axis=turn_axis))
+                    got = (fid, _snap(_bt(B, [c[1][a] - center[a] for a in range(3)])))
                     break
         if got is not None:
             out.placed[n] = got
+
+    # A point on the axis of exactly one turn of its frame (a joint's origin and axis
+    # point, which the front end does not rotate) is that turn's too: placed there, the
+    # nodes of one turned frame are one frame's, and a skin point that reads them is in
+    # the same frames as its ring's other points.
+    turns: dict = {}
+    for fid, f in enumerate(out.frames):
+        if f.kind == "turn":
+            turns.setdefault(f.parent, []).append(fid)
+    for n in sorted(out.placed):
+        fid, c = out.placed[n]
+        while True:
+            fixing = [(t, m) for t in turns.get(fid, ()) if (m := moved(c, fid, t)) is not None]
+            if len(fixing) != 1:
+                break
+            fid, c = fixing[0]
+        out.placed[n] = (fid, tuple(c))
+    for n, coef, const in pending:
+        groups: dict = {}
+        for m, w in coef.items():
+            src, cm = out.placed[m]
+            gw, gs = groups.get(src, (0.0, (0.0, 0.0, 0.0)))
+            groups[src] = (gw + w, tuple(gs[a] + w * cm[a] for a in range(3)))
+        if len(groups) >= 2:    # also when one frame could hold it: a ring is one loop
+            out.blended[n] = (tuple((fid, gw, _snap(gs)) for fid, (gw, gs)
+                                    in sorted(groups.items())), const)
     for fid, f in enumerate(out.frames):        # parents come first
         if f.kind == "turn" or (f.parent >= 0 and f.parent in out.turned):
             out.turned.add(fid)

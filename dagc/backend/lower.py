@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import deps, ir
-from .frames import Frames
+from .frames import IDENTITY, Frames
 from .plan import Plan
 from .ssa import (STAGE_CONST, STAGE_OF_KIND, Dual, Graph, _combine, dadd, dmul, dneg,
                   dparam, dsub, dsum, dual_op)
@@ -96,6 +96,19 @@ def affine_point(g: Graph, o: list, A: list, c: list) -> list:
     axis j)."""
     return [dsum(g, [o[a]] + [dmul(g, c[j], A[3 * a + j]) for j in range(3)])
             for a in range(3)]
+
+
+def blend_point(g: Graph, parts: list, c: list) -> list:
+    """sum over frames of w o + A s, plus c: `parts` [(o, A, w, s)] with w a Dual and s
+    3 Duals (numbers or table columns), c 3 Duals."""
+    out = []
+    for a in range(3):
+        terms = [c[a]]
+        for o, A, w, s in parts:
+            terms.append(dmul(g, w, o[a]))
+            terms += [dmul(g, s[j], A[3 * a + j]) for j in range(3)]
+        out.append(dsum(g, terms))
+    return out
 
 
 class SsaAlgebra:
@@ -204,9 +217,13 @@ class FlatLowering:
             else:   # a turn about a constant local axis, through a local centre
                 name = self.names.node_ident(f.name)
                 angle = self.seeded(f.angle, name + "_angle")
-                R = rotation_const_axis(g, f.axis, dual_op(g, "cos", [angle]),
+                R = rotation_const_axis(g, f.turn_axis, dual_op(g, "cos", [angle]),
                                         dual_op(g, "sin", [angle]))
                 o = affine_point(g, po, pA, [Dual(g.const(x)) for x in f.center])
+                if f.basis != IDENTITY:      # A B, so that the turn is about e_turn_axis
+                    B = [Dual(g.const(x)) for x in f.basis]
+                    pA = [dsum(g, [dmul(g, pA[3 * i + m], B[3 * m + j]) for m in range(3)])
+                          for i in range(3) for j in range(3)]
                 A = [dsum(g, [dmul(g, pA[3 * i + m], R[3 * m + j]) for m in range(3)])
                      for i in range(3) for j in range(3)]
             name = self.names.node_ident(f.name)
@@ -321,10 +338,16 @@ class FlatLowering:
         for n in self.plan.clusters[root].tree:
             dep = nodes[n].dep
             g.current_origin = n
-            placed = self.frames.of(n)
+            blend = self.frames.blend_of(n)
+            placed = self.frames.of(n) if blend is None else None
             if placed is not None and placed[0] != 0:
                 o, A = self.frame_value(placed[0])
                 val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
+            elif blend is not None:
+                k = lambda x: Dual(g.const(x))
+                parts = [(*self.frame_value(fid), k(w), [k(x) for x in sv])
+                         for fid, w, sv in blend[0]]
+                val = blend_point(g, parts, [k(x) for x in blend[1]])
             else:
                 node_ops, scalar_ops, numbers = dep.operands()
                 ins = [self.node(m) for m in node_ops]
@@ -478,13 +501,34 @@ class BodyLowering:
             dep0 = model.nodes[rep[pos]].dep
             spec = dep0.spec
             g.current_origin = rep[pos]
-            places = [frames.of(t[pos]) for t in trees]
+            places = [frames.of(t[pos]) if frames.blend_of(t[pos]) is None else None
+                      for t in trees]
             fid = places[0][0] if places[0] is not None else 0
             if fid != 0 and all(pl is not None and pl[0] == fid for pl in places):
                 # in one moving frame: o + A c, the local coordinates from the tables
                 o, A = self.flat.frame_value(fid)
                 c = [Dual(g.table([pl[1][j] for pl in places])) for j in range(3)]
                 val = affine_point(g, [self._inv(x) for x in o], [self._inv(x) for x in A], c)
+                if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
+                    val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
+                _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
+                           self.flat.param_names)
+                vals.append(val)
+                continue
+            blends = [frames.blend_of(t[pos]) for t in trees]
+            key = tuple(f for f, _, _ in blends[0][0]) if blends[0] is not None else None
+            if key is not None and all(b is not None and tuple(f for f, _, _ in b[0]) == key
+                                       for b in blends):
+                # a combination of points of several frames: the weights and local
+                # coordinates from the tables
+                parts = []
+                for i, fid in enumerate(key):
+                    o, A = self.flat.frame_value(fid)
+                    w = Dual(g.table([b[0][i][1] for b in blends]))
+                    sv = [Dual(g.table([b[0][i][2][j] for b in blends])) for j in range(3)]
+                    parts.append(([self._inv(x) for x in o], [self._inv(x) for x in A], w, sv))
+                c = [Dual(g.table([b[1][j] for b in blends])) for j in range(3)]
+                val = blend_point(g, parts, c)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),

@@ -252,8 +252,11 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             dep_sigs.append((
                 dep.kind, tuple(treepos.get(m, "X") for m in dep.node_inputs()),
                 tuple(sig_sc)))
+        blend = frames.blend_of(r) if frames is not None and len(tree) == 1 else None
         placed = frames.of(r) if frames is not None and len(tree) == 1 else None
-        if placed is not None:
+        if blend is not None:
+            key = (nodes[r].normal, "blend", tuple(fid for fid, _, _ in blend[0]))
+        elif placed is not None:
             key = (nodes[r].normal, "frame", placed[0])
         else:
             key = (nodes[r].normal, tuple(dep_sigs))

@@ -23,7 +23,9 @@ needs_cxx = pytest.mark.skipif(shutil.which(harness.CXX) is None, reason="no C++
 
 # Two fingers of three joints on a posed palm, in the language of articulated models:
 # frame arrays, rotate_x/z, functions, a pose from a quaternion, nodes on every segment,
-# and one node that is no frame's (a midpoint of two fingers' tips, then scaled).
+# skin over each joint that is the mean of two segments' points, a thumb whose frame has
+# axes of its own at rest (so its joints turn about an axis that is no coordinate axis of
+# the palm), and one node that is no frame's (a midpoint of two fingertips, scaled).
 HAND = """
 model two_fingers;
 param raw[6]    : global = 100 in [1, 254];
@@ -54,6 +56,32 @@ for f in 0..2 {
 node tip[2];
 for f in 0..2 { tip[f] = joint[f][2].at(0, seg[2], 0); }
 node between = scale(mean(tip[0], tip[1]), size, center: palm.o);
+node knuckle[2][2][4];
+for f in 0..2 {
+  for k in 1..3 {
+    for i in 0..4 {
+      knuckle[f][k - 1][i] = 0.5 * joint[f][k - 1].at(0.009 * cos(i * pi / 2), seg[k - 1],
+                                                       0.008 * sin(i * pi / 2))
+                           + 0.5 * joint[f][k].at(0.009 * cos(i * pi / 2), 0,
+                                                  0.008 * sin(i * pi / 2));
+    }
+  }
+}
+let Y = normalize((-0.34, 0.93, -0.15));
+let X = normalize(cross(Y, (0.7, 0, -0.7)));
+let Z = cross(X, Y);
+let thumb_base = palm.child(-0.03, 0.02, 0).rotate_y(angle(0));
+let thumb_own = frame(origin: thumb_base.o, x: thumb_base.at(X.x, X.y, X.z),
+                      y: thumb_base.at(Y.x, Y.y, Y.z), z: thumb_base.at(Z.x, Z.y, Z.z));
+frame thumb[2];
+thumb[0] = thumb_own.rotate_x(angle(1));
+thumb[1] = thumb[0].child(0, 0.04, 0).rotate_x(angle(2));
+node thumb_skin[2][4];
+for k in 0..2 {
+  for i in 0..4 {
+    thumb_skin[k][i] = thumb[k].at(0.01 * cos(i * pi / 2), 0.02, 0.009 * sin(i * pi / 2));
+  }
+}
 """
 
 
@@ -67,8 +95,15 @@ def hand(tmp_path_factory):
 def test_every_joint_is_a_turn_and_every_segment_node_is_in_its_frame(hand):
     frames = analyse(hand)
     turns = [f for f in frames.frames if f.kind == "turn"]
-    # 6 joints and the 2 spreads of the first joints
-    assert len(turns) == 8
+    # 6 joints, the 2 spreads of the first joints, the thumb's 3 joints
+    assert len(turns) == 11
+    # the thumb's first joint turns about its own x, which is no axis of the palm: a
+    # basis change makes it e_x; its second joint then turns about e_x without one
+    by_name = {f.name: f for f in turns}
+    identity = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    assert by_name["thumb[0]"].basis != identity
+    assert by_name["thumb[1]"].basis == identity
+    assert by_name["thumb[1]"].turn_axis == (1.0, 0.0, 0.0)
     names = {n.name: i for i, n in enumerate(hand.nodes)}
     for f in range(2):
         for k in range(3):
@@ -78,6 +113,15 @@ def test_every_joint_is_a_turn_and_every_segment_node_is_in_its_frame(hand):
                 assert frames.frames[placed[0]].kind == "turn"
     # the scaled midpoint is no frame's
     assert frames.of(names["between"]) is None
+    # a knuckle's skin is a blend of its two segments' frames
+    for f in range(2):
+        for k in range(2):
+            for i in range(4):
+                blend = frames.blend_of(names[f"knuckle[{f}][{k}][{i}]"])
+                assert blend is not None and len(blend[0]) == 2
+    for k in range(2):
+        for i in range(4):
+            assert frames.of(names[f"thumb_skin[{k}][{i}]"]) is not None
 
 
 def test_the_quaternion_rotation_is_proven_and_other_matrices_are_not(tmp_path):
