@@ -118,6 +118,12 @@ def _member_array(struct: str, ctype: str, name: str, values: list, count: int,
     return Array(f"{ctype} {name}[]{dims}", f"{ctype} {struct}::{name}[{n}]{dims}", lines)
 
 
+# Evaluate without a Jacobian runs Prepare and EvaluatePrepared's positions when the
+# Prepare costs at most 1 / PREPARE_SHARE of those and its buffer is on the stack
+# (Emitter.build).
+PREPARE_SHARE = 10
+
+
 class Emitter:
     def __init__(self, model: ir.Model, namespace: str = "dag_models",
                  options: Options = Options()):
@@ -152,23 +158,30 @@ class Emitter:
         # and one without. Without static parameters there is nothing to prepare and the
         # kernels compute everything.
         self.staged = any(p.kind == "static" for p in m.params)
+        self.positions_prepared = False
         if self.staged:
             self.kernel(KernelSpec("EvaluatePreparedJacobian", "evaluate", True, sparse=True,
                                    comment="EvaluatePrepared (and Evaluate): positions and "
                                            "the Jacobian, dense or CSR."))
             self.kernel(KernelSpec("EvaluatePreparedPositions", "evaluate", False,
-                                   comment="EvaluatePrepared with a null jacobian.",
-                                   lods=False))
+                                   comment="EvaluatePrepared with a null jacobian."))
             self.staging.frozen = True
             full = self.kernels["EvaluatePreparedJacobian"]
             pos = self.kernels["EvaluatePreparedPositions"]
-            self.kernel(KernelSpec("PrepareStatic", "prepare", True,
-                                   comment="Prepare: everything that depends only on static "
-                                           "parameters."))
-            # Without the Jacobian, computing the static parts again is cheaper than a
-            # Prepare pass (positions only: a tenth of the work, the values used once).
-            self.kernel(KernelSpec("EvaluatePositions", "all", False,
-                                   comment="Evaluate with a null jacobian."))
+            prep = self.kernel(KernelSpec("PrepareStatic", "prepare", True,
+                                          comment="Prepare: everything that depends only on "
+                                                  "static parameters."))
+            # Without the Jacobian, Evaluate is a Prepare and EvaluatePrepared's positions
+            # too when the Prepare is small beside them (at most a tenth: static derivatives
+            # included) and its buffer fits on the stack; else a kernel of its own computes
+            # the static parts again, without their derivatives, and the code has one more
+            # copy of the positions.
+            self._layout_prepared()
+            self.positions_prepared = (prep.ops * PREPARE_SHARE <= pos.ops and
+                                       self.prepared_size <= STACK_DOUBLES)
+            if not self.positions_prepared:
+                self.kernel(KernelSpec("EvaluatePositions", "all", False,
+                                       comment="Evaluate with a null jacobian."))
         else:
             self.kernel(KernelSpec("EvaluateJacobian", "all", True, sparse=True,
                                    comment="Positions and the Jacobian, dense or CSR."))
@@ -176,7 +189,7 @@ class Emitter:
                                    comment="Positions only (Evaluate with a null jacobian)."))
             full = self.kernels["EvaluateJacobian"]
             pos = self.kernels["EvaluatePositions"]
-        self._layout_prepared()
+            self._layout_prepared()
         none = Kernel(None, None, 0)
         prep = self.kernels.get("PrepareStatic", none)
         self.reports.append(("cull", "; ".join(
@@ -205,8 +218,9 @@ class Emitter:
             ("written with non-temporal stores (over " if full.streams else
              "ordinary stores (streamed over ") +
             (f"{limit:,} bytes)" if limit >= 0 else "never streamed)"))))
+        positions = self.kernels.get("EvaluatePositions")
         self.stats = {"ops_after": prep.ops + full.ops,
-                      "ops_positions": self.kernels["EvaluatePositions"].ops,
+                      "ops_positions": positions.ops if positions else prep.ops + pos.ops,
                       "ops_prepare": prep.ops, "ops_prepared_evaluate": full.ops}
 
     def _layout_prepared(self) -> None:
@@ -344,6 +358,7 @@ class Emitter:
             "prepared_large": _size_text(8 * self.prepared_size)
             if self.prepared_size > STACK_DOUBLES else "",
             "stats": self.stats, "loops": len(prog.loops), "staged": self.staged,
+            "positions_prepared": self.positions_prepared,
             "multi": self.sets.multi, "includes": sorted(set(includes)),
             "scratch_size": prog.scratch_size,
             "stream": stream, "stream_mb": f"{dense_jacobian_bytes(m) / 1e6:.1f}",

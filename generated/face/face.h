@@ -3,7 +3,7 @@
 // Model face: 1095 nodes (3773 ghost nodes besides),
 // 16 parameters, 24456 structural Jacobian non-zeros.
 // Operations per evaluation: 112689 with the Jacobian,
-// 28824 positions only; Prepare 1463,
+// 28884 positions only; Prepare 1463,
 // EvaluatePrepared 111226.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_FACE_H_
