@@ -2,6 +2,7 @@
 corner cases, clang-format cleanliness."""
 
 import os
+import pathlib
 import shutil
 import subprocess
 
@@ -11,6 +12,8 @@ import harness
 from dagc import ir
 from dagc.backend import EmitError, compile_model, generate, optimisation_stats
 from randmodel import Builder, random_model
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 ACCEPTANCE = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "..",
                                            "shared", "acceptance", "models"))
@@ -106,16 +109,29 @@ def test_acceptance_models_compile_standalone(tmp_path):
                             "-c", cc, "-o", str(tmp_path / (m.name + ".o"))], check=True)
 
 
-@pytest.mark.skipif(shutil.which("clang-format") is None, reason="no clang-format")
+def _clang_format(path):
+    # tools/setup installs clang-format; without it the check would assert nothing.
+    assert shutil.which("clang-format"), "clang-format is missing: run tools/setup"
+    r = subprocess.run(["clang-format", "--style=Google", str(path)], capture_output=True,
+                       text=True, check=True)
+    return r.stdout
+
+
 def test_generated_code_is_clang_format_clean(tmp_path):
     models = acceptance_models() + [random_model(2), random_model(4)]
     for m in models:
         for name, text in generate(m).files.items():
             p = tmp_path / name
             p.write_text(text)
-            r = subprocess.run(["clang-format", "--style=Google", str(p)], capture_output=True,
-                               text=True, check=True)
-            assert r.stdout == text, f"{m.name}/{name} is not clang-format clean"
+            assert _clang_format(p) == text, f"{m.name}/{name} is not clang-format clean"
+
+
+def test_checked_in_generated_code_is_clang_format_clean():
+    # The code reviewers read in generated/ (the project's own models).
+    files = sorted((ROOT / "generated").glob("*/*.[ch]*"))
+    assert files, "no generated code found under generated/"
+    for p in files:
+        assert _clang_format(p) == p.read_text(), f"{p} is not clang-format clean"
 
 
 def test_stats_report_optimisation():
