@@ -82,6 +82,7 @@ class Frames:
     # an affine combination of nodes of several frames (skin that bends over a joint as
     # the mean of its two segments' points)
     blended: dict = field(default_factory=dict)
+    orthonormal: set = field(default_factory=set)  # frames proven orthonormal
 
     def of(self, n: int):
         """Where node `n` is lowered as `o + A c`: (frame id, c) for the nodes of frames
@@ -374,6 +375,7 @@ def analyse(model: ir.Model) -> Frames:
     for fid, f in enumerate(out.frames):        # parents come first
         if f.kind == "turn" or (f.parent >= 0 and f.parent in out.turned):
             out.turned.add(fid)
+    out.orthonormal = {fid for fid, ok in orthonormal.items() if ok}
     return out
 
 

@@ -30,6 +30,16 @@ Frames (frames.py): a node that the analysis places in a moving frame is lowered
 flat graph, from the parent frame's (`FlatLowering.frame_value`): a turn about the
 frame's own axis is `A Rot_local(angle)`, not a rotation of each node about a normalised
 axis. In a loop the local coordinates `c` are table columns.
+
+The pose: when every moving frame hangs from one posed frame, `o = t`, `A = M` with M a
+rotation (a quaternion's), whose parameters q_k nothing else reads, every node of the
+chain is `p = t + M l` with `l` free of the q_k, so `dp/dq_k = (dM/dq_k) M^T (p - t)`,
+and `(dM/dq_k) M^T` is antisymmetric (M M^T = I for every q): `dp/dq_k = w_k x (p - t)`
+with the *spin* `w_k`, three numbers per q_k computed once (`FlatLowering.pose`). The
+frames then carry no derivatives by the q_k (a turn of the chain would multiply four more
+3x3 derivatives by its rotation), and each node takes its own from its position (for a
+blend, `p - (sum w) t - c`): 39 operations a node instead of 72 for a point of one
+frame (`o' + A' c` per derivative and coordinate), about twice that for the mean of two.
 """
 
 from __future__ import annotations
@@ -192,6 +202,90 @@ class FlatLowering:
         self.seeds = True                  # Options.seeds
         self.frames = Frames()             # frames.analyse(model), or none (Options.frames)
         self.frame_memo: dict = {}         # frame id -> (origin, axes)
+        self.pose_spin = True              # Options.pose_spin
+        self._pose = False                 # not decided yet (FlatLowering.pose)
+
+    def pose(self):
+        """(frame id, {q_k: spin w_k as 3 flat values}, t as 3 flat values) of the posed
+        frame that every moving frame and every blend hangs from (the module docstring),
+        or None: no such frame, its rotation not proven, or its parameters read
+        elsewhere in the chain."""
+        if self._pose is not False:
+            return self._pose
+        self._pose = None
+        frames = self.frames.frames
+        used = set(self.frames.turned)
+        for n in self.frames.blended:
+            b = self.frames.blend_of(n)
+            if b is not None:
+                used.update(fid for fid, _, _ in b[0])
+        if not self.pose_spin or not used:
+            return None
+
+        def root(fid):
+            while fid > 0 and frames[fid].parent > 0:
+                fid = frames[fid].parent
+            return fid
+        roots = {root(fid) for fid in used}
+        if len(roots) != 1:
+            return None
+        top = roots.pop()
+        f = frames[top]
+        if top <= 0 or f.kind != "map" or top not in self.frames.orthonormal:
+            return None
+        M = [self.scalar(x) for x in f.m]
+        Q = sorted({k for x in M for k in x.d})
+        P = self.model.num_params
+        if not Q or any(k >= P for k in Q):
+            return None
+
+        def free(sids) -> bool:
+            return not any(k in Q for s in sids for k in self.scalar(s).d)
+        if not free(f.t):
+            return None
+        for fid, fr in enumerate(frames):
+            if fid != top and fid > 0 and root(fid) == top and not (
+                    free([fr.angle]) if fr.kind == "turn" else free(list(fr.m) + list(fr.t))):
+                return None
+        g = self.g
+        name = self.names.node_ident(f.name)
+        spin = {}
+        for k in Q:
+            # W = (dM/dq_k) M^T; w = (W21, W02, W10)
+            def W(a, b):
+                terms = [dmul(g, Dual(M[3 * a + j].d[k]), Dual(M[3 * b + j].v))
+                         for j in range(3) if k in M[3 * a + j].d]
+                return dsum(g, terms) if terms else Dual(g.const(0.0))
+            w = [W(2, 1), W(0, 2), W(1, 0)]
+            for a in range(3):
+                g.set_hint(w[a].v, f"{name}_spin_{AXES[a]}_d_{self.param_names[k]}")
+            spin[k] = [x.v for x in w]
+        self._pose = (top, spin, [self.scalar(x).v for x in f.t])
+        return self._pose
+
+    def spun(self, g: Graph, val: list, wsum: Dual, c: list, name: str, inv=None) -> list:
+        """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
+        derivatives by the pose's rotation, w_k x (p - wsum t - c), when the frames carry
+        none (FlatLowering.pose). `name`: the node's C++ name, for p - t."""
+        pose = self.pose()
+        if pose is None:
+            return val
+        _, spin, t = pose
+        into = inv or (lambda d: d)
+        d = [dsub(g, Dual(val[a].v), dadd(g, dmul(g, wsum, into(Dual(t[a]))), c[a]))
+             for a in range(3)]
+        for a in range(3):
+            g.set_hint(d[a].v, f"{name}_rel_{AXES[a]}")
+        out = []
+        for a in range(3):
+            b, e = (a + 1) % 3, (a + 2) % 3
+            acc = dict(val[a].d)
+            for k, w in spin.items():
+                x = dsub(g, dmul(g, into(Dual(w[b])), d[e]), dmul(g, into(Dual(w[e])), d[b]))
+                assert k not in acc, "a frame of the pose carries a derivative by its rotation"
+                acc[k] = x.v
+            out.append(Dual(val[a].v, dict(sorted(acc.items()))))
+        return out
 
     def frame_value(self, fid: int):
         """The origin (3 Duals) and axes (9 Duals, row-major: column j is axis j) of frame
@@ -210,6 +304,11 @@ class FlatLowering:
             if f.kind == "map":
                 M = [self.scalar(s) for s in f.m]
                 t = [self.scalar(s) for s in f.t]
+                pose = self.pose()
+                if pose is not None and pose[0] == fid:
+                    # the pose: its rotation's derivatives come from the nodes' positions
+                    M = [Dual(x.v, {k: v for k, v in x.d.items() if k not in pose[1]})
+                         for x in M]
                 o = [dsum(g, [dmul(g, M[3 * a + k], po[k]) for k in range(3)] + [t[a]])
                      for a in range(3)]
                 A = [dsum(g, [dmul(g, M[3 * i + k], pA[3 * k + j]) for k in range(3)])
@@ -343,11 +442,16 @@ class FlatLowering:
             if placed is not None and placed[0] != 0:
                 o, A = self.frame_value(placed[0])
                 val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
+                zero = Dual(g.const(0.0))
+                val = self.spun(g, val, Dual(g.const(1.0)), [zero] * 3,
+                                self.names.node_ident(nodes[n].name))
             elif blend is not None:
                 k = lambda x: Dual(g.const(x))
                 parts = [(*self.frame_value(fid), k(w), [k(x) for x in sv])
                          for fid, w, sv in blend[0]]
                 val = blend_point(g, parts, [k(x) for x in blend[1]])
+                val = self.spun(g, val, k(sum(w for _, w, _ in blend[0])),
+                                [k(x) for x in blend[1]], self.names.node_ident(nodes[n].name))
             else:
                 node_ops, scalar_ops, numbers = dep.operands()
                 ins = [self.node(m) for m in node_ops]
@@ -509,6 +613,9 @@ class BodyLowering:
                 o, A = self.flat.frame_value(fid)
                 c = [Dual(g.table([pl[1][j] for pl in places])) for j in range(3)]
                 val = affine_point(g, [self._inv(x) for x in o], [self._inv(x) for x in A], c)
+                zero = Dual(g.const(0.0))
+                val = self.flat.spun(g, val, Dual(g.const(1.0)), [zero] * 3,
+                                     names.loop_ident(model.nodes[rep[pos]].name), self._inv)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
@@ -529,6 +636,9 @@ class BodyLowering:
                     parts.append(([self._inv(x) for x in o], [self._inv(x) for x in A], w, sv))
                 c = [Dual(g.table([b[1][j] for b in blends])) for j in range(3)]
                 val = blend_point(g, parts, c)
+                wsum = Dual(g.table([sum(w for _, w, _ in b[0]) for b in blends]))
+                val = self.flat.spun(g, val, wsum, c,
+                                     names.loop_ident(model.nodes[rep[pos]].name), self._inv)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),

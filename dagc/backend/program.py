@@ -74,6 +74,9 @@ class Options:
     stream_bytes: int = STREAM_BYTES
     seeds: bool = True           # rotation angles of several parameters as seeds (lower.py)
     frames: bool = True          # nodes of moving frames as o + A c (frames.py, lower.py)
+    # with frames: the derivatives by the pose's rotation from each node's position,
+    # w_k x (p - t), not carried through the chain (lower.py, "The pose")
+    pose_spin: bool = True
 
 
 def lod_roots(model: ir.Model, plan) -> list:
@@ -99,6 +102,7 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
               cse=options.cse)
     flat = FlatLowering(plan, g, Names())
     flat.seeds = options.seeds
+    flat.pose_spin = options.pose_spin
     if frames is not None:
         flat.frames = frames
     units: list = []

@@ -152,13 +152,16 @@ def test_frames_and_seeds_make_less_code(hand):
         return g.stats["ops_after"]
     plain = ops(Options(frames=False, seeds=False))
     assert ops(Options(frames=False)) < plain
-    assert ops(Options()) < ops(Options(frames=False))
+    assert ops(Options(pose_spin=False)) < ops(Options(frames=False))
+    # the pose's rotation derivatives from the positions, not through the chain
+    assert ops(Options()) < ops(Options(pose_spin=False))
 
 
 @needs_cxx
 @pytest.mark.parametrize("options", [Options(), Options(frames=False), Options(seeds=False),
-                                     Options(frames=False, seeds=False)],
-                         ids=["default", "no-frames", "no-seeds", "neither"])
+                                     Options(frames=False, seeds=False),
+                                     Options(pose_spin=False)],
+                         ids=["default", "no-frames", "no-seeds", "neither", "no-pose-spin"])
 def test_frame_chains_match_the_reference(hand, options, tmp_path):
     exe = harness.build(hand, str(tmp_path), opt="-O0", options=options)
     rng = random.Random(5)
@@ -167,6 +170,25 @@ def test_frame_chains_match_the_reference(hand, options, tmp_path):
         qs.append([rng.uniform(p.lo, p.hi) if p.lo is not None else
                    p.default + rng.uniform(-0.5, 0.5) for p in hand.params])
     check_against_reference(hand, harness.run(exe, qs), qs)
+
+
+@needs_cxx
+def test_a_pose_read_in_the_chain_keeps_its_derivatives_in_the_frames(tmp_path):
+    # a spread that also reads the pose's quaternion: dp/dq is no longer w x (p - t), so
+    # the frames carry the quaternion's derivatives as before, and the code still agrees
+    src = HAND.replace("rotate_z(spread * (f - 0.5))",
+                       "rotate_z(spread * (f - 0.5) + 0.2 * rot[1])")
+    assert src != HAND
+    (tmp_path / "two_fingers.dag").write_text(src)
+    model = load_model(str(tmp_path / "two_fingers.dag"))
+    ops = [generate(model, "dag_models", Options(pose_spin=s)).stats["ops_after"]
+           for s in (True, False)]
+    assert ops[0] == ops[1]
+    exe = harness.build(model, str(tmp_path / "gen"), opt="-O0")
+    rng = random.Random(11)
+    qs = [[rng.uniform(p.lo, p.hi) if p.lo is not None else
+           p.default + rng.uniform(-0.5, 0.5) for p in model.params] for _ in range(3)]
+    check_against_reference(model, harness.run(exe, qs), qs)
 
 
 @needs_cxx
