@@ -22,6 +22,15 @@ class UsageError(Exception):
     pass
 
 
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse, with a usage mistake reported as every other one: one line, exit 2."""
+
+    def error(self, message):
+        print(f"dagc: error: {message} ('{self.prog} --help' shows the usage)",
+              file=sys.stderr)
+        sys.exit(USAGE_EXIT)
+
+
 def _load(path: str) -> ir.Model:
     from .frontend import load_model
     return load_model(path)
@@ -245,7 +254,7 @@ def version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dagc", description="Compiler for .dag deformable models.")
+    p = _ArgumentParser(prog="dagc", description="Compiler for .dag deformable models.")
     p.add_argument("--version", action="version", version=f"dagc {version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 

@@ -12,7 +12,7 @@ import io
 import math
 from dataclasses import dataclass
 
-from .diagnostics import DagError, Diagnostic, Location, Note
+from .diagnostics import DagError, Diagnostic, Location, Note, read_text
 
 
 @dataclass
@@ -21,20 +21,6 @@ class Mesh:
     vertices: list[tuple[float, float, float]]
     polygons: list[tuple[int, ...]]       # 0-based vertex indices
     polygon_lines: list[int]
-
-
-def _read(path: str, at: Location) -> str:
-    try:
-        with open(path, encoding="utf-8") as f:
-            return f.read()
-    except FileNotFoundError:
-        raise DagError(Diagnostic(at, f"cannot read '{path}': no such file")) from None
-    except IsADirectoryError:
-        raise DagError(Diagnostic(at, f"cannot read '{path}': it is a directory")) from None
-    except OSError as exc:
-        raise DagError(Diagnostic(at, f"cannot read '{path}': {exc.strerror}")) from None
-    except UnicodeDecodeError:
-        raise DagError(Diagnostic(at, f"cannot read '{path}': it is not UTF-8 text")) from None
 
 
 def _bad(path: str, line: int, message: str, at: Location) -> DagError:
@@ -52,7 +38,7 @@ def _number(text: str, path: str, line: int, what: str, at: Location) -> float:
 
 
 def read_obj(path: str, at: Location) -> Mesh:
-    text = _read(path, at)
+    text = read_text(path, at)
     vertices: list[tuple[float, float, float]] = []
     polygons: list[tuple[int, ...]] = []
     lines: list[int] = []
@@ -108,7 +94,7 @@ class Table:
 
 
 def read_csv(path: str, at: Location) -> Table:
-    text = _read(path, at)
+    text = read_text(path, at)
     reader = csv.reader(io.StringIO(text))
     rows = []
     header = None

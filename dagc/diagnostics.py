@@ -28,6 +28,9 @@ class Location:
     chain: tuple = ()
 
     def __str__(self) -> str:
+        # A whole file (one that cannot be read) has no line: `model.dag: error: ...`.
+        if self.line <= 0:
+            return self.file
         return f"{self.file}:{self.line}:{self.col}"
 
 
@@ -71,6 +74,23 @@ class DagError(Exception):
     def render(self, sources: Optional["SourceCache"] = None) -> str:
         sources = sources or SOURCES
         return "\n".join(d.render(sources) for d in self.diagnostics)
+
+
+def read_text(path: str, at: Location) -> str:
+    """The text of a file dagc reads (a .dag, a mesh, a table); DagError at `at` (where the
+    file is named, or the file itself) when it cannot be read, saying why in words."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except FileNotFoundError:
+        reason = "no such file"
+    except IsADirectoryError:
+        reason = "it is a directory"
+    except UnicodeDecodeError:
+        reason = "it is not UTF-8 text"
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+    raise DagError(Diagnostic(at, f"cannot read '{path}': {reason}"))
 
 
 def error(loc: Location, message: str, *notes: Note) -> DagError:

@@ -9,7 +9,7 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from . import ast
-from .diagnostics import Diagnostic, DagError, Location, Note, SOURCES
+from .diagnostics import Diagnostic, DagError, Location, Note, SOURCES, read_text
 
 GRAMMAR_PATH = os.path.join(os.path.dirname(__file__), "grammar.lark")
 
@@ -412,11 +412,6 @@ def parse_text(text: str, path: str, chain: tuple = ()) -> ast.File:
 
 
 def parse_file(path: str, chain: tuple = (), at: Location = None) -> ast.File:
-    try:
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        loc = at or Location(path, 0, 0)
-        raise DagError(Diagnostic(loc, f"cannot read '{path}': {reason}")) from None
+    """A .dag file parsed; `at` is where an import names it (None: the file given)."""
+    text = read_text(path, at or Location(path, 0, 0))
     return parse_text(text, path, chain)

@@ -148,3 +148,45 @@ def test_front_end_modules_import_no_back_end():
             elif isinstance(node, pyast.Import):
                 assert not any(a.name.split(".")[0] in ("jinja2", "numpy") or
                                "backend" in a.name for a in node.names), m
+
+
+def test_python_m_dagc_checks_with_the_front_end_alone():
+    # The command of issue 10, as a user would time it: `python -X importtime -m dagc
+    # check` imports neither the back end nor jinja2 nor numpy.
+    import subprocess
+    import sys
+    model = os.path.join(ACCEPTANCE, "models", "pose_patch.dag")
+    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "dagc", "check", model],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and r.stdout.startswith(f"{model}: ok ("), r.stdout + r.stderr
+    imported = [line.rsplit("|", 1)[1].strip() for line in r.stderr.splitlines()
+                if line.startswith("import time:") and "|" in line]
+    assert "dagc.frontend" in imported and "dagc.cli" in imported, imported
+    assert not [m for m in imported if m.split(".")[0] in ("jinja2", "numpy") or
+                m.startswith("dagc.backend")], imported
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["eval", "--bogus", "m.dag"], "unrecognized arguments: --bogus"),
+    ([], "required: COMMAND"),
+    (["eval"], "required: model ('dagc eval --help' shows the usage)"),
+    (["eval", "m.dag", "--set"], "argument --set: expected one argument"),
+    (["nonsense", "m.dag"], "invalid choice: 'nonsense'"),
+    (["compile", "m.dag", "-o", "out", "--stream-bytes", "many"], "invalid int value"),
+])
+def test_usage_mistakes_are_one_line_and_exit_2(argv, words):
+    r = run_dagc(*argv)
+    assert r.returncode == 2 and r.stdout == ""
+    assert len(r.stderr.splitlines()) == 1, r.stderr
+    assert r.stderr.startswith("dagc: error: ") and words in r.stderr, r.stderr
+
+
+def test_a_model_file_that_cannot_be_read(tmp_path):
+    (tmp_path / "dir.dag").mkdir()
+    (tmp_path / "latin1.dag").write_bytes(b"model m; // caf\xe9\n")
+    for name, reason in (("missing.dag", "no such file"), ("dir.dag", "it is a directory"),
+                         ("latin1.dag", "it is not UTF-8 text")):
+        path = str(tmp_path / name)
+        r = run_dagc("check", path)
+        assert r.returncode == 1 and r.stdout == ""
+        assert r.stderr == f"{path}: error: cannot read '{path}': {reason}\n", r.stderr
