@@ -18,7 +18,7 @@ import math
 from .diagnostics import Location, error
 from .nodes import NodeGraph, NodeVar
 from .values import (Affine, FrameV, General, Item, Mat, Pending, Sc, ScalarTable, is_vec,
-                     type_name)
+                     a_type, type_name)
 
 ZERO3 = (0.0, 0.0, 0.0)
 
@@ -323,7 +323,7 @@ class Algebra:
             raise error(loc, "a node needs a vec3, but this is a frame (declare it with "
                                 "'frame NAME = ...')")
         if not is_vec(v):
-            raise error(loc, f"a node needs a vec3, but this is a {type_name(v)}")
+            raise error(loc, f"a node needs a vec3, but this is {a_type(v)}")
         if isinstance(v, (Pending, General)):
             if v.node is not None:
                 # Already computed by another node: this one copies it.

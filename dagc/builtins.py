@@ -18,7 +18,7 @@ from typing import Callable
 from . import ast
 from .algebra import ZERO3, vconst
 from .diagnostics import error
-from .values import FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, type_name
+from .values import FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, a_type, type_name
 
 BUILTIN_SIGNATURES = {
     # name: ((arg, type, default), ...); type "vec", "scalar", "mat", "quat", "pt" (vec or frame)
@@ -106,8 +106,8 @@ def check_type(ev, v, ty, func, name, loc):
     if not ok:
         want = {"vec": "vec3", "scalar": "scalar", "mat": "mat3", "quat": "quat",
                 "pt": "vec3 or frame", "const": "compile-time number"}[ty]
-        raise error(loc, f"{func}(): '{name}' must be a {want}, but this is a "
-                         f"{type_name(v)}")
+        raise error(loc, f"{func}(): '{name}' must be a {want}, but this is "
+                         f"{a_type(v)}")
     if ty == "const" and isinstance(v, Sc):
         raise error(loc, f"{func}(): '{name}' must be a compile-time number, but it "
                          f"depends on {ev.alg.describe_dependence(v)}")
@@ -122,7 +122,7 @@ def _one_scalar(ev, e, ctx):
         raise error(e.loc, f"{f}() takes one argument")
     v = ev.eval(e.args[0], ctx)
     if not is_scalar(v):
-        raise error(e.args[0].loc, f"{f}() needs a scalar, not a {type_name(v)}")
+        raise error(e.args[0].loc, f"{f}() needs a scalar, not {a_type(v)}")
     return v
 
 
@@ -153,14 +153,14 @@ def _variadic(ev, e, ctx):
     if f == "mean":
         for a, v in zip(e.args, vals):
             if not is_vec(v):
-                raise error(a.loc, f"mean() averages vec3s, not a {type_name(v)}")
+                raise error(a.loc, f"mean() averages vec3s, not {a_type(v)}")
         acc = vals[0]
         for v in vals[1:]:
             acc = alg.vadd(acc, v, ctx, e.loc)
         return alg.vscale(1.0 / len(vals), acc, ctx, e.loc)
     for a, v in zip(e.args, vals):
         if not is_scalar(v):
-            raise error(a.loc, f"{f}() takes scalars, not a {type_name(v)}")
+            raise error(a.loc, f"{f}() takes scalars, not {a_type(v)}")
     acc = vals[0]
     for v in vals[1:]:
         acc = alg.sop(f, acc, v, e.loc)
@@ -320,7 +320,7 @@ def _rotation(ev, e, ctx):
         q = ev.eval(e.args[0], ctx)
         if not isinstance(q, Quat):
             raise error(e.args[0].loc, f"rotation() takes quat(w, x, y, z) or axis: and "
-                                          f"angle:, not a {type_name(q)}")
+                                          f"angle:, not {a_type(q)}")
         w, x, y, z = q.items
         n2 = alg.dot_items(q.items, q.items, L)
         if not isinstance(n2, Sc) and n2 == 0.0:
@@ -362,7 +362,7 @@ def _weights(ev, v, e, ctx):
     w = [ev.eval(a, ctx) for a in e.args]
     for a, x in zip(e.args, w):
         if not is_scalar(x):
-            raise error(a.loc, f"{e.name}() takes scalar weights, not a {type_name(x)}")
+            raise error(a.loc, f"{e.name}() takes scalar weights, not {a_type(x)}")
     return w
 
 

@@ -17,7 +17,7 @@ from .builtins import ALL_FUNCS, FRAME_METHODS, REGISTRY
 from .diagnostics import DagError, Note, error
 from .scopes import FAILED, Ctx, Poisoned, Scopes
 from .values import (FnV, FrameV, ListV, Mat, NodeArray, ParamArray, Pending, Sc, StrV,
-                     TupleV, WeightsV, is_scalar, is_vec, type_name)
+                     TupleV, WeightsV, is_scalar, is_vec, a_type, type_name)
 
 MAX_LOOP_ITERATIONS = 10_000_000
 
@@ -113,7 +113,7 @@ class Expressions:
         vals = [self.eval(x, ctx) for x in e.items]
         for x, v in zip(e.items, vals):
             if not is_scalar(v):
-                raise error(x.loc, f"a tuple holds scalars, but this is a {type_name(v)}")
+                raise error(x.loc, f"a tuple holds scalars, but this is {a_type(v)}")
         if len(vals) == 3:
             return self.alg.vec_from_items(vals)
         return TupleV(tuple(vals))
@@ -143,7 +143,7 @@ class Expressions:
                 raise error(e.loc, "a condition must be known at compile time, but this "
                                       f"depends on {self.alg.describe_dependence(v)}")
             raise error(e.loc, f"a condition must be true or false (a comparison), "
-                                  f"not a {type_name(v)}")
+                                  f"not {a_type(v)}")
         return v
 
     def const(self, e, ctx, what="this value") -> float:
@@ -152,7 +152,7 @@ class Expressions:
             raise error(e.loc, f"{what} must be a compile-time constant, but it depends on "
                                   f"{self.alg.describe_dependence(v)}")
         if not is_scalar(v):
-            raise error(e.loc, f"{what} must be a number, not a {type_name(v)}")
+            raise error(e.loc, f"{what} must be a number, not {a_type(v)}")
         return float(v)
 
     def whole(self, e, ctx, what="an index") -> int:
@@ -174,11 +174,11 @@ class Expressions:
         v = self.eval(e.operand, ctx)
         if e.op == "not":
             if not isinstance(v, bool):
-                raise error(e.operand.loc, f"'not' needs true or false, not a {type_name(v)}")
+                raise error(e.operand.loc, f"'not' needs true or false, not {a_type(v)}")
             return not v
         if e.op == "pos":
             if not (is_scalar(v) or is_vec(v)):
-                raise error(e.loc, f"unary '+' needs a scalar or vec3, not a {type_name(v)}")
+                raise error(e.loc, f"unary '+' needs a scalar or vec3, not {a_type(v)}")
             return v
         if is_scalar(v):
             return self.alg.sneg(v)
@@ -186,7 +186,7 @@ class Expressions:
             return self.alg.vscale(-1.0, v, ctx, e.loc)
         if isinstance(v, Mat):
             return Mat(tuple(self.alg.sneg(x) for x in v.items))
-        raise error(e.loc, f"cannot negate a {type_name(v)}")
+        raise error(e.loc, f"cannot negate {a_type(v)}")
 
     CMP = {"eq": lambda a, b: a == b, "ne": lambda a, b: a != b, "lt": lambda a, b: a < b,
            "le": lambda a, b: a <= b, "gt": lambda a, b: a > b, "ge": lambda a, b: a >= b}
@@ -200,12 +200,12 @@ class Expressions:
         if op in ("and", "or"):
             a = self.eval(e.left, ctx)
             if not isinstance(a, bool):
-                raise error(e.left.loc, f"'{op}' needs true or false, not a {type_name(a)}")
+                raise error(e.left.loc, f"'{op}' needs true or false, not {a_type(a)}")
             if (op == "and" and not a) or (op == "or" and a):
                 return a
             b = self.eval(e.right, ctx)
             if not isinstance(b, bool):
-                raise error(e.right.loc, f"'{op}' needs true or false, not a {type_name(b)}")
+                raise error(e.right.loc, f"'{op}' needs true or false, not {a_type(b)}")
             return b
         a = self.eval(e.left, ctx)
         b = self.eval(e.right, ctx)
@@ -219,8 +219,8 @@ class Expressions:
                     raise error(side.loc, "comparisons are made at compile time, but this "
                                              f"depends on {self.alg.describe_dependence(v)}")
                 if not is_scalar(v):
-                    raise error(side.loc, f"'{self.SYMBOL[op]}' compares numbers, not a "
-                                             f"{type_name(v)}")
+                    raise error(side.loc, f"'{self.SYMBOL[op]}' compares numbers, not "
+                                             f"{a_type(v)}")
             return self.CMP[op](float(a), float(b))
         if is_scalar(a) and is_scalar(b):
             return self.alg.sop(op, a, b, e.loc)
@@ -246,8 +246,8 @@ class Expressions:
         if isinstance(a, FrameV) or isinstance(b, FrameV):
             raise error(e.loc, f"'{self.SYMBOL[op]}' does not apply to frames; use "
                                   "translate(f, v), rotate(f, ...) or f.at(u, v, w)")
-        raise error(e.loc, f"'{self.SYMBOL[op]}' cannot combine a {type_name(a)} and a "
-                              f"{type_name(b)}")
+        raise error(e.loc, f"'{self.SYMBOL[op]}' cannot combine {a_type(a)} and "
+                              f"{a_type(b)}")
 
     def e_Attr(self, e, ctx):
         v = self.eval(e.obj, ctx)
@@ -263,7 +263,7 @@ class Expressions:
             if name in ("x", "y", "z"):
                 return self.alg.components(v, ctx, e.loc)["xyz".index(name)]
             raise error(e.loc, f"a vec3 has no '{name}' (it has x, y, z)")
-        raise error(e.loc, f"a {type_name(v)} has no attribute '{name}'")
+        raise error(e.loc, f"{a_type(v)} has no attribute '{name}'")
 
     def index_array(self, arr: NodeArray, index: ast.Expr, ctx):
         """arr[i]: the element (a Slot, or a tuple of four Slots for a frame), or for a
@@ -301,7 +301,7 @@ class Expressions:
                 hint = f"; did you mean '{close[0]}'?" if close else ""
                 raise error(e.loc, f"a frame has no method '{e.name}' (it has at, child, "
                                    f"rotate_x, rotate_y and rotate_z){hint}")
-            raise error(e.loc, f"a {type_name(v)} has no method '{e.name}'")
+            raise error(e.loc, f"{a_type(v)} has no method '{e.name}'")
         return method(self, v, e, ctx)
 
     def e_Call(self, e: ast.Call, ctx):
@@ -313,7 +313,7 @@ class Expressions:
                     raise Poisoned()
                 if isinstance(v, FnV):
                     return self.call_fn(v, e, ctx)
-                raise error(e.func_loc, f"'{f}' is a {type_name(v)}, not a function")
+                raise error(e.func_loc, f"'{f}' is {a_type(v)}, not a function")
         builtin = REGISTRY.get(f)
         if builtin is not None:
             return builtin.call(self, e, ctx)
@@ -345,7 +345,7 @@ class Expressions:
         if isinstance(v, WeightsV):
             i = self.whole(e.index, ctx)
             return v.weights.get(i, 0.0)
-        raise error(e.loc, f"a {type_name(v)} cannot be indexed")
+        raise error(e.loc, f"{a_type(v)} cannot be indexed")
 
     def function_hint(self, f: str, ctx) -> str:
         names = set(ALL_FUNCS) | {n for n, s in self.scopes.symbols.items() if s.kind == "fn"}
@@ -421,5 +421,5 @@ class Expressions:
         if isinstance(v, Sc):
             raise error(it.expr.loc, "a loop runs at compile time, but this depends on "
                                         f"{self.alg.describe_dependence(v)}")
-        raise error(it.expr.loc, f"cannot iterate over a {type_name(v)} (use a range a..b, "
+        raise error(it.expr.loc, f"cannot iterate over {a_type(v)} (use a range a..b, "
                                     "weights, a mesh, a node array or an array)")

@@ -351,6 +351,32 @@ class _Builder(Transformer):
                                  self._name(var2) if var2 is not None else None, it, cond)
 
 
+_COMPARISONS = ("==", "!=", "<", "<=", ">", ">=")
+
+
+def _follows_a_comparison(text: str, pos: int) -> bool:
+    """Whether a comparison stands before `pos` in the same expression (not in a group
+    of its own): `a < b < c` at the second '<'."""
+    depth = 0
+    i = pos - 1
+    while i >= 0:
+        c = text[i]
+        if c in ")]":
+            depth += 1
+        elif c in "([":
+            if depth == 0:
+                return False
+            depth -= 1
+        elif depth == 0 and c in ";{},":
+            return False
+        elif depth == 0 and (c in "<>" or (c == "=" and i > 0 and text[i - 1] in "=!<>")):
+            return True
+        elif depth == 0 and c == "=":
+            return False
+        i -= 1
+    return False
+
+
 def _syntax_error(path: str, text: str, exc: UnexpectedInput, chain: tuple) -> Diagnostic:
     line = getattr(exc, "line", 0) or 0
     col = getattr(exc, "column", 0) or 0
@@ -378,7 +404,11 @@ def _syntax_error(path: str, text: str, exc: UnexpectedInput, chain: tuple) -> D
     loc = Location(path, line, col, line, col + max(1, len(str(tok)) if tok is not None and
                                                     tok.type != "$END" else 1), chain)
     names = [_terminal_display(e) for e in expected]
-    if "SEMICOLON" in expected:
+    if (tok is not None and tok.type != "$END" and tok.value in _COMPARISONS and
+            _follows_a_comparison(text, tok.start_pos)):
+        msg = (f"comparisons cannot be chained: write 'a {tok.value} b and b {tok.value} "
+               f"c' instead of 'a {tok.value} b {tok.value} c'")
+    elif "SEMICOLON" in expected:
         msg = f"expected ';' before {found}"
     elif "RBRACE" in expected and found == "end of file":
         msg = "expected '}' before end of file: a '{' is never closed"

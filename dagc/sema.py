@@ -31,7 +31,8 @@ from .irbuild import IRBuilder
 from .nodes import NodeGraph, NodeVar, Slot
 from .scopes import CONSTANTS, FAILED, Ctx, Poisoned, Scopes, Symbol
 from .values import (Affine, FnV, FrameV, ListV, NodeArray, ParamArray, ScalarTable, Sc,
-                     TupleV, WeightsV, is_scalar, is_vec, type_name)
+                     TupleV, WeightsV, a_noun, a_type, is_scalar, is_vec,
+                     type_name)
 
 MAX_ARRAY_ELEMENTS = 10_000_000
 
@@ -202,8 +203,8 @@ class Elaborator:
                 defaults = [float(x) for x in items]
             else:
                 raise error(s.default.loc, f"a default must be a number"
-                                              f"{' or a tuple' if size else ''}, not a "
-                                              f"{type_name(v)}")
+                                              f"{' or a tuple' if size else ''}, not "
+                                              f"{a_type(v)}")
         lo = hi = None
         if s.lo is not None:
             lo = self.x.const(s.lo, ctx, "a bound")
@@ -264,7 +265,8 @@ class Elaborator:
         e = s.value
         if not isinstance(e, ast.Call) or e.func != want:
             extra = ', column: "name"' if s.what == "weights" else ""
-            raise error(e.loc, f'a {s.what} is loaded with {want}("file"{extra})')
+            loaded = "weights are" if s.what == "weights" else f"a {s.what} is"
+            raise error(e.loc, f'{loaded} loaded with {want}("file"{extra})')
         if not e.args or not isinstance(e.args[0], ast.Str):
             raise error(e.loc, f"{want}() needs the file name as a string")
         path = e.args[0].value
@@ -405,7 +407,7 @@ class Elaborator:
         value = self.x.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, st.name))
         if not isinstance(value, FrameV):
             raise error(st.value.loc, f"a frame needs a frame value (frame(...), f.child(...), "
-                                         f"rotate(f, ...)), not a {type_name(value)}")
+                                         f"rotate(f, ...)), not {a_type(value)}")
         for slot, part in zip(slots, value.parts()):
             self.define_base(slot, part, ctx, st.loc, st.name)
 
@@ -414,7 +416,8 @@ class Elaborator:
             self.landmarks_from_file(st, ctx)
             return
         if not top:
-            raise error(st.loc, f"a {st.what} is declared at the top level of a file")
+            declared = "weights are" if st.what == "weights" else f"a {st.what} is"
+            raise error(st.loc, f"{declared} declared at the top level of a file")
 
     def landmarks_from_file(self, st, ctx):
         full, kwargs, e = self.loader_args(st, ctx, "csv")
@@ -428,7 +431,7 @@ class Elaborator:
             if isinstance(arr, NodeArray) and not arr.frames:
                 what = "node array of " + " x ".join(map(str, arr.dims()))
             raise error(st.name_loc, f"landmarks are read onto a mesh or a one-dimensional "
-                                        f"node array, and '{st.name}' is a {what}")
+                                        f"node array, and '{st.name}' is {a_noun(what)}")
         for name, idx, line in data.read_landmarks(full, e.args[0].loc):
             row = Location(full, line, 1)
             if not 0 <= idx < len(arr.slots):
@@ -481,14 +484,15 @@ class Elaborator:
             raise error(st.indices[0].loc, f"'{st.name}' is a {sym.kind}, not an array: "
                                               "it takes no index")
         else:
-            raise error(st.name_loc, f"cannot assign to '{st.name}': it is a "
-                                        f"{sym.kind if sym else type_name(target)}, not a node")
+            raise error(st.name_loc, f"cannot assign to '{st.name}': it is "
+                                        f"{a_noun(sym.kind if sym else type_name(target))}, "
+                                        "not a node")
         value = self.x.eval(st.value, Ctx(ctx.scopes, ctx.layer, ctx.layer_name, slots[0].name))
         parts = [value]
         if is_frame:
             if not isinstance(value, FrameV):
-                raise error(st.value.loc, f"'{shown}' is a frame, and this is a "
-                                             f"{type_name(value)}")
+                raise error(st.value.loc, f"'{shown}' is a frame, and this is "
+                                             f"{a_type(value)}")
             parts = list(value.parts())
         for slot, part in zip(slots, parts):
             if ctx.layer is None:
@@ -534,8 +538,8 @@ class Elaborator:
         v = self.x.eval(e, Ctx(ctx.scopes, None, "", ctx.owner))
         ref = v.plain_ref() if isinstance(v, Affine) else None
         if ref is None:
-            raise error(e.loc, f"{what} takes normal nodes, and this is a "
-                                  f"{'vector expression' if is_vec(v) else type_name(v)}")
+            raise error(e.loc, f"{what} takes normal nodes, and this is "
+                                  f"{'a vector expression' if is_vec(v) else a_type(v)}")
         slot = ref if isinstance(ref, Slot) else ref.slot
         if slot is None or not slot.normal:
             name = slot.name if slot is not None else "this"
@@ -575,7 +579,7 @@ class Elaborator:
         v = self.x.eval(st.value, Ctx(ctx.scopes, None, "", st.name))
         if not isinstance(v, ListV):
             raise error(st.value.loc, f"a lod is a list of normal nodes ([a, b, ...] or "
-                                         f"[x[i] for i in ...]), not a {type_name(v)}")
+                                         f"[x[i] for i in ...]), not {a_type(v)}")
         slots = []
         seen = set()
         for item in v.items:
@@ -583,7 +587,7 @@ class Elaborator:
             slot = ref if isinstance(ref, Slot) else getattr(ref, "slot", None)
             if slot is None or not slot.normal:
                 raise error(st.value.loc, "a lod holds normal nodes only, and this list has "
-                                             f"{'a ghost node' if slot else 'a ' + type_name(item)}")
+                                             f"{'a ghost node' if slot else a_type(item)}")
             if id(slot) not in seen:
                 seen.add(id(slot))
                 slots.append(slot)

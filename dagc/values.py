@@ -191,6 +191,17 @@ def type_name(v) -> str:
     return type(v).__name__
 
 
+def a_noun(name: str) -> str:
+    """A type's name with its article, for messages: 'a scalar', 'an array', 'weights'."""
+    if name == "weights":
+        return name
+    return ("an " if name[:1] in "aeiou" else "a ") + name
+
+
+def a_type(v) -> str:
+    return a_noun(type_name(v))
+
+
 def is_scalar(v) -> bool:
     return isinstance(v, Sc) or (isinstance(v, (float, int)) and not isinstance(v, bool))
 

@@ -172,3 +172,21 @@ def test_a_model_named_like_a_cpp_keyword_compiles(tmp_path):
     r = run_dagc("compile", path, "-o", str(tmp_path / "out"))
     assert r.returncode == 0, r.stderr
     assert "struct Class {" in (tmp_path / "out" / "class.h").read_text()
+
+
+@pytest.mark.parametrize("src,line,col,message", [
+    ("let a = 1 < 2 < 3;\n", 2, 15,
+     "comparisons cannot be chained: write 'a < b and b < c' instead of 'a < b < c'"),
+    ("let a = 1 == 2 != 3;\n", 2, 16,
+     "comparisons cannot be chained: write 'a != b and b != c' instead of 'a != b != c'"),
+    ("let a = [1 < 2, 3] < 3;\n", 2, 9, "'<' compares numbers, not an array"),
+    ("let a = [1];\nnode n = fixed(0, 0, 0) + a;\n", 3, 10,
+     "'+' cannot combine a vec3 and an array"),
+    ("let a = [1];\nnode n[2];\na = fixed(0, 0, 0);\n", 4, 1,
+     "cannot assign to 'a': it is a let, not a node"),
+])
+def test_messages_say_the_rule_in_english(tmp_path, src, line, col, message):
+    path = write(tmp_path, "model m;\n" + src)
+    r = run_dagc("check", path)
+    assert r.returncode == 1
+    assert f"m.dag:{line}:{col}: error: {message}\n" in r.stderr, r.stderr

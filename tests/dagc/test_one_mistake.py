@@ -8,6 +8,7 @@ lets inside loops (where echo errors used to come from: 'a object has no attribu
 and a sample of the mistakes in each model of models/.
 """
 import os
+import re
 import shutil
 
 import pytest
@@ -201,3 +202,5 @@ def test_one_mistake_one_diagnostic(workdirs, text, at, folder, request):
     # At the mistake, or in a function's body with a note at the call that passed it.
     assert at[0] in [d.loc.line] + [n.loc.line for n in d.notes], got
     assert " a object" not in d.message and "'<" not in d.message
+    # In English: "an array", "weights" (not "a array", "a weights").
+    assert not re.search(r"\ba (?!one|uni|use)[aeiou]|\ba weights\b", d.message), d.message
