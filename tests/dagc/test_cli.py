@@ -190,3 +190,19 @@ def test_a_model_file_that_cannot_be_read(tmp_path):
         r = run_dagc("check", path)
         assert r.returncode == 1 and r.stdout == ""
         assert r.stderr == f"{path}: error: cannot read '{path}': {reason}\n", r.stderr
+
+
+def test_process_wide_switches_only_in_the_command_line_entry_point():
+    # gc.disable, the recursion limit, os._exit and the warnings filter change the whole
+    # process: only dagc/cli.py (main, run) may set them, never a library module.
+    switch = re.compile(r"\bgc\.(disable|enable|freeze)\(|setrecursionlimit\(|os\._exit\(|"
+                        r"warnings\.(simplefilter|filterwarnings)\(")
+    found = {}
+    for dirpath, _, filenames in os.walk(os.path.join(ROOT, "dagc")):
+        for f in filenames:
+            if f.endswith(".py"):
+                path = os.path.join(dirpath, f)
+                hits = switch.findall(open(path, encoding="utf-8").read())
+                if hits:
+                    found[os.path.relpath(path, ROOT)] = len(hits)
+    assert set(found) == {os.path.join("dagc", "cli.py")}, found

@@ -184,9 +184,39 @@ def test_a_model_named_like_a_cpp_keyword_compiles(tmp_path):
      "'+' cannot combine a vec3 and an array"),
     ("let a = [1];\nnode n[2];\na = fixed(0, 0, 0);\n", 4, 1,
      "cannot assign to 'a': it is a let, not a node"),
+    # Issue 13's examples: a quad with three corners, a duplicate made in a loop.
+    ("node a = fixed(0, 0, 0);\nnode b = fixed(1, 0, 0);\nnode c = fixed(0, 1, 0);\n"
+     "quad a, b, c;\n", 5, 1, "a quad has four corners ('quad a, b, c, d;'), and this "
+     "one has 3 (a triangle is 'triangle a, b, c;')"),
+    ("node a = fixed(0, 0, 0);\nnode b = fixed(1, 0, 0);\nnode c = fixed(0, 1, 0);\n"
+     "node d = fixed(1, 1, 0);\ntriangle a, b, c, d;\n", 6, 1, "a triangle has three "
+     "corners ('triangle a, b, c;'), and this one has 4 (four corners make a 'quad a, b, "
+     "c, d;')"),
+    ("node d[2];\nfor i in 0..2 {\n  for j in 0..2 { d[i] = fixed(i, j, 0); }\n}\n", 4, 19,
+     "'d[0]' is already defined (here i = 0, j = 1); outside a layer a node is defined "
+     "once"),
 ])
 def test_messages_say_the_rule_in_english(tmp_path, src, line, col, message):
     path = write(tmp_path, "model m;\n" + src)
     r = run_dagc("check", path)
     assert r.returncode == 1
     assert f"m.dag:{line}:{col}: error: {message}\n" in r.stderr, r.stderr
+
+
+def test_the_first_definition_made_in_a_loop_names_its_values(tmp_path):
+    path = write(tmp_path, "model m;\nnode d[2];\nfor i in 0..2 {\n"
+                           "  for j in 0..2 { d[i] = fixed(i, j, 0); }\n}\n")
+    r = run_dagc("check", path)
+    assert "m.dag:4:19: note: first defined here (i = 0, j = 0)\n" in r.stderr, r.stderr
+
+
+def test_an_unknown_csv_column_gets_a_did_you_mean(tmp_path):
+    (tmp_path / "r.csv").write_text("index,brow,jaw\n0,1,0\n")
+    path = write(tmp_path, 'model m;\nweights w = csv("r.csv", column: "borw");\n')
+    r = run_dagc("check", path)
+    assert r.returncode == 1
+    assert (f"m.dag:2:34: error: '{tmp_path / 'r.csv'}' has no column 'borw'; did you "
+            "mean 'brow'?\n" in r.stderr), r.stderr
+    path = write(tmp_path, 'model m;\nweights w = csv("r.csv", column: "zzzzzz");\n')
+    assert "has no column 'zzzzzz' (its columns: 'index', 'brow', 'jaw')" in run_dagc(
+        "check", path).stderr
