@@ -2,6 +2,7 @@
 // the registry or by the interpreted DAG of an IR file.
 //   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]
 //   dag-eval --list
+#include <algorithm>
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -11,11 +12,15 @@
 
 namespace {
 
-int Usage(const char* message) {
-  if (message != nullptr) std::cerr << "dag-eval: " << message << "\n";
-  std::cerr << "usage: dag-eval --model NAME|FILE.json [--set name=value ...] "
-               "[--lod NAME]\n"
-               "       dag-eval --list    (the registered models)\n";
+constexpr char kUsage[] =
+    "usage: dag-eval --model NAME|FILE.json [--set name=value ...] "
+    "[--lod NAME]\n"
+    "       dag-eval --list    (the registered models)\n";
+
+// A usage mistake: one line on standard error, exit status 2 (spec/cli.md).
+int Usage(const std::string& message) {
+  std::cerr << "dag-eval: " << message
+            << " (dag-eval --help shows the usage)\n";
   return 2;
 }
 
@@ -28,6 +33,12 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     const bool has_value = i + 1 < argc;
+    static const std::vector<std::string> kWithValue = {"--model", "--set",
+                                                        "--lod"};
+    if (!has_value && std::find(kWithValue.begin(), kWithValue.end(), arg) !=
+                          kWithValue.end()) {
+      return Usage(arg + " needs a value");
+    }
     if (arg == "--model" && has_value) {
       model_name = argv[++i];
     } else if (arg == "--set" && has_value) {
@@ -40,18 +51,19 @@ int main(int argc, char** argv) {
       }
       return 0;
     } else if (arg == "--help" || arg == "-h") {
-      Usage(nullptr);
+      std::cout << kUsage;
       return 0;
     } else {
-      return Usage(("unexpected argument '" + arg + "'").c_str());
+      return Usage("unexpected argument '" + arg + "'");
     }
   }
   if (model_name.empty()) return Usage("--model is required");
 
   try {
-    const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
+    const std::unique_ptr<dag::Model> model = dag::ModelFromOption(model_name);
     const std::vector<double> q = dag::ParamsFromSettings(*model, settings);
-    const int lod = lod_name.empty() ? -1 : dag::LodFromOption(*model, lod_name);
+    const int lod =
+        lod_name.empty() ? -1 : dag::LodFromOption(*model, lod_name);
     bool finite = true;
     const std::string json = dag::EvalJson(*model, q, lod, &finite);
     if (!finite) {  // no NaN or Infinity tokens: they are not JSON

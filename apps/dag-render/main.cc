@@ -28,24 +28,33 @@ struct Options {
   bool wireframe = false;
   bool nodes = false;
   bool landmarks = false;
-  std::string lod;  // draw this level of detail's nodes, computed by EvaluateLod
+  std::string
+      lod;  // draw this level of detail's nodes, computed by EvaluateLod
 };
 
+constexpr char kUsage[] =
+    "usage: dag-render --model NAME|FILE.json [--set name=value ...] "
+    "--output OUT.png\n"
+    "                  [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] "
+    "[--nodes]\n"
+    "                  [--landmarks] [--lod NAME]\n";
+
+// A usage mistake: one line on standard error, exit status 2 (spec/cli.md).
 int Usage(const std::string& message) {
-  if (!message.empty()) std::cerr << "dag-render: " << message << "\n";
-  std::cerr << "usage: dag-render --model NAME|FILE.json [--set name=value "
-               "...] --output OUT.png\n"
-               "                  [--size WxH] [--yaw DEG] [--pitch DEG] "
-               "[--wireframe] [--nodes]\n"
-               "                  [--landmarks] [--lod NAME]\n";
+  std::cerr << "dag-render: " << message
+            << " (dag-render --help shows the usage)\n";
   return 2;
 }
 
+// A finite decimal number, as --set reads them (no hexadecimal, nan or inf).
 bool ParseNumber(const std::string& text, double* value) {
+  if (text.empty() ||
+      text.find_first_not_of("0123456789+-.eE") != std::string::npos) {
+    return false;
+  }
   char* end = nullptr;
   *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && end == text.c_str() + text.size() &&
-         std::isfinite(*value);
+  return end == text.c_str() + text.size() && std::isfinite(*value);
 }
 
 bool ParseSize(const std::string& text, int* width, int* height) {
@@ -71,6 +80,12 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     const bool has_value = i + 1 < argc;
+    static const std::vector<std::string> kWithValue = {
+        "--model", "--set", "--output", "--size", "--yaw", "--pitch", "--lod"};
+    if (!has_value && std::find(kWithValue.begin(), kWithValue.end(), arg) !=
+                          kWithValue.end()) {
+      return Usage(arg + " needs a value");
+    }
     if (arg == "--model" && has_value) {
       o.model = argv[++i];
     } else if (arg == "--set" && has_value) {
@@ -94,7 +109,7 @@ int main(int argc, char** argv) {
     } else if (arg == "--landmarks") {
       o.landmarks = true;
     } else if (arg == "--help" || arg == "-h") {
-      Usage("");
+      std::cout << kUsage;
       return 0;
     } else {
       return Usage("unexpected argument '" + arg + "'");
@@ -102,9 +117,16 @@ int main(int argc, char** argv) {
   }
   if (o.model.empty()) return Usage("--model is required");
   if (o.output.empty()) return Usage("--output is required");
+  // The format is the file's extension: one OpenCV cannot write is a usage
+  // error, found before anything is computed.
+  if (!cv::haveImageWriter(o.output)) {
+    return Usage("--output " + o.output +
+                 ": no image format has this extension (.png, .jpg, .bmp, "
+                 ".tif, ...)");
+  }
 
   try {
-    const std::unique_ptr<dag::Model> model = dag::LoadModel(o.model);
+    const std::unique_ptr<dag::Model> model = dag::ModelFromOption(o.model);
     const std::vector<double> q = dag::ParamsFromSettings(*model, o.settings);
     const int lod = o.lod.empty() ? -1 : dag::LodFromOption(*model, o.lod);
     const dag::Evaluation e = model->EvaluateAt(q, /*with_jacobian=*/false);

@@ -12,6 +12,8 @@
 #include <system_error>
 #include <vector>
 
+#include "dag/registry.h"
+
 namespace dag {
 
 namespace internal {
@@ -212,6 +214,32 @@ std::vector<double> ParamsFromSettings(
     }
   }
   return q;
+}
+
+std::unique_ptr<Model> ModelFromOption(const std::string& name_or_path) {
+  const std::string suffix = ".json";
+  const bool is_file =
+      name_or_path.size() >= suffix.size() &&
+      name_or_path.compare(name_or_path.size() - suffix.size(), suffix.size(),
+                           suffix) == 0;
+  const ModelRegistry& registry = ModelRegistry::Global();
+  if (!is_file && !registry.Contains(name_or_path)) {
+    const std::vector<std::string> names = registry.Names();
+    const std::string no = "--model " + name_or_path + ": no model '" +
+                           name_or_path + "' is compiled in";
+    const std::string near = internal::Closest(name_or_path, names);
+    if (!near.empty()) {
+      throw UsageError(no + "; did you mean '" + near + "'?");
+    }
+    std::string known;
+    for (const std::string& n : names) {
+      known += (known.empty() ? "" : ", ") + n;
+    }
+    const std::string which =
+        known.empty() ? "none is" : "compiled in: " + known;
+    throw UsageError(no + " (" + which + "; an IR file ends in .json)");
+  }
+  return LoadModel(name_or_path);
 }
 
 int LodFromOption(const Model& model, const std::string& name) {

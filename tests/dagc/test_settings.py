@@ -179,3 +179,41 @@ def test_apply_settings_directly():
     assert apply_settings(params, ["v=3", "s=2"]) == [2.0, 3.0, 3.0]
     with pytest.raises(SettingError):
         apply_settings(params, ["s=2.5"])
+
+
+def run_program(*args):
+    return subprocess.run(list(args), capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("program,args,words", [
+    (DAG_EVAL, ["--bogus"], "dag-eval: unexpected argument '--bogus'"),
+    (DAG_EVAL, ["--model"], "dag-eval: --model needs a value"),
+    (DAG_EVAL, [], "dag-eval: --model is required"),
+    (DAG_EVAL, ["--model", "fcae"], "dag-eval: --model fcae: no model 'fcae' is compiled "
+                                    "in; did you mean 'face'?"),
+    (DAG_EVAL, ["--model", "zzzzzzzz"], "no model 'zzzzzzzz' is compiled in (compiled in: "),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT.jpgx"],
+     "OUT.jpgx: no image format has this extension (.png, .jpg"),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT"], "no image format has this extension"),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--yaw", "0x10"],
+     "dag-render: --yaw wants degrees"),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--pitch", "nan"],
+     "dag-render: --pitch wants degrees"),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--set", "jaw=inf"],
+     "dag-render: --set jaw=inf: 'inf' is not a finite number"),
+    (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--lod"],
+     "dag-render: --lod needs a value"),
+])
+def test_usage_mistakes_of_the_cxx_programs_are_one_line_exit_2(tmp_path, program, args,
+                                                                 words):
+    args = [str(tmp_path / a) if a.startswith("OUT") else a for a in args]
+    r = run_program(program, *args)
+    assert r.returncode == 2 and r.stdout == "", r.stderr
+    assert len(r.stderr.splitlines()) == 1 and words in r.stderr, r.stderr
+    assert os.listdir(tmp_path) == []              # nothing written
+
+
+def test_help_is_the_usage_on_standard_output():
+    for program in (DAG_EVAL, DAG_RENDER):
+        r = run_program(program, "--help")
+        assert r.returncode == 0 and r.stdout.startswith("usage: ") and r.stderr == ""

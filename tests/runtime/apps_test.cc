@@ -49,9 +49,17 @@ TEST(DagEvalTest, ErrorsAreMessagesWithExitOneOrTwoForUsage) {
   EXPECT_NE(run.output.find("no parameter 'widht'; did you mean 'width'?"),
             std::string::npos)
       << run.output;
+  // A name no model is compiled in under is a usage error; a missing IR file
+  // is not.
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model no_such_model");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("no model 'no_such_model' is compiled in"),
+            std::string::npos)
+      << run.output;
+  run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model no_such_file.json");
   EXPECT_EQ(run.status, 1);
-  EXPECT_NE(run.output.find("unknown model"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("no_such_file.json"), std::string::npos)
+      << run.output;
   run = RunCommand(std::string(DAG_EVAL_BINARY) + " --model " + kCube +
                    " --lod nope");
   EXPECT_EQ(run.status, 2);

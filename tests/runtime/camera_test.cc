@@ -155,4 +155,50 @@ TEST(FramingCameraTest, DegeneratePointSetsStillGiveACamera) {
       dag::FramingCamera({Eigen::Vector3d(NAN, 0, 0)}, 100, 100, 0.0, 90.0));
 }
 
+TEST(FramingCameraTest, YawPitchAndDistanceAreTheDocumentedOnes) {
+  // spec/cli.md (dag-render): from +z with +y up; --yaw 90 looks from +x;
+  // a positive --pitch from above; the eye 1.1 times the distance at which the
+  // box's bounding sphere fills the narrower field of view (30 degrees high).
+  const std::vector<Eigen::Vector3d> box = {{-1, 0, -1}, {1, 2, 1}};
+  const Eigen::Vector3d center(0, 1, 0);
+  const auto depth = [](const dag::PinholeCamera& c, const Eigen::Vector3d& p) {
+    return c.ToCamera(p).z();
+  };
+  const auto pixel = [](const dag::PinholeCamera& c, const Eigen::Vector3d& p) {
+    Eigen::Vector2d uv;
+    EXPECT_TRUE(c.Project(p, &uv));
+    return uv;
+  };
+  const double distance = 1.1 * std::sqrt(3.0) /
+                          std::sin(15.0 * M_PI / 180.0);  // 4:3: fov y narrower
+  const Eigen::Vector2d middle(159.5, 119.5);
+  const struct {
+    double yaw, pitch;
+    Eigen::Vector3d eye, right, up;
+  } views[] = {
+      {0, 0, {0, 0, 1}, {1, 0, 0}, {0, 1, 0}},
+      {90, 0, {1, 0, 0}, {0, 0, -1}, {0, 1, 0}},
+      {-90, 0, {-1, 0, 0}, {0, 0, 1}, {0, 1, 0}},
+      {0, 90, {0, 1, 0}, {1, 0, 0}, {0, 0, -1}},
+      {90,
+       30,
+       {std::cos(M_PI / 6), 0.5, 0},
+       {0, 0, -1},
+       {-0.5, std::cos(M_PI / 6), 0}},
+  };
+  for (const auto& v : views) {
+    SCOPED_TRACE(testing::Message() << "yaw " << v.yaw << " pitch " << v.pitch);
+    const dag::PinholeCamera c =
+        dag::FramingCamera(box, 320, 240, v.yaw, v.pitch);
+    const Eigen::Vector3d eye = c.Unproject(middle, 0.0);
+    EXPECT_LT((eye - (center + distance * v.eye)).norm(), 1e-9);
+    EXPECT_LT((pixel(c, center) - middle).norm(), 1e-9);  // looks at the centre
+    EXPECT_LT(depth(c, center + v.eye), depth(c, center - v.eye));
+    EXPECT_GT(pixel(c, center + v.right).x(), middle.x() + 10);
+    EXPECT_NEAR(pixel(c, center + v.right).y(), middle.y(), 1e-9);
+    EXPECT_LT(pixel(c, center + v.up).y(), middle.y() - 10);  // image y is down
+    EXPECT_NEAR(pixel(c, center + v.up).x(), middle.x(), 1e-9);
+  }
+}
+
 }  // namespace

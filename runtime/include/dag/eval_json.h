@@ -4,6 +4,7 @@
 #ifndef DAG_EVAL_JSON_H_
 #define DAG_EVAL_JSON_H_
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -28,6 +29,12 @@ class UsageError : public std::invalid_argument {
 // or one outside the parameter's declared bounds.
 std::vector<double> ParamsFromSettings(
     const Model& model, const std::vector<std::string>& settings);
+
+// The model of `--model NAME|FILE.json`, as LoadModel loads it, except that a
+// name no model is registered under is a UsageError with the nearest
+// registered name ("did you mean") or the registered ones. An IR file that
+// cannot be read throws as LoadModel does (std::runtime_error).
+std::unique_ptr<Model> ModelFromOption(const std::string& name_or_path);
 
 // The index of the lod `name` for `--lod NAME`; throws UsageError (with "did
 // you mean", or the model's lods) when the model has none of that name. The
