@@ -40,6 +40,17 @@ frames then carry no derivatives by the q_k (a turn of the chain would multiply 
 3x3 derivatives by its rotation), and each node takes its own from its position (for a
 blend, `p - (sum w) t - c`): 39 operations a node instead of 72 for a point of one
 frame (`o' + A' c` per derivative and coordinate), about twice that for the mean of two.
+
+The joints: the same holds for every turn j of the chain, a rotation by its angle about
+its axis z_j (a column of its frame's A, in the world) through its origin o_j: a node
+that hangs from it moves by dp/dangle_j = z_j x (p - o_j) (for a blend, the parts below
+the turn, less their weights times o_j), and nothing below reads the angle. When every
+moving frame is a chain of turns from the pose (or the world), the frames carry no
+derivatives at all but the translation's (`FlatLowering.joints`), and each node takes
+one cross product per joint it hangs from: 12 operations instead of 18, and none of the
+chain's 3 x 3 products by every joint angle above. (With few nodes per frame, as the
+tests' two fingers with 4 a segment, the frames' shared derivatives were cheaper: 7 %
+more operations there; 10 % fewer on the benchmark's hand, 20 % on the glove's.)
 """
 
 from __future__ import annotations
@@ -106,6 +117,13 @@ def affine_point(g: Graph, o: list, A: list, c: list) -> list:
     axis j)."""
     return [dsum(g, [o[a]] + [dmul(g, c[j], A[3 * a + j]) for j in range(3)])
             for a in range(3)]
+
+
+def blend_parts(g: Graph, parts: list, c: list) -> tuple:
+    """blend_point and each frame's part of it, w o + A s (3 Duals each)."""
+    each = [[dsum(g, [dmul(g, w, o[a])] + [dmul(g, s[j], A[3 * a + j]) for j in range(3)])
+             for a in range(3)] for o, A, w, s in parts]
+    return [dsum(g, [c[a]] + [e[a] for e in each]) for a in range(3)], each
 
 
 def blend_point(g: Graph, parts: list, c: list) -> list:
@@ -204,6 +222,9 @@ class FlatLowering:
         self.frame_memo: dict = {}         # frame id -> (origin, axes)
         self.pose_spin = True              # Options.pose_spin
         self._pose = False                 # not decided yet (FlatLowering.pose)
+        self.joint_spin = True             # Options.joint_spin
+        self._joints = None                # not decided yet (FlatLowering.joints)
+        self.turn_d: dict = {}             # turn frame id -> its angle's derivatives
 
     def pose(self):
         """(frame id, {q_k: spin w_k as 3 flat values}, t as 3 flat values) of the posed
@@ -263,6 +284,76 @@ class FlatLowering:
         self._pose = (top, spin, [self.scalar(x).v for x in f.t])
         return self._pose
 
+    def joints(self) -> bool:
+        """Whether the nodes take their derivatives by the joint angles from their
+        positions, z_j x (p - o_j) (the module docstring): every moving frame a chain of
+        turns from the pose (or the world), every blend of such frames; decided once."""
+        if self._joints is None:
+            self._joints = self._joints_apply()
+        return self._joints
+
+    def _joints_apply(self) -> bool:
+        if not self.joint_spin:
+            return False
+        frames = self.frames.frames
+        pose = self.pose()
+        top = pose[0] if pose is not None else 0
+        for fid in self.frames.turned:
+            f = fid
+            while f != top:
+                if f <= 0 or frames[f].kind != "turn":
+                    return False
+                f = frames[f].parent
+        for n in self.frames.blended:
+            b = self.frames.blend_of(n)
+            if b is not None and any(fid != top and fid not in self.frames.turned
+                                     for fid, _, _ in b[0]):
+                return False
+        return True
+
+    def jointed(self, g: Graph, val: list, parts: list, name: str, inv=None) -> list:
+        """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
+        derivatives by the angles of the turns it hangs from, when the frames carry none
+        (FlatLowering.joints): for turn j, z_j x (sum of the parts below it - their
+        weights times o_j), z_j its axis in the world. `parts`: [(frame id, w, the part
+        w o + A s: 3 Duals)], one for a node of one frame; `name`: the node's C++ name."""
+        if not self.joints():
+            return val
+        into = inv or (lambda d: d)
+        frames = self.frames.frames
+        under: dict = {}                      # turn -> the parts that hang from it
+        for i, (fid, _, _) in enumerate(parts):
+            f = fid
+            while f > 0 and frames[f].kind == "turn":
+                under.setdefault(f, []).append(i)
+                f = frames[f].parent
+        acc = [dict(v.d) for v in val]
+        for j in sorted(under):
+            d_angle = self.turn_d.get(j)
+            if not d_angle:
+                continue                      # a constant angle
+            o, A = self.frame_value(j)
+            ax = frames[j].turn_axis
+            z = [dsum(g, [dmul(g, Dual(g.const(ax[b])), into(Dual(A[3 * r + b].v)))
+                          for b in range(3) if ax[b] != 0.0]) for r in range(3)]
+            idx = under[j]
+            w = dsum(g, [parts[i][1] for i in idx])
+            rel = [dsub(g, dsum(g, [parts[i][2][r] for i in idx]),
+                        dmul(g, w, into(Dual(o[r].v)))) for r in range(3)]
+            rel = [Dual(x.v) for x in rel]
+            joint = self.names.node_ident(frames[j].name)
+            for r in range(3):
+                g.set_hint(rel[r].v, f"{name}_rel_{joint}_{AXES[r]}")
+                g.set_hint(z[r].v, f"{joint}_turn_{AXES[r]}")
+            turn = [dsub(g, dmul(g, z[1], rel[2]), dmul(g, z[2], rel[1])),
+                    dsub(g, dmul(g, z[2], rel[0]), dmul(g, z[0], rel[2])),
+                    dsub(g, dmul(g, z[0], rel[1]), dmul(g, z[1], rel[0]))]
+            for key, coef in d_angle.items():
+                for a in range(3):
+                    term = dmul(g, into(Dual(coef)), turn[a]).v
+                    acc[a][key] = g.add(acc[a][key], term) if key in acc[a] else term
+        return [Dual(val[a].v, dict(sorted(acc[a].items()))) for a in range(3)]
+
     def spun(self, g: Graph, val: list, wsum: Dual, c: list, name: str, inv=None) -> list:
         """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
         derivatives by the pose's rotation, w_k x (p - wsum t - c), when the frames carry
@@ -316,6 +407,10 @@ class FlatLowering:
             else:   # a turn about a constant local axis, through a local centre
                 name = self.names.node_ident(f.name)
                 angle = self.seeded(f.angle, name + "_angle")
+                if self.joints():
+                    # the nodes take the angle's derivatives from their positions
+                    self.turn_d[fid] = dict(angle.d)
+                    angle = Dual(angle.v)
                 R = rotation_const_axis(g, f.turn_axis, dual_op(g, "cos", [angle]),
                                         dual_op(g, "sin", [angle]))
                 o = affine_point(g, po, pA, [Dual(g.const(x)) for x in f.center])
@@ -442,14 +537,21 @@ class FlatLowering:
             if placed is not None and placed[0] != 0:
                 o, A = self.frame_value(placed[0])
                 val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
-                zero = Dual(g.const(0.0))
-                val = self.spun(g, val, Dual(g.const(1.0)), [zero] * 3,
-                                self.names.node_ident(nodes[n].name))
+                zero, one = Dual(g.const(0.0)), Dual(g.const(1.0))
+                name = self.names.node_ident(nodes[n].name)
+                val = self.jointed(g, val, [(placed[0], one, val)], name)
+                val = self.spun(g, val, one, [zero] * 3, name)
             elif blend is not None:
                 k = lambda x: Dual(g.const(x))
                 parts = [(*self.frame_value(fid), k(w), [k(x) for x in sv])
                          for fid, w, sv in blend[0]]
-                val = blend_point(g, parts, [k(x) for x in blend[1]])
+                if self.joints():
+                    val, each = blend_parts(g, parts, [k(x) for x in blend[1]])
+                    val = self.jointed(g, val, [(fid, part[2], e) for (fid, _, _), part, e
+                                                in zip(blend[0], parts, each)],
+                                       self.names.node_ident(nodes[n].name))
+                else:
+                    val = blend_point(g, parts, [k(x) for x in blend[1]])
                 val = self.spun(g, val, k(sum(w for _, w, _ in blend[0])),
                                 [k(x) for x in blend[1]], self.names.node_ident(nodes[n].name))
             else:
@@ -613,9 +715,10 @@ class BodyLowering:
                 o, A = self.flat.frame_value(fid)
                 c = [Dual(g.table([pl[1][j] for pl in places])) for j in range(3)]
                 val = affine_point(g, [self._inv(x) for x in o], [self._inv(x) for x in A], c)
-                zero = Dual(g.const(0.0))
-                val = self.flat.spun(g, val, Dual(g.const(1.0)), [zero] * 3,
-                                     names.loop_ident(model.nodes[rep[pos]].name), self._inv)
+                zero, one = Dual(g.const(0.0)), Dual(g.const(1.0))
+                name = names.loop_ident(model.nodes[rep[pos]].name)
+                val = self.flat.jointed(g, val, [(fid, one, val)], name, self._inv)
+                val = self.flat.spun(g, val, one, [zero] * 3, name, self._inv)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
@@ -635,7 +738,14 @@ class BodyLowering:
                     sv = [Dual(g.table([b[0][i][2][j] for b in blends])) for j in range(3)]
                     parts.append(([self._inv(x) for x in o], [self._inv(x) for x in A], w, sv))
                 c = [Dual(g.table([b[1][j] for b in blends])) for j in range(3)]
-                val = blend_point(g, parts, c)
+                if self.flat.joints():
+                    val, each = blend_parts(g, parts, c)
+                    val = self.flat.jointed(g, val, [(fid, part[2], e) for fid, part, e
+                                                     in zip(key, parts, each)],
+                                            names.loop_ident(model.nodes[rep[pos]].name),
+                                            self._inv)
+                else:
+                    val = blend_point(g, parts, c)
                 wsum = Dual(g.table([sum(w for _, w, _ in b[0]) for b in blends]))
                 val = self.flat.spun(g, val, wsum, c,
                                      names.loop_ident(model.nodes[rep[pos]].name), self._inv)

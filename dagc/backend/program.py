@@ -77,6 +77,8 @@ class Options:
     # with frames: the derivatives by the pose's rotation from each node's position,
     # w_k x (p - t), not carried through the chain (lower.py, "The pose")
     pose_spin: bool = True
+    # and by the joint angles, z_j x (p - o_j) (lower.py, "The joints")
+    joint_spin: bool = True
 
 
 def lod_roots(model: ir.Model, plan) -> list:
@@ -103,6 +105,7 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
     flat = FlatLowering(plan, g, Names())
     flat.seeds = options.seeds
     flat.pose_spin = options.pose_spin
+    flat.joint_spin = options.joint_spin
     if frames is not None:
         flat.frames = frames
     units: list = []

@@ -153,15 +153,18 @@ def test_frames_and_seeds_make_less_code(hand):
     plain = ops(Options(frames=False, seeds=False))
     assert ops(Options(frames=False)) < plain
     assert ops(Options(pose_spin=False)) < ops(Options(frames=False))
-    # the pose's rotation derivatives from the positions, not through the chain
-    assert ops(Options()) < ops(Options(pose_spin=False))
+    # the pose's rotation derivatives from the positions, not through the chain (the
+    # joint angles' too: on the benchmark's hand, test_the_benchmark_hand_...)
+    assert ops(Options(joint_spin=False)) < ops(Options(pose_spin=False))
 
 
 @needs_cxx
 @pytest.mark.parametrize("options", [Options(), Options(frames=False), Options(seeds=False),
                                      Options(frames=False, seeds=False),
-                                     Options(pose_spin=False)],
-                         ids=["default", "no-frames", "no-seeds", "neither", "no-pose-spin"])
+                                     Options(pose_spin=False), Options(joint_spin=False),
+                                     Options(seeds=False, joint_spin=False)],
+                         ids=["default", "no-frames", "no-seeds", "neither", "no-pose-spin",
+                              "no-joint-spin", "no-seeds-no-joint-spin"])
 def test_frame_chains_match_the_reference(hand, options, tmp_path):
     exe = harness.build(hand, str(tmp_path), opt="-O0", options=options)
     rng = random.Random(5)
@@ -192,11 +195,35 @@ def test_a_pose_read_in_the_chain_keeps_its_derivatives_in_the_frames(tmp_path):
 
 
 @needs_cxx
+def test_joints_in_the_world_take_their_derivatives_from_the_positions(tmp_path):
+    # no pose: the chains hang from the world frame, each joint's derivative z x (p - o)
+    src = HAND.replace("""transform(frame(origin: (0, 0, 0)),
+                       rotation: rotation(quat(rot[0], rot[1], rot[2], rot[3])),
+                       translation: (t[0], t[1], t[2]))""", "frame(origin: (0.1, 0, 0))")
+    assert src != HAND
+    (tmp_path / "two_fingers.dag").write_text(src)
+    model = load_model(str(tmp_path / "two_fingers.dag"))
+    # the joints' derivatives from the positions without a pose too (4 nodes a segment
+    # are too few for it to save operations here)
+    code = [generate(model, "dag_models", Options(joint_spin=s)).files for s in (True, False)]
+    assert code[0] != code[1]
+    exe = harness.build(model, str(tmp_path / "gen"), opt="-O0")
+    rng = random.Random(13)
+    qs = [[rng.uniform(p.lo, p.hi) if p.lo is not None else
+           p.default + rng.uniform(-0.5, 0.5) for p in model.params] for _ in range(3)]
+    check_against_reference(model, harness.run(exe, qs), qs)
+
+
+@needs_cxx
 def test_the_benchmark_hand_matches_the_reference(tmp_path):
     sys.path.insert(0, os.path.join(ROOT, "tests", "bench"))
     from hand_model import write_hand_model
     model = load_model(write_hand_model(str(tmp_path / "model")))
     assert sum(1 for n in range(len(model.nodes)) if analyse(model).of(n)) > 500
+    # 21 or 22 nodes a segment: the joints' derivatives from the positions save work
+    ops = [generate(model, "dag_models", Options(joint_spin=s)).stats["ops_after"]
+           for s in (True, False)]
+    assert ops[0] < ops[1]
     exe = harness.build(model, str(tmp_path / "gen"), opt="-O0")
     rng = random.Random(7)
     qs = [[p.default for p in model.params]]
