@@ -232,6 +232,7 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
   bool cut = false;
   {
     Stopwatch w(&times_.flow, &times_.model);
+    std::swap(prev_gray_, gray_);  // the last frame's, kept for the lost face's look
     cv::cvtColor(frame, gray_, cv::COLOR_BGR2GRAY);
     cv::resize(gray_, thumb, cv::Size(64, 48), 0, 0, cv::INTER_AREA);
     if (!prev_thumb_.empty()) {
@@ -244,6 +245,7 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
   // A frame that loses the track says so; the tracker then looks for a face in
   // the same frame, and a track found there is reported from the next frame.
   bool lost_now = false;
+  const bool was_tracking = tracking_;
   if (tracking_ && cut) {
     tracking_ = false;
     lost_now = true;
@@ -253,6 +255,12 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
       tracking_ = false;
       lost_now = true;
     }
+  }
+  if (was_tracking && !tracking_) {
+    lost_box_ = ExpectedDetection(q_);  // the last frame's solution
+    lost_frame_ = frame_;
+    lost_look_ = Look(prev_gray_, lost_box_);
+    lost_at_cut_ = cut;
   }
   if (!tracking_) {
     tracking_ = Acquire(gray_);
@@ -337,11 +345,44 @@ bool FaceTracker::Acquire(const cv::Mat& gray) {
   Box face;
   std::vector<cv::Point2d> eyes;
   if (!Detect(gray, cv::Rect(0, 0, gray.cols, gray.rows), &face, &eyes)) return false;
-  FitToDetection(gray, face, eyes, /*fit_static=*/true);
+  // The same person as the one whose track was lost, when found soon at the
+  // size they had: without a cut between (they were covered, turned away or
+  // left the picture) anywhere, after a cut only where they were and looking
+  // alike. Their shape is kept, and the fit is of pose and expression.
+  bool same_person = false;
+  const double ratio = lost_box_.w > 0 ? face.w / lost_box_.w : 0.0;
+  // (The detector's box and the one the model implies differ in size by up
+  // to a third: the range the track's check searches, Verify.)
+  if (prepared_ && frame_ - lost_frame_ <= options_.same_person_frames && ratio > 0.7 && ratio < 1.45) {
+    if (!lost_at_cut_) {
+      same_person = true;
+    } else {
+      const double shift = std::hypot(face.x + face.w / 2 - lost_box_.x - lost_box_.w / 2,
+                                      face.y + face.h / 2 - lost_box_.y - lost_box_.h / 2);
+      const cv::Mat look = Look(gray, face);
+      if (shift < 0.25 * lost_box_.w && !look.empty() && !lost_look_.empty()) {
+        cv::Mat score;
+        cv::matchTemplate(look, lost_look_, score, cv::TM_CCOEFF_NORMED);
+        same_person = score.at<float>(0, 0) > options_.same_person_similarity;
+      }
+    }
+  }
+  FitToDetection(gray, face, eyes, /*fit_static=*/!same_person);
   features_.clear();
   AttachFeatures(gray);
   since_verify_ = 0;
   return static_cast<int>(features_.size()) >= options_.min_inliers;
+}
+
+cv::Mat FaceTracker::Look(const cv::Mat& gray, const Box& box) const {
+  // The box's middle (eyes, nose, mouth; not the hair or the background).
+  const cv::Rect r = cv::Rect(static_cast<int>(box.x + 0.15 * box.w), static_cast<int>(box.y + 0.2 * box.h),
+                              static_cast<int>(0.7 * box.w), static_cast<int>(0.75 * box.h)) &
+                     cv::Rect(0, 0, gray.cols, gray.rows);
+  if (gray.empty() || r.width < 8 || r.height < 8) return cv::Mat();
+  cv::Mat look;
+  cv::resize(gray(r), look, cv::Size(24, 24), 0, 0, cv::INTER_AREA);
+  return look;
 }
 
 void FaceTracker::Smooth(const cv::Mat& gray, const cv::Rect& roi) {
@@ -359,6 +400,79 @@ void FaceTracker::AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* pr
   problem->AddResidualBlock(
       new QuaternionNorm(offsets, cache->block_sizes()[cache->BlockOfParam(rot_params_[0])], 10.0),
       nullptr, cache->block(ParamKind::kGlobal));
+}
+
+std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
+                                           const std::vector<int>& hold) {
+  // Round 0: the detector's box alone, the expressions and the static
+  // parameters in `hold` held at their start; then the rims' edges, searched in ever narrower bands (an ICP),
+  // with the box as a weak anchor.
+  const double radii[] = {0.0, 0.07 * t.face.w, 0.035 * t.face.w, 0.018 * t.face.w};
+  for (double radius : radii) {
+    if (radius > 0 && options_.edge_weight <= 0) break;
+    Stopwatch w(&times_.solve, &times_.model);
+    std::vector<EdgeTarget> edges;
+    if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius));
+    TimedCache cache(model_, q, t.nodes, &times_.model);
+    ceres::Problem::Options problem_options;
+    problem_options.evaluation_callback = &cache;
+    ceres::Problem problem(problem_options);
+    cache.AddParameterBlocks(&problem);
+    // A new person's shape is fitted with the expressions neutral: one
+    // picture cannot tell an open jaw from a long lower face, or a smile from
+    // a wide mouth. A known person's expression is fitted once the edges are
+    // in: a face may come back smiling or with the mouth open.
+    if (radius > 0 && !fit_static && options_.acquire_expression_sigma > 0) {
+      AddPriorFromModel(&problem, &cache, ParamKind::kLocal, options_.acquire_expression_sigma);
+    } else {
+      cache.HoldKindConstant(&problem, ParamKind::kLocal);
+    }
+    if (!fit_static) {
+      cache.HoldKindConstant(&problem, ParamKind::kStatic);
+    } else if (radius == 0 && !hold.empty()) {
+      cache.HoldParamsConstant(&problem, hold);
+    }
+    // Once the edges are in, the box only keeps the fit from wandering: its
+    // layout is the generic mask's, not this person's.
+    const double anchor = radius > 0 ? 0.1 : 1.0;
+    for (size_t i = 0; i < t.points.size(); ++i) {
+      problem.AddResidualBlock(
+          new ProjectionResidual(&cache, t.points[i], camera_, t.targets[i], anchor * t.weights[i]), nullptr,
+          cache.blocks());
+    }
+    for (const EdgeTarget& e : edges) {
+      problem.AddResidualBlock(new EdgeResidual(&cache, e.node, camera_, e.normal, e.target, 1.0 / 1.5),
+                               new ceres::CauchyLoss(1.0), cache.blocks());
+    }
+    if (fit_static) AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2);
+    // Roughly frontal: the box says little about the turn of the head.
+    std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
+    problem.AddResidualBlock(new ParameterPrior(cache, turn, {0, 0, 0}, {0.15, 0.15, 0.15}), nullptr,
+                             cache.blocks());
+    AddCommonTerms(&cache, &problem);
+    SetBoundsFromModel(&problem, cache);
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_QR;
+    solver.max_num_iterations = 30;
+    solver.num_threads = 1;
+    solver.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver, &problem, &summary);
+    ++times_.solves;
+    times_.iterations += static_cast<long>(summary.iterations.size());
+    q = cache.Params();
+  }
+  return q;
+}
+
+double FaceTracker::EdgeMisfit(const std::vector<double>& q) const {
+  constexpr double kRadius = 3.0;
+  int considered = 0;
+  const std::vector<EdgeTarget> edges = FindEdges(smooth_, q, kRadius, &considered);
+  if (considered == 0) return HUGE_VAL;
+  double sum = (considered - static_cast<double>(edges.size())) * kRadius * kRadius;
+  for (const EdgeTarget& e : edges) sum += std::min(e.offset * e.offset, kRadius * kRadius);
+  return sum / considered;
 }
 
 void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
@@ -410,50 +524,33 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     Smooth(gray, cv::Rect(static_cast<int>(face.x - 0.4 * face.w), static_cast<int>(face.y - 0.5 * face.h),
                           static_cast<int>(1.8 * face.w), static_cast<int>(2.0 * face.h)));
   }
-  // Round 0: the detector's box alone; then the rims' edges, searched in ever
-  // narrower bands (an ICP), with the box as a weak anchor.
-  const double radii[] = {0.0, 0.07 * face.w, 0.035 * face.w, 0.018 * face.w};
-  for (double radius : radii) {
-    if (radius > 0 && options_.edge_weight <= 0) break;
-    Stopwatch w(&times_.solve, &times_.model);
-    std::vector<EdgeTarget> edges;
-    if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius));
-    TimedCache cache(model_, q, nodes, &times_.model);
-    ceres::Problem::Options problem_options;
-    problem_options.evaluation_callback = &cache;
-    ceres::Problem problem(problem_options);
-    cache.AddParameterBlocks(&problem);
-    cache.HoldKindConstant(&problem, ParamKind::kLocal);
-    if (!fit_static) cache.HoldKindConstant(&problem, ParamKind::kStatic);
-    // Once the edges are in, the box only keeps the fit from wandering: its
-    // layout is the generic mask's, not this person's.
-    const double anchor = radius > 0 ? 0.1 : 1.0;
-    for (size_t i = 0; i < points.size(); ++i) {
-      problem.AddResidualBlock(
-          new ProjectionResidual(&cache, points[i], camera_, targets[i], anchor * weights[i]), nullptr,
-          cache.blocks());
+  const AcquisitionTargets t{face, points, targets, weights, nodes};
+  // What a box and one picture say least about is started from several
+  // values (the centres of equal parts of its declared range), and the fit
+  // whose rims sit best on the image's edges is kept: for a new person the
+  // height of the lower face (faces differ most in it; the cartoon faces of
+  // Megamind.avi are a third shorter below the eyes than the mask), for a
+  // known one, whose shape is kept, the opening of the jaw.
+  const int height = model_.FindParam(fit_static ? "face_height" : "jaw");
+  if (options_.edge_weight <= 0 || options_.acquisition_starts < 1 || height < 0 ||
+      !model_.param(height).has_lower() || !model_.param(height).has_upper()) {
+    q = FitRounds(t, q, fit_static, /*hold=*/{});
+  } else {
+    const ParamInfo& range = model_.param(height);
+    const int n = options_.acquisition_starts;
+    double best = HUGE_VAL;
+    std::vector<double> best_q = q;
+    for (int k = 0; k < n; ++k) {
+      std::vector<double> start = q;
+      start[height] = range.lower + (k + 0.5) * (range.upper - range.lower) / n;
+      std::vector<double> fitted = FitRounds(t, start, fit_static, {height});
+      const double misfit = EdgeMisfit(fitted);
+      if (misfit < best) {
+        best = misfit;
+        best_q.swap(fitted);
+      }
     }
-    for (const EdgeTarget& e : edges) {
-      problem.AddResidualBlock(new EdgeResidual(&cache, e.node, camera_, e.normal, e.target, 1.0 / 1.5),
-                               new ceres::CauchyLoss(1.0), cache.blocks());
-    }
-    if (fit_static) AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2);
-    // Roughly frontal: the box says little about the turn of the head.
-    std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
-    problem.AddResidualBlock(new ParameterPrior(cache, turn, {0, 0, 0}, {0.15, 0.15, 0.15}), nullptr,
-                             cache.blocks());
-    AddCommonTerms(&cache, &problem);
-    SetBoundsFromModel(&problem, cache);
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_QR;
-    solver.max_num_iterations = 30;
-    solver.num_threads = 1;
-    solver.logging_type = ceres::SILENT;
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver, &problem, &summary);
-    ++times_.solves;
-    times_.iterations += static_cast<long>(summary.iterations.size());
-    q = cache.Params();
+    q = best_q;
   }
   q_ = q;
   if (fit_static || !prepared_) {
@@ -762,8 +859,9 @@ void FaceTracker::FindRims() {
 
 std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smooth,
                                                             const std::vector<double>& q,
-                                                            double radius) const {
+                                                            double radius, int* considered) const {
   std::vector<EdgeTarget> edges;
+  if (considered) *considered = 0;
   const std::vector<double> positions = Positions(q);
   const Eigen::Vector3d eye = camera_.Center();
   for (const Rim& rim : rims_) {
@@ -791,6 +889,7 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
       if (!ok[i] || !ok[a] || !ok[b]) continue;
       const Eigen::Vector2d tangent = pixel[b] - pixel[a];
       if (tangent.norm() < 1e-6) continue;
+      if (considered) ++*considered;
       Eigen::Vector2d normal = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
       if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop
       (void)eye;
@@ -820,7 +919,7 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
         const double d = g_best_prev - 2 * best + g_best_next;
         if (d < 0) best_s += std::clamp(0.5 * (g_best_prev - g_best_next) / d, -0.5, 0.5);
       }
-      edges.push_back({n, normal, pixel[i] + best_s * normal});
+      edges.push_back({n, normal, pixel[i] + best_s * normal, best_s});
     }
   }
   return edges;

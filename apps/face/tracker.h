@@ -55,6 +55,20 @@ struct TrackerOptions {
   // hold the track against drift with this weight (0: flow only).
   double edge_weight = 0.3;
   double edge_min_gradient = 6.0;  // grey levels per pixel
+  // The acquisition's fit starts from this many values of what one picture
+  // says least about (a new person's face_height, a known person's jaw: the
+  // centres of equal parts of its declared range) and keeps the fit whose rims
+  // sit best on the image's edges (0: from the defaults only).
+  int acquisition_starts = 3;
+  // A face found within this many frames of losing the track, at the size
+  // the lost one had (and, when a cut lost it, where it was and looking like
+  // it: the normalised correlation of the middles of the boxes above
+  // same_person_similarity), is the same person: the shape is kept, and the
+  // expressions are fitted with the model's prior of this width relative to
+  // their ranges (0: held neutral, as for a new person).
+  int same_person_frames = 90;
+  double same_person_similarity = 0.5;
+  double acquire_expression_sigma = 0.5;
 };
 
 // Accumulated time per stage (seconds, this thread's CPU time) and solver
@@ -127,6 +141,7 @@ class FaceTracker {
     int node;
     Eigen::Vector2d normal;  // unit, in the image
     Eigen::Vector2d target;  // where the image's edge is
+    double offset;           // from the node to it along the normal, pixels
   };
   struct Box {
     double x = 0, y = 0, w = 0, h = 0;
@@ -137,6 +152,8 @@ class FaceTracker {
   bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
               std::vector<cv::Point2d>* eyes, double min_width = 0, double max_width = 0);
   void Smooth(const cv::Mat& gray, const cv::Rect& roi);
+  // A 24x24 thumbnail of the middle of `box` (empty when it is mostly outside).
+  cv::Mat Look(const cv::Mat& gray, const Box& box) const;
   void AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem);
   void FitToDetection(const cv::Mat& gray, const Box& face, const std::vector<cv::Point2d>& eyes,
                       bool fit_static);
@@ -145,9 +162,27 @@ class FaceTracker {
   void AttachFeatures(const cv::Mat& gray);
   void Verify(const cv::Mat& gray);
   // Along the image normal of every rim node, within +-radius pixels, the
-  // strongest edge of `smooth` (a blurred grey image).
+  // strongest edge of `smooth` (a blurred grey image); *considered (when
+  // given): how many rim nodes were searched.
   std::vector<EdgeTarget> FindEdges(const cv::Mat& smooth, const std::vector<double>& q,
-                                    double radius) const;
+                                    double radius, int* considered = nullptr) const;
+  // What the acquisition fits the model to: the detector's box, the targets
+  // of the landmarks and eye centres in it, the nodes they and the rims need.
+  struct AcquisitionTargets {
+    Box face;
+    std::vector<SurfacePoint> points;
+    std::vector<Eigen::Vector2d> targets;
+    std::vector<double> weights;
+    std::vector<int> nodes;
+  };
+  // The acquisition's fit from q: the box, then the rims' edges in narrowing
+  // bands (smooth_ around the box); `hold` held at q in the box's round.
+  std::vector<double> FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
+                                const std::vector<int>& hold);
+  // How far the rims at q are from the image's edges of their polarity: the
+  // mean over the rim nodes of the squared distance (pixels) to the edge,
+  // those without one within 3 pixels counted at 3.
+  double EdgeMisfit(const std::vector<double>& q) const;
   void FindRims();
   // The box the detector would give for the model at q.
   Box ExpectedDetection(const std::vector<double>& q) const;
@@ -167,6 +202,11 @@ class FaceTracker {
   int frame_ = 0;
   bool tracking_ = false;
   int since_verify_ = 0;
+  Box lost_box_;        // the detector's box of the last tracked frame
+  int lost_frame_ = 0;  // the frame the track was lost in
+  cv::Mat lost_look_;   // Look() of the last tracked frame
+  bool lost_at_cut_ = false;
+  cv::Mat prev_gray_;   // the last frame's grey
   std::vector<double> q_;
   std::unique_ptr<PreparedState> prepared_;  // the person's shape
   std::unique_ptr<TimedCache> person_cache_;  // the solves' cache, per person

@@ -53,7 +53,7 @@ const double Face::kDefaultParams[16] = {
 
 const double Face::kParamLower[16] = {
     -1.0, -1.0, -1.0, 0.0, -1.0, -1.0, -1.0, -1.0, -5000.0, -5000.0, -5000.0,
-    0.85, 0.7, 0.85, -5.0, -6.0,
+    0.85, 0.6, 0.85, -5.0, -6.0,
 };
 
 const double Face::kParamUpper[16] = {

@@ -115,14 +115,12 @@ TEST(FaceTracker, LostWhileCoveredAndReacquiredAfter) {
   for (int f = 0; f < 18; ++f) EXPECT_TRUE(run.tracked[f].tracking) << "frame " << f;
   // Fully covered in the middle of the range: never "tracking".
   for (int f = 30; f < 40; ++f) EXPECT_FALSE(run.tracked[f].tracking) << "frame " << f;
-  // Back within five frames after the cover has gone, and on the face. The
-  // detector may find the face while the board still hides part of it; that
-  // fit starts a few pixels off and the rims' edges pull it in over the next
-  // frames (by how much depends on the frame it was found in), so the bound
-  // here is looser than on an unoccluded face (FollowsASyntheticFace...).
+  // Back within five frames after the cover has gone, and on the face, as
+  // closely as an unoccluded face (FollowsASyntheticFace...): the face is found
+  // again with whatever expression it has then.
   for (int f = 55; f < 80; ++f) {
     ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
-    EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 8.0) << "frame " << f;
+    EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 4.0) << "frame " << f;
   }
 }
 
