@@ -403,10 +403,10 @@ void FaceTracker::AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* pr
 }
 
 std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
-                                           const std::vector<int>& hold) {
-  // Round 0: the detector's box alone, the expressions and the static
-  // parameters in `hold` held at their start; then the rims' edges, searched in ever narrower bands (an ICP),
-  // with the box as a weak anchor.
+                                           const std::vector<int>& hold_first, const std::vector<int>& hold_all) {
+  // Round 0: the detector's box alone, the expressions and `hold_first` held
+  // at their start; then the rims' edges, searched in ever narrower bands (an
+  // ICP), with the box as a weak anchor, `hold_all` still held.
   const double radii[] = {0.0, 0.07 * t.face.w, 0.035 * t.face.w, 0.018 * t.face.w};
   for (double radius : radii) {
     if (radius > 0 && options_.edge_weight <= 0) break;
@@ -418,20 +418,22 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     problem_options.evaluation_callback = &cache;
     ceres::Problem problem(problem_options);
     cache.AddParameterBlocks(&problem);
-    // A new person's shape is fitted with the expressions neutral: one
-    // picture cannot tell an open jaw from a long lower face, or a smile from
-    // a wide mouth. A known person's expression is fitted once the edges are
-    // in: a face may come back smiling or with the mouth open.
-    if (radius > 0 && !fit_static && options_.acquire_expression_sigma > 0) {
-      AddPriorFromModel(&problem, &cache, ParamKind::kLocal, options_.acquire_expression_sigma);
+    // The expressions once the edges are in: a face may be found smiling or
+    // with the mouth open.
+    std::vector<int> held = hold_all;
+    if (radius == 0 || options_.acquire_expression_sigma <= 0) {
+      held.insert(held.end(), local_params_.begin(), local_params_.end());
     } else {
-      cache.HoldKindConstant(&problem, ParamKind::kLocal);
+      AddPriorFromModel(&problem, &cache, ParamKind::kLocal, options_.acquire_expression_sigma);
     }
     if (!fit_static) {
       cache.HoldKindConstant(&problem, ParamKind::kStatic);
-    } else if (radius == 0 && !hold.empty()) {
-      cache.HoldParamsConstant(&problem, hold);
+    } else if (radius == 0) {
+      held.insert(held.end(), hold_first.begin(), hold_first.end());
     }
+    std::sort(held.begin(), held.end());
+    held.erase(std::unique(held.begin(), held.end()), held.end());
+    if (!held.empty()) cache.HoldParamsConstant(&problem, held);
     // Once the edges are in, the box only keeps the fit from wandering: its
     // layout is the generic mask's, not this person's.
     const double anchor = radius > 0 ? 0.1 : 1.0;
@@ -526,24 +528,53 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
   }
   const AcquisitionTargets t{face, points, targets, weights, nodes};
   // What a box and one picture say least about is started from several
-  // values (the centres of equal parts of its declared range), and the fit
-  // whose rims sit best on the image's edges is kept: for a new person the
-  // height of the lower face (faces differ most in it; the cartoon faces of
-  // Megamind.avi are a third shorter below the eyes than the mask), for a
-  // known one, whose shape is kept, the opening of the jaw.
-  const int height = model_.FindParam(fit_static ? "face_height" : "jaw");
-  if (options_.edge_weight <= 0 || options_.acquisition_starts < 1 || height < 0 ||
-      !model_.param(height).has_lower() || !model_.param(height).has_upper()) {
-    q = FitRounds(t, q, fit_static, /*hold=*/{});
+  // values, and the fit whose rims sit closest to the image's edges is kept.
+  // A known person, whose shape is kept: the opening of the jaw (from the
+  // centres of equal parts of its range, then free). A new person: the height
+  // of the lower face (the same way; faces differ most in it, and the cartoon
+  // faces of Megamind.avi are a third shorter below the eyes than the mask),
+  // each with the jaw closed and half open, held: in one picture an open jaw
+  // and a long lower face both lower the chin, and a fit free in both finds
+  // the jaw open by some tenth, which then stays all the track.
+  const int height = model_.FindParam("face_height");
+  const int jaw = model_.FindParam("jaw");
+  auto usable = [&](int p) {
+    return p >= 0 && model_.param(p).has_lower() && model_.param(p).has_upper();
+  };
+  auto centres = [&](int p) {
+    const ParamInfo& range = model_.param(p);
+    std::vector<double> v;
+    for (int k = 0; k < options_.acquisition_starts; ++k) {
+      v.push_back(range.lower + (k + 0.5) * (range.upper - range.lower) / options_.acquisition_starts);
+    }
+    return v;
+  };
+  struct Start {
+    std::vector<std::pair<int, double>> values;
+    std::vector<int> hold_first, hold_all;
+  };
+  std::vector<Start> starts;
+  if (options_.edge_weight > 0 && options_.acquisition_starts > 0 && usable(height) && usable(jaw)) {
+    if (fit_static) {
+      const ParamInfo& j = model_.param(jaw);
+      for (double h : centres(height)) {
+        for (double opening : {j.lower, 0.5 * (j.lower + j.upper)}) {
+          starts.push_back({{{height, h}, {jaw, opening}}, {height}, {jaw}});
+        }
+      }
+    } else {
+      for (double opening : centres(jaw)) starts.push_back({{{jaw, opening}}, {}, {}});
+    }
+  }
+  if (starts.empty()) {
+    q = FitRounds(t, q, fit_static, {}, {});
   } else {
-    const ParamInfo& range = model_.param(height);
-    const int n = options_.acquisition_starts;
     double best = HUGE_VAL;
     std::vector<double> best_q = q;
-    for (int k = 0; k < n; ++k) {
-      std::vector<double> start = q;
-      start[height] = range.lower + (k + 0.5) * (range.upper - range.lower) / n;
-      std::vector<double> fitted = FitRounds(t, start, fit_static, {height});
+    for (const Start& start : starts) {
+      std::vector<double> from = q;
+      for (const auto& [p, v] : start.values) from[p] = v;
+      std::vector<double> fitted = FitRounds(t, from, fit_static, start.hold_first, start.hold_all);
       const double misfit = EdgeMisfit(fitted);
       if (misfit < best) {
         best = misfit;

@@ -56,19 +56,21 @@ struct TrackerOptions {
   double edge_weight = 0.3;
   double edge_min_gradient = 6.0;  // grey levels per pixel
   // The acquisition's fit starts from this many values of what one picture
-  // says least about (a new person's face_height, a known person's jaw: the
-  // centres of equal parts of its declared range) and keeps the fit whose rims
-  // sit best on the image's edges (0: from the defaults only).
+  // says least about (a new person's face_height, each with the jaw closed
+  // and half open; a known person's jaw: the centres of equal parts of its
+  // declared range) and keeps the fit whose rims sit closest to the image's
+  // edges (0: from the defaults only).
   int acquisition_starts = 3;
+  // The expressions in the acquisition's fit, once the edges are in: free
+  // with the model's prior of this width relative to their ranges (0: held
+  // neutral); a new person's jaw is held at its starts.
+  double acquire_expression_sigma = 0.5;
   // A face found within this many frames of losing the track, at the size
   // the lost one had (and, when a cut lost it, where it was and looking like
   // it: the normalised correlation of the middles of the boxes above
-  // same_person_similarity), is the same person: the shape is kept, and the
-  // expressions are fitted with the model's prior of this width relative to
-  // their ranges (0: held neutral, as for a new person).
+  // same_person_similarity), is the same person: the shape is kept.
   int same_person_frames = 90;
   double same_person_similarity = 0.5;
-  double acquire_expression_sigma = 0.5;
 };
 
 // Accumulated time per stage (seconds, this thread's CPU time) and solver
@@ -176,9 +178,10 @@ class FaceTracker {
     std::vector<int> nodes;
   };
   // The acquisition's fit from q: the box, then the rims' edges in narrowing
-  // bands (smooth_ around the box); `hold` held at q in the box's round.
+  // bands (smooth_ around the box); `hold_first` held at q in the box's
+  // round, `hold_all` in every round.
   std::vector<double> FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
-                                const std::vector<int>& hold);
+                                const std::vector<int>& hold_first, const std::vector<int>& hold_all);
   // How far the rims at q are from the image's edges of their polarity: the
   // mean over the rim nodes of the squared distance (pixels) to the edge,
   // those without one within 3 pixels counted at 3.
