@@ -63,3 +63,7 @@ target_link_libraries(dag_runtime INTERFACE dag_core dag_geometry dag_ceres dag_
 # dag_add_registered_models(<target> MODELS ...): generated models a program can pick
 # by name.
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/DagRegisteredModels.cmake)
+
+# dag_glove: the CyberGlove driver (libserial), the simulated unit, calibration
+# and drawing of the hand (the glove-* programs in apps/).
+add_subdirectory(src/glove)

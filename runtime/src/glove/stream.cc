@@ -1,0 +1,174 @@
+#include "dag/glove/stream.h"
+
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+namespace dag {
+namespace glove {
+
+RecordLog::RecordLog(const std::string& path) : start_(HostSeconds()) {
+  if (path.empty()) return;
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    throw std::runtime_error("cannot write " + path + ": " +
+                             std::strerror(errno));
+  }
+}
+
+RecordLog::~RecordLog() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+double RecordLog::Seconds() const { return HostSeconds() - start_; }
+
+void RecordLog::WriteSample(const Sample& sample) {
+  if (file_ == nullptr) return;
+  std::fprintf(file_, "%.4f %s", sample.host_time - start_, label_.c_str());
+  for (uint8_t v : sample.raw) std::fprintf(file_, " %d", v);
+  std::fputc('\n', file_);
+  std::fflush(file_);
+}
+
+void RecordLog::WriteEvent(const std::string& event) {
+  if (file_ == nullptr) return;
+  std::fprintf(file_, "# %.4f %s\n", Seconds(), event.c_str());
+  std::fflush(file_);
+}
+
+GloveStream::GloveStream(std::string path, Options options, Report report,
+                         RecordLog* log)
+    : path_(std::move(path)),
+      options_(options),
+      report_(std::move(report)),
+      log_(log) {}
+
+GloveStream::~GloveStream() { Stop(); }
+
+void GloveStream::Event(const std::string& what) {
+  if (report_) report_(what);
+  if (log_ != nullptr) log_->WriteEvent(what);
+}
+
+int64_t GloveStream::bad_records() const {
+  return bad_records_before_ + glove_.parser().bad_records();
+}
+
+bool GloveStream::OpenAndStream(double deadline, std::string* last) {
+  while (true) {
+    int changed = 0;
+    try {
+      glove_.Open(path_, options_.glove);
+      if (sensors_ == 0 || glove_.sensors() == sensors_) {
+        sensors_ = glove_.sensors();
+        glove_.SetSampleRate(options_.rate_hz);
+        glove_.StartStreaming();
+        return true;
+      }
+      changed = glove_.sensors();
+    } catch (const GloveError& e) {
+      *last = e.what();
+    }
+    bad_records_before_ += glove_.parser().bad_records();
+    glove_.Close();
+    if (changed != 0) {
+      // Another glove behind the same port: this session's samples would mix.
+      throw GloveError(GloveError::Kind::kProtocol,
+                       "the unit on " + path_ + " now reports " +
+                           std::to_string(changed) + " sensors, not " +
+                           std::to_string(sensors_));
+    }
+    if (HostSeconds() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+}
+
+void GloveStream::Start() {
+  std::string last;
+  if (!OpenAndStream(HostSeconds() + options_.reconnect_seconds, &last)) {
+    throw GloveError(GloveError::Kind::kPort, last);
+  }
+  if (log_ != nullptr) {
+    log_->WriteEvent("glove on " + path_ + ": " + std::to_string(sensors_) +
+                     " sensors at " + std::to_string(options_.rate_hz) + " Hz");
+  }
+}
+
+void GloveStream::Reconnect(const std::string& why) {
+  Event(why + "; reconnecting to " + path_);
+  bad_records_before_ += glove_.parser().bad_records();
+  glove_.Close();
+  std::string last = why;
+  if (!OpenAndStream(HostSeconds() + options_.reconnect_seconds, &last)) {
+    throw GloveError(GloveError::Kind::kPort,
+                     "gave up reconnecting to " + path_ + " after " +
+                         std::to_string(options_.reconnect_seconds) +
+                         " s: " + last);
+  }
+  ++reconnects_;
+  quiet_in_a_row_ = 0;
+  Event("reconnected to " + path_);
+}
+
+Sample GloveStream::Next() {
+  while (true) {
+    if (!glove_.is_open()) Reconnect("serial port closed");
+    std::string lost;  // why the connection has to be made anew
+    try {
+      Sample sample;
+      uint8_t error = 0;
+      switch (glove_.ReadStreamed(&sample, &error, options_.quiet_ms)) {
+        case CyberGlove::Read::kSample:
+          quiet_in_a_row_ = 0;
+          if (unplugged_) {
+            unplugged_ = false;
+            Event("glove plugged in again");
+          }
+          ++samples_;
+          if (log_ != nullptr) log_->WriteSample(sample);
+          return sample;
+        case CyberGlove::Read::kError:
+          quiet_in_a_row_ = 0;
+          if (error == kErrorGloveUnplugged) {
+            ++unplugged_records_;
+            if (!unplugged_) {
+              unplugged_ = true;
+              Event("glove not plugged into the interface unit; waiting for it");
+            }
+          } else {
+            Event("the unit sent an error record: " + DescribeError(error));
+          }
+          break;
+        case CyberGlove::Read::kTimeout:
+          // A line that stays quiet through a restart of the stream is dead
+          // in a way poll(2) does not show: reopen it.
+          if (++quiet_in_a_row_ >= 3) {
+            lost = "no data for " +
+                   std::to_string(quiet_in_a_row_ * options_.quiet_ms) + " ms";
+            break;
+          }
+          ++restarts_;
+          Event("no data for " + std::to_string(options_.quiet_ms) +
+                " ms; restarting the stream");
+          glove_.StopStreaming();
+          glove_.StartStreaming();
+          break;
+      }
+    } catch (const GloveError& e) {
+      lost = e.what();
+    }
+    if (!lost.empty()) Reconnect(lost);
+  }
+}
+
+void GloveStream::Stop() {
+  try {
+    glove_.StopStreaming();
+  } catch (const GloveError&) {
+  }
+  glove_.Close();
+}
+
+}  // namespace glove
+}  // namespace dag
