@@ -11,3 +11,44 @@ add_executable(dag_glove_tests
 target_link_libraries(dag_glove_tests PRIVATE dag_glove GTest::gtest GTest::gtest_main)
 target_compile_options(dag_glove_tests PRIVATE -Wall -Wextra)
 gtest_discover_tests(dag_glove_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
+
+# The calibration, the wearer and the conversion formula on the compiled hand
+# model (models/hand), without a serial line.
+add_executable(dag_glove_model_tests calibrate_test.cc)
+target_link_libraries(dag_glove_model_tests PRIVATE
+  dag_glove dag_project_models GTest::gtest GTest::gtest_main)
+target_compile_options(dag_glove_model_tests PRIVATE -Wall -Wextra)
+target_compile_definitions(dag_glove_model_tests PRIVATE
+  DAG_GLOVE_POSES="${PROJECT_SOURCE_DIR}/models/hand/calibration_poses.json"
+  DAG_GLOVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+gtest_discover_tests(dag_glove_model_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
+
+# End to end over a pseudo-terminal: glove-sim with a true calibration that is not
+# the model's default, glove-calibrate against it driven by a scripted wearer
+# (calibrate_e2e.py), the recovered calibration checked against the truth; clean,
+# for the 18-sensor glove, and with each of glove-sim's faults.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+set(glove_e2e_runs
+  "clean|22|"
+  "sensors18|18|"
+  "drop_bytes|22|--drop-bytes 0.002"
+  "garbage|22|--garbage 0.02"
+  "unplug|22|--unplug 4:1"
+  "disconnect|22|--disconnect 9:1.5")
+foreach(run IN LISTS glove_e2e_runs)
+  string(REPLACE "|" ";" parts "${run}")
+  list(GET parts 0 name)
+  list(GET parts 1 sensors)
+  list(LENGTH parts n)
+  set(faults)
+  if(n GREATER 2)
+    list(GET parts 2 fault_text)
+    separate_arguments(faults UNIX_COMMAND "${fault_text}")
+  endif()
+  add_test(NAME glove.e2e.${name}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_e2e.py
+      --bin $<TARGET_FILE_DIR:glove-sim>
+      --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_${sensors}.json
+      --sensors ${sensors} --work ${CMAKE_CURRENT_BINARY_DIR}/e2e_${name} ${faults})
+  set_tests_properties(glove.e2e.${name} PROPERTIES TIMEOUT 600)
+endforeach()

@@ -294,7 +294,8 @@ TEST(Stream, SurvivesUnplugAndReconnect) {
     const double end = HostSeconds() + 2.5;
     int n = 0;
     while (HostSeconds() < end) {
-      const Sample s = stream.Next();
+      Sample s;
+      ASSERT_TRUE(stream.Next(&s));
       ASSERT_EQ(s.raw, Expected(22));
       ++n;
     }

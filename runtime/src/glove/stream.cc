@@ -23,8 +23,14 @@ RecordLog::~RecordLog() {
 
 double RecordLog::Seconds() const { return HostSeconds() - start_; }
 
+void RecordLog::set_label(std::string label) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  label_ = std::move(label);
+}
+
 void RecordLog::WriteSample(const Sample& sample) {
   if (file_ == nullptr) return;
+  std::lock_guard<std::mutex> lock(mutex_);
   std::fprintf(file_, "%.4f %s", sample.host_time - start_, label_.c_str());
   for (uint8_t v : sample.raw) std::fprintf(file_, " %d", v);
   std::fputc('\n', file_);
@@ -33,6 +39,7 @@ void RecordLog::WriteSample(const Sample& sample) {
 
 void RecordLog::WriteEvent(const std::string& event) {
   if (file_ == nullptr) return;
+  std::lock_guard<std::mutex> lock(mutex_);
   std::fprintf(file_, "# %.4f %s\n", Seconds(), event.c_str());
   std::fflush(file_);
 }
@@ -79,7 +86,7 @@ bool GloveStream::OpenAndStream(double deadline, std::string* last) {
                            std::to_string(changed) + " sensors, not " +
                            std::to_string(sensors_));
     }
-    if (HostSeconds() >= deadline) return false;
+    if (HostSeconds() >= deadline || cancelled_) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
 }
@@ -111,8 +118,8 @@ void GloveStream::Reconnect(const std::string& why) {
   Event("reconnected to " + path_);
 }
 
-Sample GloveStream::Next() {
-  while (true) {
+bool GloveStream::Next(Sample* out) {
+  while (!cancelled_) {
     if (!glove_.is_open()) Reconnect("serial port closed");
     std::string lost;  // why the connection has to be made anew
     try {
@@ -127,7 +134,8 @@ Sample GloveStream::Next() {
           }
           ++samples_;
           if (log_ != nullptr) log_->WriteSample(sample);
-          return sample;
+          *out = std::move(sample);
+          return true;
         case CyberGlove::Read::kError:
           quiet_in_a_row_ = 0;
           if (error == kErrorGloveUnplugged) {
@@ -160,6 +168,7 @@ Sample GloveStream::Next() {
     }
     if (!lost.empty()) Reconnect(lost);
   }
+  return false;
 }
 
 void GloveStream::Stop() {
@@ -168,6 +177,65 @@ void GloveStream::Stop() {
   } catch (const GloveError&) {
   }
   glove_.Close();
+}
+
+SampleReader::SampleReader(GloveStream* stream, RecordLog* log)
+    : stream_(stream), log_(log), thread_([this] { Run(); }) {}
+
+SampleReader::~SampleReader() {
+  stream_->Cancel();
+  thread_.join();
+}
+
+void SampleReader::Run() {
+  try {
+    Sample sample;
+    while (stream_->Next(&sample)) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      latest_ = sample;
+      has_latest_ = true;
+      queue_.push_back(std::move(sample));
+      // A program that does not collect for a while keeps the last minute.
+      if (queue_.size() > 6000) queue_.pop_front();
+      arrived_.notify_all();
+    }
+  } catch (const GloveError& e) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = e.what();
+    failed_ = true;
+    arrived_.notify_all();
+  }
+}
+
+void SampleReader::set_label(const std::string& label) {
+  if (log_ != nullptr) log_->set_label(label);
+}
+
+std::vector<Sample> SampleReader::Collect(int n, double after,
+                                          double timeout_seconds) {
+  std::vector<Sample> out;
+  const auto until = std::chrono::steady_clock::now() +
+                     std::chrono::duration<double>(timeout_seconds);
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (static_cast<int>(out.size()) < n) {
+    while (!queue_.empty() && static_cast<int>(out.size()) < n) {
+      if (queue_.front().host_time >= after) out.push_back(std::move(queue_.front()));
+      queue_.pop_front();
+    }
+    if (static_cast<int>(out.size()) >= n) break;
+    if (failed_) throw GloveError(GloveError::Kind::kPort, error_);
+    if (arrived_.wait_until(lock, until) == std::cv_status::timeout) break;
+  }
+  return out;
+}
+
+bool SampleReader::Latest(Sample* sample) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (failed_) throw GloveError(GloveError::Kind::kPort, error_);
+  if (!has_latest_) return false;
+  *sample = latest_;
+  has_latest_ = false;
+  return true;
 }
 
 }  // namespace glove

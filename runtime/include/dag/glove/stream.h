@@ -6,10 +6,16 @@
 #ifndef DAG_GLOVE_STREAM_H_
 #define DAG_GLOVE_STREAM_H_
 
+#include <atomic>
 #include <cstdint>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <mutex>
 #include <functional>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "dag/glove/cyberglove.h"
 
@@ -30,14 +36,16 @@ class RecordLog {
   RecordLog& operator=(const RecordLog&) = delete;
 
   bool enabled() const { return file_ != nullptr; }
-  void set_label(std::string label) { label_ = std::move(label); }
-  // Each call is flushed to the file before it returns.
+  // Each call is flushed to the file before it returns; all may be called
+  // from different threads.
+  void set_label(std::string label);
   void WriteSample(const Sample& sample);
   void WriteEvent(const std::string& event);
 
  private:
   double Seconds() const;
 
+  std::mutex mutex_;
   std::FILE* file_ = nullptr;
   std::string label_ = "-";
   double start_ = 0.0;
@@ -64,9 +72,12 @@ class GloveStream {
   // Opens the port (retrying for reconnect_seconds), sets the rate and starts
   // streaming. Throws GloveError when the port never opens.
   void Start();
-  // The next sample, whatever happens on the way. Throws GloveError (kPort)
-  // only when a lost port does not come back within reconnect_seconds.
-  Sample Next();
+  // The next sample, whatever happens on the way; false once Cancel() was
+  // called. Throws GloveError (kPort) only when a lost port does not come back
+  // within reconnect_seconds.
+  bool Next(Sample* sample);
+  // Makes Next return false soon (from another thread).
+  void Cancel() { cancelled_ = true; }
   // Ctrl-C and close.
   void Stop();
 
@@ -86,6 +97,7 @@ class GloveStream {
   bool OpenAndStream(double deadline, std::string* last);
   void Reconnect(const std::string& why);
 
+  std::atomic<bool> cancelled_{false};
   std::string path_;
   Options options_;
   Report report_;
@@ -99,6 +111,42 @@ class GloveStream {
   int64_t restarts_ = 0;
   int64_t reconnects_ = 0;
   int64_t bad_records_before_ = 0;  // of earlier connections
+};
+
+// A GloveStream read on a thread of its own, so that the line is drained and
+// every sample logged while the program waits for its user; the samples are
+// handed out on request.
+class SampleReader {
+ public:
+  // Starts reading (the stream must be started). Neither is owned.
+  SampleReader(GloveStream* stream, RecordLog* log);
+  // Stops the thread.
+  ~SampleReader();
+  SampleReader(const SampleReader&) = delete;
+  SampleReader& operator=(const SampleReader&) = delete;
+
+  // The label of the samples logged from now on.
+  void set_label(const std::string& label);
+  // Waits for n samples that arrived at or after host time `after` (earlier
+  // ones are dropped), or until timeout_seconds pass; returns what came.
+  // Rethrows the reading thread's GloveError if the stream failed.
+  std::vector<Sample> Collect(int n, double after, double timeout_seconds);
+  // The most recent sample, if one came since the last call.
+  bool Latest(Sample* sample);
+
+ private:
+  void Run();
+
+  GloveStream* stream_;
+  RecordLog* log_;
+  std::mutex mutex_;
+  std::condition_variable arrived_;
+  std::deque<Sample> queue_;
+  bool has_latest_ = false;
+  Sample latest_;
+  std::string error_;  // what ended the thread
+  bool failed_ = false;
+  std::thread thread_;
 };
 
 }  // namespace glove
