@@ -1,9 +1,10 @@
-# dag_glove: the CyberGlove over libserial and everything the glove programs
-# share (protocol, simulated unit, pseudo-terminal). Headers: include/dag/glove/.
+# dag_glove: the CyberGlove over libserial and what the glove programs share
+# (protocol, simulated unit, pseudo-terminal, the session that survives faults,
+# calibration, the simulated wearer). Headers: include/dag/glove/.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBSERIAL REQUIRED IMPORTED_TARGET libserial)
 
-add_library(dag_glove
+add_library(dag_glove STATIC
   protocol.cc
   simulated_unit.cc
   pty.cc
@@ -15,11 +16,10 @@ add_library(dag_glove
   wearer.cc
   simulator.cc
   calibrate.cc
+  view.cc
 )
 target_include_directories(dag_glove
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/../../include>)
 target_compile_features(dag_glove PUBLIC cxx_std_17)
-target_compile_options(dag_glove PRIVATE -Wall -Wextra)
-find_package(nlohmann_json 3.2 REQUIRED)
-target_link_libraries(dag_glove PUBLIC dag_runtime
-  PRIVATE PkgConfig::LIBSERIAL nlohmann_json::nlohmann_json)
+target_link_libraries(dag_glove PUBLIC dag_ceres dag_vision dag_core
+  PRIVATE PkgConfig::LIBSERIAL nlohmann_json::nlohmann_json opencv_imgproc dag_warnings)
