@@ -1,6 +1,5 @@
 # googletest suites of the glove library (dag_glove): the protocol, the simulated
 # unit byte for byte, and the driver over libserial against the unit on a pty.
-find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(dag_glove_tests
@@ -8,16 +7,14 @@ add_executable(dag_glove_tests
   simulated_unit_test.cc
   driver_test.cc
 )
-target_link_libraries(dag_glove_tests PRIVATE dag_glove GTest::gtest GTest::gtest_main)
-target_compile_options(dag_glove_tests PRIVATE -Wall -Wextra)
+target_link_libraries(dag_glove_tests PRIVATE dag_glove GTest::gtest GTest::gtest_main dag_warnings)
 gtest_discover_tests(dag_glove_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
 
 # The calibration, the wearer and the conversion formula on the compiled hand
 # model (models/hand), without a serial line.
 add_executable(dag_glove_model_tests calibrate_test.cc)
 target_link_libraries(dag_glove_model_tests PRIVATE
-  dag_glove dag_project_models GTest::gtest GTest::gtest_main)
-target_compile_options(dag_glove_model_tests PRIVATE -Wall -Wextra)
+  dag_glove dag_project_models GTest::gtest GTest::gtest_main dag_warnings)
 target_compile_definitions(dag_glove_model_tests PRIVATE
   DAG_GLOVE_POSES="${PROJECT_SOURCE_DIR}/models/hand/calibration_poses.json"
   DAG_GLOVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
@@ -25,7 +22,7 @@ gtest_discover_tests(dag_glove_model_tests TEST_PREFIX "glove." DISCOVERY_TIMEOU
 
 # End to end over a pseudo-terminal: glove-sim with a true calibration that is not
 # the model's default, glove-calibrate against it driven by a scripted wearer
-# (calibrate_e2e.py), the recovered calibration checked against the truth; clean,
+# (tools/glove-wearer --check), the recovered calibration checked against the truth; clean,
 # for the 18-sensor glove, and with each of glove-sim's faults.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 set(glove_e2e_runs
@@ -46,7 +43,7 @@ foreach(run IN LISTS glove_e2e_runs)
     separate_arguments(faults UNIX_COMMAND "${fault_text}")
   endif()
   add_test(NAME glove.e2e.${name}
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/calibrate_e2e.py
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/glove-wearer --check
       --bin $<TARGET_FILE_DIR:glove-sim>
       --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_${sensors}.json
       --sensors ${sensors} --work ${CMAKE_CURRENT_BINARY_DIR}/e2e_${name} ${faults})
