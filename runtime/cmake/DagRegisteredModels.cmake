@@ -5,7 +5,8 @@
 # links <target> can pick any of these models by its `model` name at run time
 # (dag::LoadModel("face"), `--model face`). An OBJECT library keeps the registrations,
 # which a static library would let the linker drop. The models' names and structs are
-# the ones dagc_add_model got from dagc.
+# the ones dagc_add_model got from dagc. The property DAG_MODEL_LIBRARIES of <target>
+# lists the models' libraries (one dagc_add_model target per model).
 function(dag_add_registered_models target)
   cmake_parse_arguments(PARSE_ARGV 1 ARG "" "NAMESPACE" "MODELS")
   if(NOT COMMAND dagc_add_model)
@@ -33,4 +34,7 @@ function(dag_add_registered_models target)
   file(CONFIGURE OUTPUT ${registry_source} CONTENT "${source}")
   add_library(${target} OBJECT ${registry_source})
   target_link_libraries(${target} PUBLIC dagc::core ${libs})
+  # The models' own libraries, for whoever needs one model's code without compiling it
+  # again (tests/generated checks these very libraries).
+  set_property(TARGET ${target} PROPERTY DAG_MODEL_LIBRARIES ${libs})
 endfunction()

@@ -3,11 +3,14 @@
 # dagc_add_model; make_reference.py runs `dagc eval` at build time for each acceptance
 # case and for seeded random parameters; the tests check Evaluate, EvaluateSparse,
 # EvaluatePrepared and EvaluateLod against it (1e-9) and the Jacobians against central
-# finite differences (1e-6), and that cube_simple equals cube_ghost. Every model is
-# compiled twice: as dagc writes it by default (namespace dag_models), and with its
-# Jacobian written by non-temporal stores, as dagc does past 8 MiB (--stream-bytes 0,
+# finite differences (1e-6), and that cube_simple equals cube_ghost. Every acceptance
+# model is compiled twice: as dagc writes it by default (namespace dag_models), and with
+# its Jacobian written by non-temporal stores, as dagc does past 8 MiB (--stream-bytes 0,
 # namespace dag_streamed, suites Streamed_<Model>); both are also checked with output
-# buffers that start 8 bytes past a 16-byte boundary.
+# buffers that start 8 bytes past a 16-byte boundary. The project's models (models/) are
+# big and compiled once per build: the tests check the very libraries the apps link
+# (dag_project_models, default namespace); the acceptance models cover the streamed
+# stores.
 get_filename_component(dag_bin_dir ${DAGC} DIRECTORY)
 if(EXISTS ${dag_bin_dir}/python)
   set(dag_python ${dag_bin_dir}/python)
@@ -26,14 +29,31 @@ endif()
 set(test_sources)
 set(test_libs)
 set(references)
+set(project_model_libs)
+if(TARGET dag_project_models)
+  get_target_property(project_model_libs dag_project_models DAG_MODEL_LIBRARIES)
+endif()
 foreach(model_file IN LISTS dag_models)
   dagc_model_name(model ${model_file})
-  set(lib dagc_test_model_${model})
-  dagc_add_model(${lib} MODEL ${model_file})
-  set(streamed dagc_test_streamed_${model})
-  dagc_add_model(${streamed} MODEL ${model_file} NAMESPACE dag_streamed
-                 OPTIONS --stream-bytes 0)
-  list(APPEND test_libs ${lib} ${streamed})
+  set(lib)
+  foreach(project_lib IN LISTS project_model_libs)
+    get_target_property(project_model ${project_lib} DAGC_MODEL_NAME)
+    if(project_model STREQUAL model AND model_file IN_LIST DAG_PROJECT_MODELS)
+      set(lib ${project_lib})
+    endif()
+  endforeach()
+  if(lib)
+    set(variants ${lib})
+    list(APPEND test_libs ${lib})
+  else()
+    set(lib dagc_test_model_${model})
+    dagc_add_model(${lib} MODEL ${model_file})
+    set(streamed dagc_test_streamed_${model})
+    dagc_add_model(${streamed} MODEL ${model_file} NAMESPACE dag_streamed
+                   OPTIONS --stream-bytes 0)
+    set(variants ${lib} ${streamed})
+    list(APPEND test_libs ${lib} ${streamed})
+  endif()
 
   set(ref ${CMAKE_CURRENT_BINARY_DIR}/reference/${model}.ref)
   add_custom_command(
@@ -53,7 +73,7 @@ foreach(model_file IN LISTS dag_models)
   set(DAG_STRUCT ${struct})
   set(DAG_REFERENCE ${ref})
   # Both builds' directories are on the include path: name each header by its path.
-  foreach(target IN ITEMS ${lib} ${streamed})
+  foreach(target IN LISTS variants)
     get_target_property(DAG_HEADER ${target} DAGC_MODEL_HEADER)
     get_target_property(DAG_NAMESPACE ${target} DAGC_MODEL_NAMESPACE)
     if(target STREQUAL "${lib}")
