@@ -96,6 +96,32 @@ def test_closed_outward_surface(hand):
     assert all(v > 1000.0 for v in volume.values()), volume  # mm^3, outward
 
 
+def node_positions(m, q):
+    """Positions by node name."""
+    p = positions(m, q)
+    return {m.nodes[o].name: p[i] for i, o in enumerate(m.outputs)}
+
+
+def test_digit_widths_are_the_tables(hand):
+    """Each ring of a digit is as wide as hand_digits.csv says (widths 0..3 across, times
+    the thickness from the back to the pad), flat and with every joint bent: a ring at a
+    joint is the mean of the two frames that meet there, which keeps its width across
+    the joint's axis."""
+    with open(os.path.join(HAND, "hand_digits.csv")) as f:
+        rows = list(csv.DictReader(f))
+    bent = {k: 60 for k in (1, 2, 4, 5, 6, 7, 8, 9, 11, 12, 13, 15, 16, 17)}
+    for angles in ({}, bent):
+        at = node_positions(hand, with_angles(hand, angles))
+        for d, row in enumerate(rows):
+            for r in range(4):
+                width = float(row[f"width{r}"])
+                across = np.linalg.norm(at[f"skin[{d}][{r}][0]"] - at[f"skin[{d}][{r}][4]"])
+                assert across == pytest.approx(width, rel=1e-9), (row["digit"], r, angles)
+                if not angles:
+                    deep = np.linalg.norm(at[f"skin[{d}][{r}][2]"] - at[f"skin[{d}][{r}][6]"])
+                    assert deep == pytest.approx(float(row["thickness"]) * width, rel=1e-9)
+
+
 def test_every_sensor_moves_the_hand(hand):
     """Each of the 22 raw values moves some nodes, and so do its gain and offset (at a
     pose with every joint away from 0)."""
