@@ -225,7 +225,13 @@ void CheckMisaligned(const std::string& path, double tol = 1e-9) {
   }
 }
 
-// The Jacobian of Evaluate against central finite differences of its positions.
+// The Jacobian of Evaluate against central finite differences of its positions,
+// extrapolated (Richardson: (4 D(h) - D(2h)) / 3, error O(h^4), rounding 1.5 times
+// that of D(h)). Plain central differences are off by h^2/6 times the third
+// derivative, which is not small for a parameter whose natural scale is far below 1:
+// the hand's gains (0.01 radians per count, h = 1e-6) turn a joint by (raw - offset),
+// up to 300 counts in the random cases, and their third derivative at a fingertip
+// reaches 1e8 mm -- 2e-5 off an entry of 0.2, against a tolerance of 1e-6.
 template <typename M>
 void CheckFiniteDifferences(const std::string& path, double tol = 1e-6) {
   const Reference ref = ReadReference(path);
@@ -234,15 +240,24 @@ void CheckFiniteDifferences(const std::string& path, double tol = 1e-6) {
     SCOPED_TRACE(c.label);
     std::vector<double> pos(rows), jac(rows * P), fd(rows * P);
     M::Evaluate(c.q.data(), pos.data(), jac.data());
-    std::vector<double> q(c.q), plus(rows), minus(rows);
+    std::vector<double> q(c.q), plus(rows), minus(rows), wide(rows);
     for (int i = 0; i < P; ++i) {
       const double h = 1e-6 * std::max(1.0, std::abs(c.q[i]));
-      q[i] = c.q[i] + h;
-      M::Evaluate(q.data(), plus.data(), nullptr);
-      q[i] = c.q[i] - h;
-      M::Evaluate(q.data(), minus.data(), nullptr);
-      q[i] = c.q[i];
-      for (int r = 0; r < rows; ++r) fd[r * P + i] = (plus[r] - minus[r]) / (2 * h);
+      for (const double step : {2 * h, h}) {
+        q[i] = c.q[i] + step;
+        M::Evaluate(q.data(), plus.data(), nullptr);
+        q[i] = c.q[i] - step;
+        M::Evaluate(q.data(), minus.data(), nullptr);
+        q[i] = c.q[i];
+        for (int r = 0; r < rows; ++r) {
+          const double d = (plus[r] - minus[r]) / (2 * step);
+          if (step != h) {
+            wide[r] = d;
+          } else {
+            fd[r * P + i] = (4 * d - wide[r]) / 3;
+          }
+        }
+      }
     }
     EXPECT_TRUE(Near(jac, fd, tol)) << "Jacobian vs central differences";
   }
