@@ -146,7 +146,9 @@ int main(int argc, char** argv) {
       }
       std::printf("glove-view: %zu samples in %.2f s (%.1f per second from the glove)\n",
                   total.size(), elapsed, total.size() / std::max(elapsed, 1e-9));
-      Report("evaluate (model, 217 nodes)", evaluate);
+      const std::string evaluate_what =
+          "evaluate (model, " + std::to_string(hand->num_nodes()) + " nodes)";
+      Report(evaluate_what.c_str(), evaluate);
       Report("draw (render + panel)", draw);
       Report("per sample", total);
       std::printf("wrote %s\n", snapshot.c_str());

@@ -10,9 +10,9 @@ add_executable(dag_glove_tests
 target_link_libraries(dag_glove_tests PRIVATE dag_glove GTest::gtest GTest::gtest_main dag_warnings)
 gtest_discover_tests(dag_glove_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
 
-# The calibration, the wearer and the conversion formula on the compiled hand
-# model (models/hand), without a serial line.
-add_executable(dag_glove_model_tests calibrate_test.cc)
+# The calibration, the wearer, the conversion formula and glove-view's picture on
+# the compiled hand model (models/hand), without a serial line.
+add_executable(dag_glove_model_tests calibrate_test.cc view_test.cc)
 target_link_libraries(dag_glove_model_tests PRIVATE
   dag_glove dag_project_models GTest::gtest GTest::gtest_main dag_warnings)
 target_compile_definitions(dag_glove_model_tests PRIVATE
@@ -49,3 +49,11 @@ foreach(run IN LISTS glove_e2e_runs)
       --sensors ${sensors} --work ${CMAKE_CURRENT_BINARY_DIR}/e2e_${name} ${faults})
   set_tests_properties(glove.e2e.${name} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# glove-view against glove-sim: --snapshot, the time per sample, usage errors.
+add_test(NAME glove.view.snapshot
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/view_e2e.py
+    --bin $<TARGET_FILE_DIR:glove-view>
+    --calibration ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/view_snapshot)
+set_tests_properties(glove.view.snapshot PROPERTIES TIMEOUT 300)
