@@ -270,8 +270,24 @@ std::string ReadFile(const std::string& path) {
   return text;
 }
 
+// The sample lines of a record log (the others are "# " events).
+int SampleLines(const std::string& text) {
+  int n = 0;
+  size_t at = 0;
+  while (at < text.size()) {
+    const size_t end = text.find('\n', at);
+    if (text.compare(at, 2, "# ") != 0) ++n;
+    if (end == std::string::npos) break;
+    at = end + 1;
+  }
+  return n;
+}
+
 // A session through an unplugged glove and a lost port: every sample that
-// arrives is right, the events are reported, and one log holds it all.
+// arrives is right, the events are reported, and one log holds it all, each
+// sample on disk as soon as it is returned. The test waits for the events, not
+// for a time: the faults come on the simulated unit's clock, and the loop ends
+// when each has happened (two minutes is only the limit of a broken session).
 TEST(Stream, SurvivesUnplugAndReconnect) {
   const std::string link = TempLink("glove-session");
   const std::string log_path = link + ".log";
@@ -282,6 +298,12 @@ TEST(Stream, SurvivesUnplugAndReconnect) {
   faults.disconnect_for = 0.4;
   Served served(22, link, faults);
   std::vector<std::string> events;
+  auto has = [&](const char* text) {
+    for (const std::string& e : events) {
+      if (e.find(text) != std::string::npos) return true;
+    }
+    return false;
+  };
   {
     RecordLog log(log_path);
     log.set_label("test");
@@ -291,27 +313,24 @@ TEST(Stream, SurvivesUnplugAndReconnect) {
     GloveStream stream(link, options,
                        [&](const std::string& e) { events.push_back(e); }, &log);
     stream.Start();
-    const double end = HostSeconds() + 2.5;
-    int n = 0;
-    while (HostSeconds() < end) {
+    const double give_up = HostSeconds() + 120.0;
+    int n = 0, after_reconnect = 0;
+    while (stream.reconnects() < 1 || stream.unplugged_records() == 0 ||
+           !has("plugged in again") || after_reconnect < 20) {
+      ASSERT_LT(HostSeconds(), give_up) << "after " << n << " samples, "
+                                        << stream.reconnects() << " reconnects";
       Sample s;
       ASSERT_TRUE(stream.Next(&s));
       ASSERT_EQ(s.raw, Expected(22));
       ++n;
+      if (stream.reconnects() >= 1) ++after_reconnect;
+      // Flushed as it arrives: the file holds every sample returned so far.
+      if (n % 25 == 0) ASSERT_EQ(SampleLines(ReadFile(log_path)), n);
     }
-    EXPECT_GT(n, 50);
-    EXPECT_GE(stream.reconnects(), 1);
-    EXPECT_GT(stream.unplugged_records(), 0);
+    EXPECT_EQ(SampleLines(ReadFile(log_path)), n);
     stream.Stop();
   }
-  auto has = [&](const char* text) {
-    for (const std::string& e : events) {
-      if (e.find(text) != std::string::npos) return true;
-    }
-    return false;
-  };
   EXPECT_TRUE(has("not plugged into the interface unit"));
-  EXPECT_TRUE(has("plugged in again"));
   EXPECT_TRUE(has("reconnected to"));
   const std::string text = ReadFile(log_path);
   EXPECT_NE(text.find("# "), std::string::npos);
