@@ -3,7 +3,7 @@
 // Model hand: 257 nodes (162 ghost nodes besides),
 // 82 parameters, 18777 structural Jacobian non-zeros.
 // Operations per evaluation: 78719 with the Jacobian,
-// 7490 positions only; Prepare 49,
+// 7539 positions only; Prepare 49,
 // EvaluatePrepared 78670.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_HAND_H_
