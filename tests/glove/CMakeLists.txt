@@ -57,3 +57,12 @@ add_test(NAME glove.view.snapshot
     --calibration ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/view_snapshot)
 set_tests_properties(glove.view.snapshot PROPERTIES TIMEOUT 300)
+
+# glove-sim and glove-calibrate on bad command lines and files, and an input that ends
+# early: one-line errors, exit 2 for usage, nothing written.
+add_test(NAME glove.usage
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/usage_e2e.py
+    --bin $<TARGET_FILE_DIR:glove-sim>
+    --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/usage)
+set_tests_properties(glove.usage PROPERTIES TIMEOUT 300)
