@@ -2,9 +2,9 @@
 //
 // Model hand: 257 nodes (162 ghost nodes besides),
 // 82 parameters, 18777 structural Jacobian non-zeros.
-// Operations per evaluation: 78719 with the Jacobian,
+// Operations per evaluation: 61728 with the Jacobian,
 // 7539 positions only; Prepare 49,
-// EvaluatePrepared 78670.
+// EvaluatePrepared 61679.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_HAND_H_
 #define DAG_MODELS_HAND_H_
