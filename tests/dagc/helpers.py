@@ -1,4 +1,5 @@
 """Shared helpers of the dagc tests."""
+import math
 import os
 import subprocess
 import sys
@@ -42,3 +43,25 @@ def finite_difference_jacobian(model, q, h=1e-6):
 
 def defaults(model):
     return [p.default for p in model.params]
+
+
+def check_fd(m, q):
+    """The Jacobian dagc evaluates at q agrees with central finite differences."""
+    _, jac = evaluate(m, q)
+    fd = finite_difference_jacobian(m, q)
+    assert np.max(np.abs(jac - fd) / np.maximum(1, np.abs(fd))) < 1e-6
+
+
+def rot(axis, angle):
+    """The right-handed rotation about `axis` by `angle` (Rodrigues), independent of dagc."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def kinds(m):
+    """How many nodes of each dependency kind the model has."""
+    out = {}
+    for n in m.nodes:
+        out[n.dep.kind] = out.get(n.dep.kind, 0) + 1
+    return out

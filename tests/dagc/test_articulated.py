@@ -9,28 +9,8 @@ import pytest
 
 from dagc.evaluate import evaluate
 
-from helpers import defaults, finite_difference_jacobian, model_from, run_dagc, write
+from helpers import check_fd, defaults, kinds, model_from, rot, run_dagc, write
 from test_errors import check_diagnostic
-
-
-def check_fd(m, q):
-    _, jac = evaluate(m, q)
-    fd = finite_difference_jacobian(m, q)
-    assert np.max(np.abs(jac - fd) / np.maximum(1, np.abs(fd))) < 1e-6
-
-
-def rot(axis, angle):
-    """The rotation matrix about a unit axis (Rodrigues), independent of dagc."""
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def kinds(m):
-    out = {}
-    for n in m.nodes:
-        out[n.dep.kind] = out.get(n.dep.kind, 0) + 1
-    return out
 
 
 HAND = """

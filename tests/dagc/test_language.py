@@ -7,7 +7,7 @@ import pytest
 
 from dagc.evaluate import evaluate
 
-from helpers import defaults, finite_difference_jacobian, model_from
+from helpers import check_fd, defaults, model_from
 
 
 def positions(m, **values):
@@ -16,12 +16,6 @@ def positions(m, **values):
         name = k.replace("__", "[") + "]" if "__" in k else k
         q[m.param_index(name)] = v
     return evaluate(m, q)[0], q
-
-
-def check_fd(m, q):
-    _, jac = evaluate(m, q)
-    fd = finite_difference_jacobian(m, q)
-    assert np.max(np.abs(jac - fd) / np.maximum(1, np.abs(fd))) < 1e-6
 
 
 def rodrigues(p, axis, angle, c=(0, 0, 0)):

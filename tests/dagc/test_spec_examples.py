@@ -13,7 +13,7 @@ import pytest
 
 from dagc.evaluate import evaluate
 
-from helpers import ROOT, defaults, finite_difference_jacobian, model_from
+from helpers import ROOT, check_fd, defaults, kinds, model_from, rot
 
 SPEC = os.path.join(ROOT, "spec", "language.md")
 
@@ -68,26 +68,6 @@ def at(m, values=None):
     return {m.nodes[i].name: pos[k] for k, i in enumerate(m.outputs)}, q
 
 
-def check_jacobian(m, q):
-    _, jac = evaluate(m, q)
-    fd = finite_difference_jacobian(m, q)
-    assert np.max(np.abs(jac - fd) / np.maximum(1, np.abs(fd))) < 1e-6
-
-
-def rot(axis, angle):
-    """The right-handed rotation about `axis` by `angle` (Rodrigues), independent of dagc."""
-    k = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def kinds(m):
-    out = {}
-    for n in m.nodes:
-        out[n.dep.kind] = out.get(n.dep.kind, 0) + 1
-    return out
-
-
 X, Y, Z = np.eye(3)
 
 
@@ -99,7 +79,7 @@ def test_a_file(tmp_path):
         expect = [2 * (i % 2) - 1, 2 * ((i // 2) % 2) - 1, 2 * (i // 4) - 1]
         assert np.allclose(pos[f"c[{i}]"], expect)
     assert m.triangles == [(0, 1, 3), (0, 3, 2)]
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_parameters(tmp_path):
@@ -139,7 +119,7 @@ def test_what_a_let_of_a_frame_costs(tmp_path):
             # origin) about z through the world origin: the frame is turned about the
             # world's z axis and its own origin stays.
             assert np.allclose(pos[f"n[{4 * k + i}]"], o + rot(Z, q[k]) @ local)
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_a_function_is_inlined_at_each_call_and_a_let_computed_once(tmp_path):
@@ -188,7 +168,7 @@ def test_frames(tmp_path):
     angle = 0.02 * (170 - 40)
     base_o = np.array([0.02, 0.09, 0])
     assert np.allclose(pos["k"], base_o + rot(X, angle) @ [0, 0.03, 0.005])
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_frame_arrays(tmp_path):
@@ -216,7 +196,7 @@ def test_frame_arrays(tmp_path):
             R = R @ rot(X, 0.01 * (raw[4 * f + k] - 40))      # about its own x axis
             assert np.allclose(pos[f"tip[{f}][{k}]"], o + R @ [0.001, 0.01, 0.002])
     assert "joint[1][2].o" in {n.name for n in m.nodes}
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_functions(tmp_path):
@@ -233,7 +213,7 @@ def test_functions(tmp_path):
     # (0, 0.03, 0); j.y is that frame's y axis point.
     R = rot(X, 0.5)
     assert np.allclose(pos["jy"], R @ [0, 0.03, 0] + R @ Y)
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_compile_time(tmp_path):
@@ -252,7 +232,7 @@ def test_arrays_of_every_kind_of_value(tmp_path):
     assert np.allclose(pos["tip[0]"], [0.02 + 0.045 + 0.028, 0.09, 0])
     assert np.allclose(pos["tip[1]"],
                        np.array([0, 0.095, 0]) + rot(Z, 0.02 * 30) @ [0.05 + 0.03, 0, 0])
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def write_data(tmp_path, vertices=4):
@@ -278,7 +258,7 @@ def test_meshes_data_files_and_layers(tmp_path):
                        [[0, 0, 0], [1, 1 + 0.5 * 0.012, 0], [2, 0, 0], [3, 1 + 0.012, 0]])
     assert sorted(n.name for n in m.nodes if not n.normal) == ["face[1]@base",
                                                                "face[3]@base"]
-    check_jacobian(m, q)
+    check_fd(m, q)
 
 
 def test_topology(tmp_path):
