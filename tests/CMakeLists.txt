@@ -23,6 +23,14 @@ function(dag_add_missing_acceptance_test name what)
            -P ${PROJECT_SOURCE_DIR}/tests/fail.cmake)
 endfunction()
 
+# googletest's TempDir() is /tmp unless TEST_TMPDIR says otherwise; tests that write
+# files under fixed names there (tests/face, tests/runtime) would overwrite each other's
+# when two build trees run at once (build/ and build-asan/, two checkouts). Each tree
+# gets its own directory, passed to those suites with DAG_TEST_ENVIRONMENT.
+set(DAG_TEST_TMPDIR ${CMAKE_BINARY_DIR}/test-tmp)
+file(MAKE_DIRECTORY ${DAG_TEST_TMPDIR})
+set(DAG_TEST_ENVIRONMENT "TEST_TMPDIR=${DAG_TEST_TMPDIR}")
+
 # Every test suite lives in its own directory with a CMakeLists.txt; new suites
 # (tests/generated, ...) are picked up without editing this file (CONFIGURE_DEPENDS
 # re-globs at build time).

@@ -12,4 +12,5 @@ target_compile_definitions(dag_face_tests PRIVATE
   DAG_FACE_SYNTH="$<TARGET_FILE:face-synth>"
   DAG_OPENCV_DATA="/usr/share/doc/opencv-doc/examples/data")
 add_dependencies(dag_face_tests face-tracker face-synth)
-gtest_discover_tests(dag_face_tests TEST_PREFIX "face." DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dag_face_tests TEST_PREFIX "face." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${DAG_TEST_ENVIRONMENT}")

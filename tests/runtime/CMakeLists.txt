@@ -20,7 +20,8 @@ target_link_libraries(dag_runtime_tests PRIVATE
 target_include_directories(dag_runtime_tests PRIVATE ${PROJECT_SOURCE_DIR}/runtime/src)
 target_compile_definitions(dag_runtime_tests PRIVATE
   DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
-gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${DAG_TEST_ENVIRONMENT}")
 
 # Its own program: it replaces the global operator new to count allocations.
 add_executable(dag_runtime_alloc_tests ceres_alloc_test.cc)
@@ -107,4 +108,5 @@ target_compile_definitions(dag_apps_tests PRIVATE
   DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>"
   DAG_RENDER_BINARY="$<TARGET_FILE:dag-render>")
 add_dependencies(dag_apps_tests dag-eval dag-render)
-gtest_discover_tests(dag_apps_tests TEST_PREFIX "runtime.apps." DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(dag_apps_tests TEST_PREFIX "runtime.apps." DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${DAG_TEST_ENVIRONMENT}")
