@@ -3,6 +3,11 @@
 # pick a model at run time (dag-eval, dag-render, ...: `--model face`).
 if(DAG_PROJECT_MODELS)
   dag_add_registered_models(dag_project_models MODELS ${DAG_PROJECT_MODELS})
+  # The generated code is compiled with the project's warnings like the rest of it.
+  get_target_property(project_model_libs dag_project_models DAG_MODEL_LIBRARIES)
+  foreach(lib IN LISTS project_model_libs dag_project_models)
+    target_link_libraries(${lib} PRIVATE dag_warnings)
+  endforeach()
 else()
   add_library(dag_project_models INTERFACE)  # nothing to register: IR files still work
   target_link_libraries(dag_project_models INTERFACE dagc::core)
