@@ -24,7 +24,8 @@ frame (`Frame.basis`). A node on the axis of exactly one turn of its frame (a jo
 origin and axis point, which the front end leaves where they are) is placed in that
 turn. A `linear` node of nodes of several frames (skin over a joint: the mean of its two
 segments' points) is a *blend*, `sum_F (w o_F + A_F s_F)`, lowered from the frames too,
-and a ring of such nodes is one loop.
+and a ring of such nodes is one loop; a point of the ring that lies on the joint's axis,
+and so in one frame, joins it as a blend with weight 0 in the other (`_join_rings`).
 
 Orthonormal (A a rotation): the world frame; a rotated orthonormal frame; a `transform`
 of one by a matrix that is a rotation for every parameter value, which `is_rotation`
@@ -376,7 +377,51 @@ def analyse(model: ir.Model) -> Frames:
         if f.kind == "turn" or (f.parent >= 0 and f.parent in out.turned):
             out.turned.add(fid)
     out.orthonormal = {fid for fid, ok in orthonormal.items() if ok}
+    _join_rings(model, out)
     return out
+
+
+def _join_rings(model: ir.Model, out: Frames) -> None:
+    """A surface node of one frame among the blends of its `for` loop joins them: the
+    ring point of a finger's base joint that lies on the joint's axis is in both frames
+    that meet there, so the analysis finds it in the turned one alone, and it would be
+    the one node of its ring computed apart from the loop. As a blend over the ring's
+    frames, with weight 0 and local coordinates 0 in the frames it is not in, it is the
+    same point with the same derivatives (its frame's chain is the ring's: the other
+    frames are its ancestors), and a row of the ring's tables.
+
+    Only output nodes join, only blends of the same source line, and only when every
+    frame of the blend is the node's frame or one of its ancestors."""
+    frames = out.frames
+    rings: dict = {}            # (file, line, frames) -> blends of output nodes
+    for n, (parts, _) in out.blended.items():
+        node = model.nodes[n]
+        if node.normal and out.blend_of(n) is not None:
+            rings.setdefault((node.file, node.line, tuple(f for f, _, _ in parts)),
+                             []).append(n)
+
+    def chain(fid: int) -> set:
+        got = set()
+        while fid >= 0:
+            got.add(fid)
+            fid = frames[fid].parent
+        return got
+
+    for n in sorted(out.placed):
+        node = model.nodes[n]
+        if n in out.blended or not node.normal or out.of(n) is None:
+            continue
+        fid, c = out.placed[n]
+        above = chain(fid)
+        fits = [(len(members), key) for key, members in rings.items()
+                if key[:2] == (node.file, node.line) and fid in key[2] and
+                all(f in above for f in key[2])]
+        if not fits:
+            continue
+        _, key = max(fits, key=lambda x: (x[0], [-f for f in x[1][2]]))
+        zero = (0.0, 0.0, 0.0)
+        out.blended[n] = (tuple((f, 1.0, tuple(c)) if f == fid else (f, 0.0, zero)
+                                for f in key[2]), zero)
 
 
 # ---------------------------------------------------------------------------------

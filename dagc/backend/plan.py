@@ -9,10 +9,11 @@ A cluster is computed in one go, its intermediate values in registers.
 Clusters with the same *signature* — the same dependency kinds wired the same way, the
 scalar expressions of the same shape, only constants and the roots they read differing
 — form a group. A group of at least LOOP_MIN clusters becomes one loop over constant
-tables (the nodes of one `for` loop, the pose over every node); smaller ones are emitted
-straight-line. Groups are split by *level* so that no iteration reads a value of the
-same loop, and the units (loops and straight-line clusters) are put in an order in which
-every root is computed before it is read, preferring source order.
+tables (the nodes of one `for` loop, the pose over every node), a group of output nodes
+of moving frames one of FRAME_LOOP_MIN; smaller ones are emitted straight-line. Groups
+are split by *level* so that no iteration reads a value of the same loop, and the units
+(loops and straight-line clusters) are put in an order in which every root is computed
+before it is read, preferring source order.
 """
 
 from __future__ import annotations
@@ -26,6 +27,13 @@ from .. import ir
 # Groups of fewer clusters are straight-line code: a loop of four iterations or fewer
 # saves little code and costs its tables, its counter and the constants it cannot fold.
 LOOP_MIN = 5
+# ...except for the nodes of moving frames (frames.py): each is a point of its frames
+# with a derivative per joint above it and per parameter of their angles (some 150
+# operations and 75 Jacobian entries a node on the glove's hand), so that two of them
+# in a loop are half the code, for a table row each.
+FRAME_LOOP_MIN = 2
+# A loop_min of this: no loops at all (Options.loop_min 0).
+NEVER = 1 << 62
 
 _EMPTY: tuple = ()
 
@@ -44,6 +52,7 @@ class Unit:
     members: list
     looped: bool
     key: int = 0          # source-order priority
+    loop_min: int = LOOP_MIN   # the smallest part of it that is still a loop
 
 
 @dataclass
@@ -220,6 +229,7 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
     clusters: dict = {}
     shapes = _Shapes(model, refs)
     sig_ids: dict = {}
+    framed = set()          # signatures of output nodes of moving frames (FRAME_LOOP_MIN)
     for r in range(n_nodes):
         if not is_root[r]:
             continue
@@ -264,6 +274,8 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
         if sig is None:
             sig = sig_ids[key] = len(sig_ids)
         clusters[r] = Cluster(r, tree, reads, sig)
+        if nodes[r].normal and (blend is not None or placed is not None):
+            framed.add(sig)
 
     # Groups by (signature, level): the level keeps readers and read apart.
     level: dict = {}
@@ -278,10 +290,12 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
 
     constant = constant_nodes(model)
     units = []
-    for members in groups.values():
+    for (sig, _), members in groups.items():
+        least = min(loop_min, FRAME_LOOP_MIN) if sig in framed and loop_min < NEVER \
+            else loop_min
         # Constant nodes fold away in straight-line code; a loop would store them.
-        if len(members) >= loop_min and not constant[members[0]]:
-            units.append(Unit(members, True, members[0]))
+        if len(members) >= least and not constant[members[0]]:
+            units.append(Unit(members, True, members[0], least))
         else:
             units.extend(Unit([r], False, r) for r in members)
 

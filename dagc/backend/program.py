@@ -14,7 +14,7 @@ from .. import ir
 from .frames import analyse as analyse_frames
 from .lower import Body, FlatLowering, Layout, lower_loop
 from .names import Names
-from .plan import LOOP_MIN, make_plan
+from .plan import LOOP_MIN, NEVER, make_plan
 from .ssa import STAGE_OF_KIND, Graph
 
 
@@ -97,7 +97,7 @@ def lod_roots(model: ir.Model, plan) -> list:
 
 
 def build_program(model: ir.Model, options: Options = Options()) -> Program:
-    loop_min = options.loop_min if options.loop_min > 0 else 1 << 62
+    loop_min = options.loop_min if options.loop_min > 0 else NEVER
     frames = analyse_frames(model) if options.frames else None
     plan = make_plan(model, loop_min, frames)
     g = Graph([STAGE_OF_KIND[p.kind] for p in model.params], fold=options.fold,
@@ -115,7 +115,7 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
             # The members each lod needs first (lod 0's, then lod 1's among the rest...),
             # so that a lod's iterations of the loop are a prefix of them.
             members = sorted(u.members, key=lambda r: tuple(r not in s for s in in_lods))
-            for part in lower_loop(flat, members, loop_min):
+            for part in lower_loop(flat, members, u.loop_min):
                 if isinstance(part, Body):
                     units.append(LoopUnit(part))
                 else:

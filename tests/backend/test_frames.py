@@ -15,6 +15,7 @@ import harness
 from dagc.backend import Options
 from dagc.backend.emit import generate
 from dagc.backend.frames import _Rotations, analyse
+from dagc.backend.program import LoopUnit, build_program
 from dagc.frontend import load_model
 from test_properties import check_against_reference
 
@@ -230,3 +231,63 @@ def test_the_benchmark_hand_matches_the_reference(tmp_path):
     qs.append([rng.uniform(p.lo, p.hi) if p.lo is not None else
                p.default + rng.uniform(-0.5, 0.5) for p in model.params])
     check_against_reference(model, harness.run(exe, qs), qs)
+
+
+# A ring of skin over a joint, each node the mean of its two frames' points: the points
+# at k = 0 and 4 lie on the joint's axis, so that they are in both frames, and the
+# analysis finds them in the turned one alone.
+RING = """
+model ring_on_axis;
+param a : global = 0.3 in [-1, 1];
+param b : global = 0.2 in [-1, 1];
+param w : static = 1 in [0.5, 2];
+frame base = frame(origin: (0, 0, 0)).rotate_z(b);
+frame seg = base.rotate_x(a * w);
+node ring[8];
+for k in 0..8 {
+  ring[k] = 0.5 * base.at(cos(k * pi / 4), 0, sin(k * pi / 4))
+          + 0.5 * seg.at(cos(k * pi / 4), 0, sin(k * pi / 4));
+}
+"""
+
+
+def _looped(model, options=Options()) -> dict:
+    """Output node name -> the number of members of the loop that computes it (absent:
+    straight-line)."""
+    prog = build_program(model, options)
+    out = {}
+    for u in prog.units:
+        if isinstance(u, LoopUnit):
+            for r in u.body.members:
+                out[model.nodes[r].name] = len(u.body.members)
+    return {model.nodes[r].name: out[model.nodes[r].name] for r in model.outputs
+            if model.nodes[r].name in out}
+
+
+@needs_cxx
+def test_a_ring_point_on_the_joint_axis_is_computed_in_its_rings_loop(tmp_path):
+    (tmp_path / "ring_on_axis.dag").write_text(RING)
+    model = load_model(str(tmp_path / "ring_on_axis.dag"))
+    frames = analyse(model)
+    names = {n.name: i for i, n in enumerate(model.nodes)}
+    on_axis = frames.blend_of(names["ring[0]"])
+    # a blend of the ring's two frames, with weight 0 in the one it is not in
+    assert on_axis is not None and [w for _, w, _ in on_axis[0]] == [0.0, 1.0]
+    assert _looped(model) == {f"ring[{k}]": 8 for k in range(8)}
+    rng = random.Random(17)
+    qs = [[p.default for p in model.params]]
+    qs += [[rng.uniform(p.lo, p.hi) for p in model.params] for _ in range(3)]
+    # in the loop, and straight-line (no loops: the blend's zero weights fold away)
+    for name, options in (("loop", Options()), ("straight", Options(loop_min=0))):
+        exe = harness.build(model, str(tmp_path / name), opt="-O0", options=options)
+        check_against_reference(model, harness.run(exe, qs), qs)
+
+
+def test_every_surface_node_of_the_glove_hand_is_computed_in_a_loop():
+    model = load_model(os.path.join(ROOT, "models", "hand", "hand.dag"))
+    looped = _looped(model)
+    assert sorted(set(n.name for n in model.nodes if n.normal) - set(looped)) == []
+    # the four palm nodes that move with half the arch: a loop of their own
+    assert {looped[f"palm_skin[{s}][{r}][3]"] for s in range(2) for r in (1, 2)} == {4}
+    # each finger's ring at its base joint, the point on the joint's axis included
+    assert {looped[f"skin[{d}][0][{k}]"] for d in range(1, 5) for k in range(8)} == {8}
