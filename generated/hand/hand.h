@@ -2,9 +2,9 @@
 //
 // Model hand: 257 nodes (162 ghost nodes besides),
 // 82 parameters, 18930 structural Jacobian non-zeros.
-// Operations per evaluation: 51297 with the Jacobian,
-// 7539 positions only; Prepare 49,
-// EvaluatePrepared 51248.
+// Operations per evaluation: 51438 with the Jacobian,
+// 7650 positions only; Prepare 49,
+// EvaluatePrepared 51389.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_HAND_H_
 #define DAG_MODELS_HAND_H_
