@@ -33,6 +33,7 @@ dag_add_runtime_library(dag_core
   src/dag_evaluator.cc
   src/interpreted_model.cc
   src/eval_json.cc
+  src/number.cc
 )
 # Header-only and used by the .cc files alone: nothing for users to find.
 target_link_libraries(dag_core PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)

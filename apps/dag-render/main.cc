@@ -46,26 +46,13 @@ int Usage(const std::string& message) {
   return 2;
 }
 
-// A finite decimal number, as --set reads them (no hexadecimal, nan or inf).
-bool ParseNumber(const std::string& text, double* value) {
-  if (text.empty() ||
-      text.find_first_not_of("0123456789+-.eE") != std::string::npos) {
-    return false;
-  }
-  char* end = nullptr;
-  *value = std::strtod(text.c_str(), &end);
-  return end == text.c_str() + text.size() && std::isfinite(*value);
-}
-
+// WxH in pixels, each 16..8192.
 bool ParseSize(const std::string& text, int* width, int* height) {
   const size_t x = text.find('x');
-  if (x == std::string::npos) return false;
-  double w = 0.0, h = 0.0;
-  if (!ParseNumber(text.substr(0, x), &w) ||
-      !ParseNumber(text.substr(x + 1), &h))
-    return false;
-  if (w < 16 || h < 16 || w > 8192 || h > 8192 || w != static_cast<int>(w) ||
-      h != static_cast<int>(h)) {
+  long long w = 0, h = 0;
+  if (x == std::string::npos ||
+      !dag::ParseWholeNumber(text.substr(0, x), 16, 8192, &w) ||
+      !dag::ParseWholeNumber(text.substr(x + 1), 16, 8192, &h)) {
     return false;
   }
   *width = static_cast<int>(w);
@@ -96,9 +83,10 @@ int main(int argc, char** argv) {
       if (!ParseSize(argv[++i], &o.width, &o.height))
         return Usage("--size wants WxH, e.g. 640x480");
     } else if (arg == "--yaw" && has_value) {
-      if (!ParseNumber(argv[++i], &o.yaw)) return Usage("--yaw wants degrees");
+      if (!dag::ParseFiniteNumber(argv[++i], &o.yaw))
+        return Usage("--yaw wants degrees");
     } else if (arg == "--pitch" && has_value) {
-      if (!ParseNumber(argv[++i], &o.pitch))
+      if (!dag::ParseFiniteNumber(argv[++i], &o.pitch))
         return Usage("--pitch wants degrees");
     } else if (arg == "--wireframe") {
       o.wireframe = true;

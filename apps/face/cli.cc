@@ -8,6 +8,8 @@
 #include <iostream>
 #include <stdexcept>
 
+#include "dag/number.h"
+
 namespace dag::face {
 
 int Fail(const std::string& program, const std::string& message) {
@@ -16,12 +18,8 @@ int Fail(const std::string& program, const std::string& message) {
 }
 
 bool ParseDouble(const std::string& text, double lo, double hi, double* value) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v) ||
-      v < lo || v > hi) {
-    return false;
-  }
+  double v = 0.0;
+  if (!dag::ParseFiniteNumber(text, &v) || v < lo || v > hi) return false;
   *value = v;
   return true;
 }

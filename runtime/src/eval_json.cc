@@ -12,6 +12,7 @@
 #include <system_error>
 #include <vector>
 
+#include "dag/number.h"
 #include "dag/registry.h"
 
 namespace dag {
@@ -74,33 +75,6 @@ std::string Trim(const std::string& s) {
   return s.substr(begin, end - begin + 1);
 }
 
-// A decimal number: [+-] digits [. digits] [e [+-] digits], or . digits.
-bool IsDecimal(const std::string& t) {
-  size_t i = 0;
-  auto digits = [&] {
-    const size_t start = i;
-    while (i < t.size() && t[i] >= '0' && t[i] <= '9') ++i;
-    return i > start;
-  };
-  if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
-  if (i < t.size() && t[i] == '.') {
-    ++i;
-    if (!digits()) return false;
-  } else {
-    if (!digits()) return false;
-    if (i < t.size() && t[i] == '.') {
-      ++i;
-      digits();
-    }
-  }
-  if (i < t.size() && (t[i] == 'e' || t[i] == 'E')) {
-    ++i;
-    if (i < t.size() && (t[i] == '+' || t[i] == '-')) ++i;
-    if (!digits()) return false;
-  }
-  return i == t.size();
-}
-
 std::string FormatG(double x) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%g", x);
@@ -108,22 +82,17 @@ std::string FormatG(double x) {
 }
 
 double ParseValue(const std::string& setting, const std::string& text) {
-  if (!IsDecimal(text)) {
-    std::string word = text;
-    if (!word.empty() && (word[0] == '+' || word[0] == '-')) word.erase(0, 1);
-    for (char& c : word) c = static_cast<char>(std::tolower(c));
-    if (word == "nan" || word == "inf" || word == "infinity") {
+  double value = 0.0;
+  switch (ReadNumber(text, &value)) {
+    case NumberText::kFinite:
+      return value;
+    case NumberText::kNonFinite:
       throw UsageError("--set " + setting + ": '" + text +
-                         "' is not a finite number");
-    }
-    throw UsageError("--set " + setting + ": '" + text + "' is not a number");
-  }
-  const double value = std::strtod(text.c_str(), nullptr);
-  if (!std::isfinite(value)) {
-    throw UsageError("--set " + setting + ": '" + text +
                        "' is not a finite number");
+    case NumberText::kNotANumber:
+      break;
   }
-  return value;
+  throw UsageError("--set " + setting + ": '" + text + "' is not a number");
 }
 
 UsageError Unknown(const std::string& setting, const std::string& name,

@@ -7,6 +7,7 @@ add_executable(dag_runtime_tests
   model_test.cc
   interpreter_test.cc
   eval_json_test.cc
+  number_test.cc
   camera_test.cc
   mesh_test.cc
   render_test.cc

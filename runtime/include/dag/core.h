@@ -9,6 +9,7 @@
 #include "dag/generated_model.h"
 #include "dag/interpreted_model.h"
 #include "dag/model.h"
+#include "dag/number.h"
 #include "dag/registry.h"
 
 #endif  // DAG_CORE_H_

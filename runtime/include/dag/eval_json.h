@@ -26,7 +26,7 @@ class UsageError : public std::invalid_argument {
 // language of spec/cli.md#--set, the same as dagc's (dagc/settings.py): the
 // same results and messages. Throws UsageError for a malformed setting, an
 // unknown name ("did you mean"), a value that is not a finite decimal number
-// or one outside the parameter's declared bounds.
+// (dag/number.h) or one outside the parameter's declared bounds.
 std::vector<double> ParamsFromSettings(
     const Model& model, const std::vector<std::string>& settings);
 

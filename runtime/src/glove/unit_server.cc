@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 
 #include "dag/glove/cyberglove.h"
+#include "dag/number.h"
 
 namespace dag {
 namespace glove {
@@ -31,10 +31,7 @@ double NextChange(double t, double every, double duration) {
 }
 
 bool ParsePositive(const std::string& s, double* v) {
-  char* end = nullptr;
-  *v = std::strtod(s.c_str(), &end);
-  return !s.empty() && end == s.c_str() + s.size() && std::isfinite(*v) &&
-         *v > 0.0;
+  return dag::ParseFiniteNumber(s, v) && *v > 0.0;
 }
 
 }  // namespace
