@@ -73,8 +73,8 @@ add_subdirectory(apps)
 add_subdirectory(tests)
 
 # `cmake --install build --prefix DIR`: the runtime's libraries and headers, the
-# programs, and a package that another project finds with find_package(dagc)
-# (cmake/dagcConfig.cmake.in).
+# programs (the glove's calibration poses with them: runtime/src/glove), and a package
+# that another project finds with find_package(dagc) (cmake/dagcConfig.cmake.in).
 set(DAGC_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/dagc)
 install(DIRECTORY runtime/include/dag DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 foreach(part core geometry ceres vision runtime)
@@ -84,7 +84,8 @@ foreach(part core geometry ceres vision runtime)
   install(EXPORT dagc_${part} NAMESPACE dagc:: FILE dagc-${part}-targets.cmake
           DESTINATION ${DAGC_INSTALL_CMAKEDIR})
 endforeach()
-install(TARGETS dag-eval dag-render RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS dag-eval dag-render glove-sim glove-calibrate glove-view
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 include(CMakePackageConfigHelpers)
 get_filename_component(DAGC_HINT_DIR ${DAGC} DIRECTORY)
 configure_package_config_file(cmake/dagcConfig.cmake.in

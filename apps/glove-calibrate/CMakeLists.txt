@@ -1,4 +1,2 @@
 add_executable(glove-calibrate main.cc)
 target_link_libraries(glove-calibrate PRIVATE dag_glove dag_project_models dag_warnings)
-target_compile_definitions(glove-calibrate PRIVATE
-  DAG_GLOVE_POSES="${PROJECT_SOURCE_DIR}/models/hand/calibration_poses.json")

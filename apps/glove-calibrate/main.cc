@@ -5,88 +5,52 @@
 //                   [--samples N] [--settle SECONDS]
 // Before each pose it prints "POSE <name>: <instruction>" and waits for a line
 // on stdin; then it records the pose's samples.
-#include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "dag/glove/calibrate.h"
 #include "dag/glove/calibration.h"
+#include "dag/glove/command_line.h"
 #include "dag/glove/poses.h"
 #include "dag/glove/stream.h"
 #include "dag/registry.h"
 
 namespace {
 
-int Usage(const std::string& message) {
-  if (!message.empty()) std::cerr << "glove-calibrate: " << message << "\n";
-  std::cerr << "usage: glove-calibrate --port PATH [--baud 115200] [--poses POSES.json]\n"
-               "                       --output CALIB.json [--record RAW.log] "
-               "[--initial CALIB.json]\n"
-               "                       [--samples N] [--settle SECONDS]\n";
-  return 2;
-}
-
-bool Number(const std::string& text, double* value) {
-  char* end = nullptr;
-  *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && end == text.c_str() + text.size() && std::isfinite(*value);
-}
+constexpr char kUsage[] =
+    "usage: glove-calibrate --port PATH [--baud 115200] [--poses POSES.json]\n"
+    "                       --output CALIB.json [--record RAW.log] "
+    "[--initial CALIB.json]\n"
+    "                       [--samples N] [--settle SECONDS]\n";
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string port, output, record, initial_path, poses_path = DAG_GLOVE_POSES;
+  std::string port, output, record, initial_path, poses_path;
   dag::glove::GloveStream::Options stream_options;
   int samples_per_pose = 200;
   double settle = 0.5;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      Usage("");
-      return 0;
-    }
-    if (i + 1 >= argc) return Usage("unexpected argument '" + arg + "'");
-    const std::string value = argv[++i];
-    double x = 0.0;
-    if (arg == "--port") {
-      port = value;
-    } else if (arg == "--output") {
-      output = value;
-    } else if (arg == "--record") {
-      record = value;
-    } else if (arg == "--poses") {
-      poses_path = value;
-    } else if (arg == "--initial") {
-      initial_path = value;
-    } else if (arg == "--baud") {
-      if (value != "115200" && value != "57600" && value != "38400" &&
-          value != "19200" && value != "9600") {
-        return Usage("--baud is 115200, 57600, 38400, 19200 or 9600");
-      }
-      stream_options.glove.baud = std::stoi(value);
-    } else if (arg == "--samples") {
-      if (!Number(value, &x) || x < 10 || x > 100000 || x != std::floor(x)) {
-        return Usage("--samples wants a whole number of samples per pose, at least 10");
-      }
-      samples_per_pose = static_cast<int>(x);
-    } else if (arg == "--settle") {
-      if (!Number(value, &x) || x < 0.0 || x > 60.0) {
-        return Usage("--settle wants seconds, 0..60");
-      }
-      settle = x;
-    } else {
-      return Usage("unexpected argument '" + arg + "'");
-    }
-  }
-  if (port.empty()) return Usage("--port is required");
-  if (output.empty()) return Usage("--output is required");
+  dag::glove::CommandLine cli("glove-calibrate", kUsage);
+  cli.Text("--port", &port);
+  cli.Text("--output", &output);
+  cli.Text("--record", &record);
+  cli.Text("--poses", &poses_path);
+  cli.Text("--initial", &initial_path);
+  cli.Choice("--baud", dag::glove::kBaudRates, &stream_options.glove.baud);
+  cli.Whole("--samples", "wants a whole number of samples per pose, at least 10", 10,
+            100000, &samples_per_pose);
+  cli.Number("--settle", "wants seconds, 0..60", 0.0, 60.0, &settle);
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  if (port.empty()) return cli.Usage("--port is required");
+  if (output.empty()) return cli.Usage("--output is required");
 
   try {
-    const std::vector<dag::glove::Pose> poses = dag::glove::ReadPoses(poses_path);
+    const std::vector<dag::glove::Pose> poses = dag::glove::ReadPoses(
+        poses_path.empty() ? dag::glove::BundledPosesPath() : poses_path);
     const std::unique_ptr<dag::Model> hand = dag::LoadModel("hand");
     const dag::glove::HandParams params(*hand);
     dag::glove::RecordLog log(record);

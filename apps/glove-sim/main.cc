@@ -6,13 +6,14 @@
 #include <unistd.h>
 
 #include <csignal>
-#include <cmath>
-#include <cstdlib>
+#include <cstdint>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "dag/glove/calibration.h"
+#include "dag/glove/command_line.h"
 #include "dag/glove/poses.h"
 #include "dag/glove/simulator.h"
 #include "dag/registry.h"
@@ -25,82 +26,59 @@ void OnSignal(int) {
   if (running != nullptr) running->Stop();
 }
 
-int Usage(const std::string& message) {
-  if (!message.empty()) std::cerr << "glove-sim: " << message << "\n";
-  std::cerr
-      << "usage: glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] "
-         "[--rate HZ]\n"
-         "                 [--poses POSES.json] [--seed N] [--drop-bytes P] "
-         "[--garbage P]\n"
-         "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR]\n"
-         "commands on stdin: pose NAME, quit\n";
-  return 2;
-}
-
-bool Number(const std::string& text, double* value) {
-  char* end = nullptr;
-  *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && end == text.c_str() + text.size() &&
-         std::isfinite(*value);
-}
+constexpr char kUsage[] =
+    "usage: glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] "
+    "[--rate HZ]\n"
+    "                 [--poses POSES.json] [--seed N] [--drop-bytes P] "
+    "[--garbage P]\n"
+    "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR]\n"
+    "commands on stdin: pose NAME, quit\n";
 
 }  // namespace
 
 int main(int argc, char** argv) {
   dag::glove::SimulatorOptions options;
   int sensors = 22;
-  std::string truth_path, poses_path = DAG_GLOVE_POSES;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      Usage("");
-      return 0;
-    }
-    if (i + 1 >= argc) return Usage("unexpected argument '" + arg + "'");
-    const std::string value = argv[++i];
-    double x = 0.0;
-    try {
-      if (arg == "--link") {
-        options.link = value;
-      } else if (arg == "--sensors") {
-        if (value != "18" && value != "22") return Usage("--sensors is 18 or 22");
-        sensors = std::stoi(value);
-      } else if (arg == "--truth") {
-        truth_path = value;
-      } else if (arg == "--poses") {
-        poses_path = value;
-      } else if (arg == "--rate") {
-        if (!Number(value, &x) || x <= 0.0 || x > 1000.0) {
-          return Usage("--rate wants a rate in Hz, 0 < HZ <= 1000");
-        }
-        options.rate_hz = x;
-      } else if (arg == "--seed") {
-        if (!Number(value, &x) || x < 0 || x != std::floor(x)) {
-          return Usage("--seed wants a whole number");
-        }
-        options.wearer.seed = static_cast<uint32_t>(x);
-        options.faults.seed = static_cast<uint32_t>(x) + 1;
-      } else if (arg == "--drop-bytes" || arg == "--garbage") {
-        if (!Number(value, &x) || x < 0.0 || x > 1.0) {
-          return Usage(arg + " wants a probability, 0..1");
-        }
-        (arg == "--drop-bytes" ? options.faults.drop_bytes
-                               : options.faults.garbage) = x;
-      } else if (arg == "--unplug") {
-        dag::glove::ParsePeriodicFault(arg, value, &options.faults.unplug_every,
-                                       &options.faults.unplug_for);
-      } else if (arg == "--disconnect") {
-        dag::glove::ParsePeriodicFault(arg, value,
-                                       &options.faults.disconnect_every,
-                                       &options.faults.disconnect_for);
-      } else {
-        return Usage("unexpected argument '" + arg + "'");
-      }
-    } catch (const std::invalid_argument& e) {
-      return Usage(e.what());
-    }
+  std::string truth_path, poses_path;
+  long long seed = -1;
+  dag::glove::CommandLine cli("glove-sim", kUsage);
+  cli.Text("--link", &options.link);
+  cli.Choice("--sensors", {18, 22}, &sensors);
+  cli.Text("--truth", &truth_path);
+  cli.Text("--poses", &poses_path);
+  cli.Option("--rate", "wants a rate in Hz, 0 < HZ <= 1000",
+             [&](const std::string& value) {
+               double hz = 0.0;
+               if (!dag::ParseFiniteNumber(value, &hz) || hz <= 0.0 ||
+                   hz > 1000.0) {
+                 return false;
+               }
+               options.rate_hz = hz;
+               return true;
+             });
+  cli.Whole("--seed", "wants a whole number", 0, UINT32_MAX, &seed);
+  cli.Number("--drop-bytes", "wants a probability, 0..1", 0.0, 1.0,
+             &options.faults.drop_bytes);
+  cli.Number("--garbage", "wants a probability, 0..1", 0.0, 1.0,
+             &options.faults.garbage);
+  cli.Option("--unplug", "", [&](const std::string& value) {
+    dag::glove::ParsePeriodicFault("--unplug", value,
+                                   &options.faults.unplug_every,
+                                   &options.faults.unplug_for);
+    return true;
+  });
+  cli.Option("--disconnect", "", [&](const std::string& value) {
+    dag::glove::ParsePeriodicFault("--disconnect", value,
+                                   &options.faults.disconnect_every,
+                                   &options.faults.disconnect_for);
+    return true;
+  });
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  if (seed >= 0) {
+    options.wearer.seed = static_cast<uint32_t>(seed);
+    options.faults.seed = static_cast<uint32_t>(seed) + 1;
   }
-  if (options.link.empty()) return Usage("--link is required");
+  if (options.link.empty()) return cli.Usage("--link is required");
 
   try {
     const std::unique_ptr<dag::Model> hand = dag::LoadModel("hand");
@@ -114,8 +92,11 @@ int main(int argc, char** argv) {
                 << truth.sensors << "-sensor glove, not " << sensors << "\n";
       return 2;
     }
-    dag::glove::Simulator simulator(*hand, dag::glove::ReadPoses(poses_path),
-                                    truth, options);
+    dag::glove::Simulator simulator(
+        *hand,
+        dag::glove::ReadPoses(poses_path.empty() ? dag::glove::BundledPosesPath()
+                                                 : poses_path),
+        truth, options);
     running = &simulator;
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);

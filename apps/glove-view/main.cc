@@ -1,10 +1,14 @@
 // glove-view: the hand model driven live by a CyberGlove (design/interfaces.md).
 //   glove-view --port PATH --calibration CALIB.json [--snapshot OUT.png]
 //              [--samples N] [--save CALIB.json] [--baud 115200]
+//              [--adjust SENSOR:GAIN:OFFSET ...]
 // In a window, trackbars adjust each sensor's calibration by hand (pick the sensor,
-// then its gain and offset); 's' writes the adjusted calibration (--save, default
-// the --calibration file), 'q' or Esc quits. --snapshot draws N samples (100)
-// without a window, writes the last picture and prints the time per sample.
+// then its gain and offset; dag/glove/trackbars.h); 's' writes the adjusted
+// calibration (--save, default the --calibration file), 'q' or Esc quits.
+// --snapshot draws N samples (100) without a window, writes the last picture and
+// prints the time per sample. --adjust sets the bars before either (the gain in
+// percent of the loaded one, the offset in counts from it); with --snapshot,
+// --save writes the adjusted calibration.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,22 +18,23 @@
 #include <memory>
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "dag/glove/calibration.h"
+#include "dag/glove/command_line.h"
 #include "dag/glove/stream.h"
+#include "dag/glove/trackbars.h"
 #include "dag/glove/view.h"
 #include "dag/registry.h"
 
 namespace {
 
-int Usage(const std::string& message) {
-  if (!message.empty()) std::cerr << "glove-view: " << message << "\n";
-  std::cerr << "usage: glove-view --port PATH --calibration CALIB.json [--snapshot OUT.png]\n"
-               "                  [--samples N] [--save CALIB.json] [--baud 115200]\n";
-  return 2;
-}
+constexpr char kUsage[] =
+    "usage: glove-view --port PATH --calibration CALIB.json [--snapshot OUT.png]\n"
+    "                  [--samples N] [--save CALIB.json] [--baud 115200]\n"
+    "                  [--adjust SENSOR:GAIN:OFFSET ...]\n";
 
 double Seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -47,55 +52,37 @@ void Report(const char* what, const std::vector<double>& seconds) {
               1000.0 * sum / std::max<size_t>(1, seconds.size()), 1000.0 * most);
 }
 
-// The trackbars: which sensor, its gain (percent of the loaded one) and offset
-// (counts from the loaded one).
-struct Trackbars {
-  int sensor = 4;
-  int gain_percent = 100;  // 50..150
-  int offset_shift = 50;   // 0..100: -50..+50 counts
-  int shown_sensor = -1;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string port, calibration_path, snapshot, save;
   dag::glove::GloveStream::Options stream_options;
   int samples = 100;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--help" || arg == "-h") {
-      Usage("");
-      return 0;
+  dag::glove::CommandLine cli("glove-view", kUsage);
+  cli.Text("--port", &port);
+  cli.Text("--calibration", &calibration_path);
+  cli.Text("--snapshot", &snapshot);
+  cli.Text("--save", &save);
+  cli.Whole("--samples", "wants 1 or more", 1, 1000000, &samples);
+  cli.Choice("--baud", dag::glove::kBaudRates, &stream_options.glove.baud);
+  // Each setting is checked here (a usage error) and applied once the
+  // calibration is read.
+  std::vector<std::string> adjustments;
+  cli.Option("--adjust", "", [&](const std::string& value) {
+    try {
+      dag::glove::CalibrationTrackbars(dag::glove::Calibration()).Apply(value);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--adjust ") + e.what());
     }
-    if (i + 1 >= argc) return Usage("unexpected argument '" + arg + "'");
-    const std::string value = argv[++i];
-    if (arg == "--port") {
-      port = value;
-    } else if (arg == "--calibration") {
-      calibration_path = value;
-    } else if (arg == "--snapshot") {
-      snapshot = value;
-    } else if (arg == "--save") {
-      save = value;
-    } else if (arg == "--samples") {
-      char* end = nullptr;
-      const long n = std::strtol(value.c_str(), &end, 10);
-      if (*end != '\0' || n < 1 || n > 1000000) return Usage("--samples wants 1 or more");
-      samples = static_cast<int>(n);
-    } else if (arg == "--baud") {
-      if (value != "115200" && value != "57600" && value != "38400" && value != "19200" &&
-          value != "9600") {
-        return Usage("--baud is 115200, 57600, 38400, 19200 or 9600");
-      }
-      stream_options.glove.baud = std::stoi(value);
-    } else {
-      return Usage("unexpected argument '" + arg + "'");
-    }
-  }
-  if (port.empty()) return Usage("--port is required");
-  if (calibration_path.empty()) return Usage("--calibration is required");
-  if (save.empty()) save = calibration_path;
+    adjustments.push_back(value);
+    return true;
+  });
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  if (port.empty()) return cli.Usage("--port is required");
+  if (calibration_path.empty()) return cli.Usage("--calibration is required");
+  // In the window 's' writes to the --calibration file unless --save says
+  // otherwise; a snapshot writes only to a --save given.
+  if (save.empty() && snapshot.empty()) save = calibration_path;
   if (snapshot.empty() && std::getenv("DISPLAY") == nullptr &&
       std::getenv("WAYLAND_DISPLAY") == nullptr) {
     std::cerr << "glove-view: no display for a window (DISPLAY is not set); use "
@@ -119,7 +106,13 @@ int main(int argc, char** argv) {
     }
     dag::glove::ViewOptions view_options;
     view_options.title = "glove-view: " + port;
-    dag::glove::HandView view(*hand, loaded, view_options);
+    dag::glove::CalibrationTrackbars bars(loaded);
+    for (const std::string& setting : adjustments) bars.Apply(setting);
+    dag::glove::HandView view(*hand, bars.Adjusted(), view_options);
+    if (!adjustments.empty()) {
+      view.set_selected_sensor(bars.sensor());
+      view.set_caption(bars.Caption());
+    }
 
     if (!snapshot.empty()) {
       // Every sample through evaluate and draw, timed: does it keep up with the
@@ -152,40 +145,47 @@ int main(int argc, char** argv) {
       Report("draw (render + panel)", draw);
       Report("per sample", total);
       std::printf("wrote %s\n", snapshot.c_str());
+      if (!adjustments.empty()) {
+        std::printf("adjusted %s\n", bars.Caption().c_str());
+        for (const std::string& line : view.PanelLines()) {
+          std::printf("  %s\n", line.c_str());
+        }
+      }
+      if (!save.empty()) {
+        dag::glove::WriteCalibration(bars.Adjusted(), save);
+        std::printf("wrote %s\n", save.c_str());
+      }
       return 0;
     }
 
     // The window, with the latest sample drawn as often as the screen allows.
     dag::glove::SampleReader reader(&stream, nullptr);
     const char* window = "glove-view";
-    const char* bars = "glove-view calibration";
+    const char* bars_window = "glove-view calibration";
     cv::namedWindow(window, cv::WINDOW_AUTOSIZE);
-    cv::namedWindow(bars, cv::WINDOW_NORMAL);
-    Trackbars t;
-    cv::createTrackbar("sensor", bars, nullptr, dag::glove::kSensors - 1);
-    cv::createTrackbar("gain %", bars, nullptr, 150);
-    cv::createTrackbar("offset +-50", bars, nullptr, 100);
-    cv::setTrackbarMin("gain %", bars, 50);
-    cv::setTrackbarPos("sensor", bars, t.sensor);
-    std::array<int, dag::glove::kSensors> gain_percent, offset_shift;
-    gain_percent.fill(100);
-    offset_shift.fill(50);
+    cv::namedWindow(bars_window, cv::WINDOW_NORMAL);
+    using Bars = dag::glove::CalibrationTrackbars;
+    cv::createTrackbar("sensor", bars_window, nullptr, Bars::kSensorMax);
+    cv::createTrackbar("gain %", bars_window, nullptr, Bars::kGainMax);
+    cv::createTrackbar("offset +-50", bars_window, nullptr, Bars::kOffsetMax);
+    cv::setTrackbarMin("gain %", bars_window, Bars::kGainMin);
+    auto show = [&] {  // the gain and offset bars at the sensor's settings
+      cv::setTrackbarPos("gain %", bars_window, bars.gain_position());
+      cv::setTrackbarPos("offset +-50", bars_window, bars.offset_position());
+    };
+    cv::setTrackbarPos("sensor", bars_window, bars.sensor());
+    show();
     dag::glove::Sample sample;
     while (true) {
-      t.sensor = cv::getTrackbarPos("sensor", bars);
-      if (t.sensor != t.shown_sensor) {
-        cv::setTrackbarPos("gain %", bars, gain_percent[t.sensor]);
-        cv::setTrackbarPos("offset +-50", bars, offset_shift[t.sensor]);
-        t.shown_sensor = t.sensor;
+      if (bars.Read(cv::getTrackbarPos("sensor", bars_window),
+                    cv::getTrackbarPos("gain %", bars_window),
+                    cv::getTrackbarPos("offset +-50", bars_window))) {
+        show();
       }
-      gain_percent[t.sensor] = std::max(50, cv::getTrackbarPos("gain %", bars));
-      offset_shift[t.sensor] = cv::getTrackbarPos("offset +-50", bars);
-      dag::glove::Calibration adjusted = loaded;
-      for (int k = 0; k < dag::glove::kSensors; ++k) {
-        adjusted.gain[k] = loaded.gain[k] * gain_percent[k] / 100.0;
-        adjusted.offset[k] = loaded.offset[k] + (offset_shift[k] - 50);
-      }
+      const dag::glove::Calibration adjusted = bars.Adjusted();
       view.set_calibration(adjusted);
+      view.set_selected_sensor(bars.sensor());
+      view.set_caption(bars.Caption());
       if (reader.Latest(&sample)) view.SetRecord(sample.raw);
       cv::imshow(window, view.Draw());
       const int key = cv::waitKey(10);

@@ -6,6 +6,8 @@ add_executable(dag_glove_tests
   protocol_test.cc
   simulated_unit_test.cc
   driver_test.cc
+  command_line_test.cc
+  trackbars_test.cc
 )
 target_link_libraries(dag_glove_tests PRIVATE dag_glove GTest::gtest GTest::gtest_main dag_warnings)
 gtest_discover_tests(dag_glove_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
@@ -66,3 +68,12 @@ add_test(NAME glove.usage
     --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/usage)
 set_tests_properties(glove.usage PROPERTIES TIMEOUT 300)
+
+# The programs installed into a scratch prefix, the prefix moved: they find the
+# calibration poses installed beside them; a program copied without them says so.
+add_test(NAME glove.installed
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/install_e2e.py
+    --build ${PROJECT_BINARY_DIR} --cmake ${CMAKE_COMMAND}
+    --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/installed)
+set_tests_properties(glove.installed PROPERTIES TIMEOUT 300)

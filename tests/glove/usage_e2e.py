@@ -1,36 +1,29 @@
 #!/usr/bin/env python3
-"""glove-sim and glove-calibrate on bad command lines and bad files: a one-line error
-naming the program (then the usage), exit status 2 for a usage error, 1 for a file that
-cannot be read, and nothing written; glove-calibrate whose input ends before the last
-pose writes nothing either.
+"""glove-sim, glove-calibrate and glove-view on bad command lines and bad files: a
+one-line error naming the program (then the usage), exit status 2 for a usage error, 1
+for a file that cannot be read, and nothing written; a number is read as `--set` reads
+it (dag/number.h: a finite decimal -- no hex, nan, inf or spaces); glove-calibrate whose
+input ends before the last pose writes nothing either.
 
 Usage: usage_e2e.py --bin DIR --truth CALIB.json --work DIR
 """
-import argparse
 import json
 import os
-import subprocess
-import sys
-import time
+
+from glove_programs import GloveSim, arguments, expect_error, nothing_written, verdict
 
 
-def run(cmd, expect, program, what, stdin=None, timeout=120):
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, input=stdin)
-    first = (r.stderr.strip().splitlines() or [""])[0]
-    ok = r.returncode == expect and first.startswith(program + ": ")
-    print(f"{'ok' if ok else 'FAIL'}: {what}: exit {r.returncode} (want {expect}): {first}")
-    return ok
+def not_decimal(good):
+    """Texts that strtod reads as numbers and dag::ReadNumber refuses: the whole number
+    `good`, which the option takes, in hexadecimal and with spaces, and the non-finite."""
+    return [hex(good), f" {good}", f"{good} ", "nan", "inf", "-inf", "1e999"]
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--bin", required=True)
-    ap.add_argument("--truth", required=True)
-    ap.add_argument("--work", required=True)
-    args = ap.parse_args()
-    os.makedirs(args.work, exist_ok=True)
+    args = arguments(__doc__, "--bin", "--truth")
     sim = os.path.join(args.bin, "glove-sim")
     cal = os.path.join(args.bin, "glove-calibrate")
+    view = os.path.join(args.bin, "glove-view")
     link = os.path.join(args.work, "glove")
     out = os.path.join(args.work, "calib.json")
     bad_poses = os.path.join(args.work, "poses.json")
@@ -40,39 +33,53 @@ def main():
     if os.path.exists(out):
         os.remove(out)
     checks = [
-        run([sim], 2, "glove-sim", "no --link"),
-        run([sim, "--link", link, "--sensors", "20"], 2, "glove-sim", "--sensors 20"),
-        run([sim, "--link", link, "--rate", "0"], 2, "glove-sim", "--rate 0"),
-        run([sim, "--link", link, "--drop-bytes", "2"], 2, "glove-sim", "--drop-bytes 2"),
-        run([sim, "--link", link, "--truth", os.path.join(args.work, "none.json")], 1,
-            "glove-sim", "a --truth that does not exist"),
-        run([cal, "--output", out], 2, "glove-calibrate", "no --port"),
-        run([cal, "--port", link], 2, "glove-calibrate", "no --output"),
-        run([cal, "--port", link, "--output", out, "--samples", "3"], 2, "glove-calibrate",
-            "--samples 3"),
-        run([cal, "--port", link, "--output", out, "--poses", bad_poses], 1,
-            "glove-calibrate", "a poses file with an unknown joint"),
+        expect_error([sim], 2, "glove-sim", "no --link", "--link"),
+        expect_error([sim, "--link", link, "--sensors", "20"], 2, "glove-sim",
+                     "--sensors 20", "--sensors"),
+        expect_error([sim, "--link", link, "--rate", "0"], 2, "glove-sim", "--rate 0",
+                     "--rate"),
+        expect_error([sim, "--link", link, "--drop-bytes", "2"], 2, "glove-sim",
+                     "--drop-bytes 2", "--drop-bytes"),
+        expect_error([sim, "--link", link, "--truth", os.path.join(args.work, "none.json")],
+                     1, "glove-sim", "a --truth that does not exist", "none.json"),
+        expect_error([cal, "--output", out], 2, "glove-calibrate", "no --port", "--port"),
+        expect_error([cal, "--port", link], 2, "glove-calibrate", "no --output",
+                     "--output"),
+        expect_error([cal, "--port", link, "--output", out, "--samples", "3"], 2,
+                     "glove-calibrate", "--samples 3", "--samples"),
+        expect_error([cal, "--port", link, "--output", out, "--poses", bad_poses], 1,
+                     "glove-calibrate", "a poses file with an unknown joint", "index_mpc"),
     ]
+    # Numbers: each option that takes one refuses what is not a finite decimal, on an
+    # otherwise good command line (the program would run if it took the value).
+    numbers = [
+        (sim, "glove-sim", ["--link", link, "--truth", args.truth],
+         {"--rate": 20, "--seed": 20, "--drop-bytes": 0, "--garbage": 1}),
+        (cal, "glove-calibrate", ["--port", link, "--output", out],
+         {"--samples": 20, "--settle": 1}),
+        (view, "glove-view", ["--port", link, "--calibration", args.truth,
+                              "--snapshot", os.path.join(args.work, "view.png")],
+         {"--samples": 20}),
+    ]
+    for program, name, good, options in numbers:
+        for option, value in options.items():
+            for text in not_decimal(value):
+                checks.append(expect_error([program] + good + [option, text], 2, name,
+                                           f"{option} {text!r}", option))
+    for option in ("--unplug", "--disconnect"):
+        for text in ("0x4:1", "4: 1", "inf:1", "4:nan"):
+            checks.append(expect_error([sim, "--link", link, option, text], 2, "glove-sim",
+                                       f"{option} {text!r}", f"not '{text}'"))
+    for program, name in ((cal, "glove-calibrate"), (view, "glove-view")):
+        checks.append(expect_error([program, "--port", link, "--baud", " 9600"], 2, name,
+                                   "--baud ' 9600'", "--baud"))
     # The input ends before the last pose: nothing written.
-    p = subprocess.Popen([sim, "--link", link, "--truth", args.truth, "--seed", "1"],
-                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    try:
-        ready = p.stdout.readline()
-        if not ready.startswith("glove-sim:"):
-            raise SystemExit(f"glove-sim did not start: {ready!r}")
-        checks.append(run([cal, "--port", link, "--output", out, "--samples", "10"], 1,
-                          "glove-calibrate", "the input ends after two poses",
-                          stdin="\n\n"))
-    finally:
-        p.stdin.write("quit\n")
-        p.stdin.close()
-        p.wait(timeout=30)
-    written = os.path.exists(out)
-    print(f"{'FAIL' if written else 'ok'}: nothing written to {out}")
-    checks.append(not written)
-    failures = checks.count(False)
-    print("PASS" if not failures else f"{failures} failure(s)")
-    sys.exit(1 if failures else 0)
+    with GloveSim(args.bin, link, args.truth, seed=1):
+        checks.append(expect_error([cal, "--port", link, "--output", out, "--samples", "10"],
+                                   1, "glove-calibrate", "the input ends after two poses",
+                                   "nothing written", stdin="\n\n"))
+    checks.append(nothing_written(out))
+    verdict(checks)
 
 
 if __name__ == "__main__":

@@ -1,103 +1,106 @@
 #!/usr/bin/env python3
 """glove-view against glove-sim on a pseudo-terminal: --snapshot draws the samples as they
-come, writes the picture and reports the time per sample; usage errors are one line and
-exit status 2, also for a window without a display.
+come, writes the picture and reports the time per sample; with --adjust (the trackbars
+set from the command line) it draws and --save writes the adjusted calibration, and
+writes nothing to the loaded one; usage errors are one line and exit status 2, also for
+a window without a display.
 
 Usage: view_e2e.py --bin DIR --calibration CALIB.json --work DIR
 """
-import argparse
+import json
 import os
-import queue
 import subprocess
-import sys
-import threading
 
-
-def lines_of(stream, q, tag):
-    for line in iter(stream.readline, ""):
-        q.put((tag, line.rstrip("\n")))
-    q.put((tag, None))
-
-
-def expect_usage_error(cmd, env, what):
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)
-    err = r.stderr.strip().splitlines()
-    ok = r.returncode == 2 and err and err[0].startswith("glove-view: ")
-    print(f"{'ok' if ok else 'FAIL'}: {what}: exit {r.returncode}, {err[:1]}")
-    return ok
+from glove_programs import GloveSim, arguments, expect_error, verdict
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--bin", required=True)
-    ap.add_argument("--calibration", required=True)
-    ap.add_argument("--work", required=True)
-    args = ap.parse_args()
-    os.makedirs(args.work, exist_ok=True)
+    args = arguments(__doc__, "--bin", "--calibration")
     link = os.path.join(args.work, "glove")
     out = os.path.join(args.work, "fist.png")
     if os.path.exists(out):
         os.remove(out)
     view = os.path.join(args.bin, "glove-view")
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    failures = 0
-    failures += not expect_usage_error([view, "--calibration", args.calibration], env,
-                                       "no --port")
-    failures += not expect_usage_error([view, "--port", link, "--calibration",
-                                        args.calibration, "--samples", "0"], env,
-                                       "--samples 0")
-
-    sim = subprocess.Popen(
-        [os.path.join(args.bin, "glove-sim"), "--link", link, "--truth", args.calibration,
-         "--seed", "3"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        bufsize=1)
-    events = queue.Queue()
-    threading.Thread(target=lines_of, args=(sim.stdout, events, "sim"), daemon=True).start()
-    threading.Thread(target=lines_of, args=(sim.stderr, events, "sim-err"),
-                     daemon=True).start()
-    try:
-        tag, line = events.get(timeout=60)
-        if tag != "sim" or not line or not line.startswith("glove-sim:"):
-            raise SystemExit(f"glove-sim did not start: {line}")
-        sim.stdin.write("pose fist\n")
-        sim.stdin.flush()
-        while True:
-            tag, line = events.get(timeout=60)
-            if tag == "sim" and line == "pose fist":
-                break
-            if line is None or tag == "sim-err":
-                raise SystemExit(f"glove-sim refused the pose: {line}")
-        failures += not expect_usage_error([view, "--port", link, "--calibration",
-                                            args.calibration], env,
-                                           "a window without a display")
+    checks = [
+        expect_error([view, "--calibration", args.calibration], 2, "glove-view",
+                     "no --port", "--port", env=env),
+        expect_error([view, "--port", link, "--calibration", args.calibration,
+                      "--samples", "0"], 2, "glove-view", "--samples 0", "--samples",
+                     env=env),
+        expect_error([view, "--port", link, "--calibration", args.calibration,
+                      "--snapshot", out, "--adjust", "indx_pip:120:0"], 2, "glove-view",
+                     "--adjust of a misspelt sensor", "did you mean 'index_pip'?", env=env),
+        expect_error([view, "--port", link, "--calibration", args.calibration,
+                      "--snapshot", out, "--adjust", "index_pip:120:0x5"], 2,
+                     "glove-view", "--adjust with a hexadecimal offset", "the offset",
+                     env=env),
+    ]
+    adjusted = os.path.join(args.work, "adjusted.json")
+    adjusted_png = os.path.join(args.work, "fist_adjusted.png")
+    for f in (adjusted, adjusted_png):
+        if os.path.exists(f):
+            os.remove(f)
+    with open(args.calibration, "rb") as f:
+        loaded_bytes = f.read()
+    with GloveSim(args.bin, link, args.calibration, seed=3) as sim:
+        sim.pose("fist")
+        checks.append(expect_error([view, "--port", link, "--calibration",
+                                    args.calibration], 2, "glove-view",
+                                   "a window without a display", "DISPLAY", env=env))
         r = subprocess.run([view, "--port", link, "--calibration", args.calibration,
                             "--snapshot", out, "--samples", "50"],
                            capture_output=True, text=True, timeout=120, env=env)
         print(r.stdout + r.stderr)
-        with open(out, "rb") if os.path.exists(out) else open(os.devnull, "rb") as f:
+        # The bars set from the command line: index_pip at 120 % of its gain and 5
+        # counts down, then sensor 7 (middle_mcp) at 80 % and 10 up.
+        a = subprocess.run([view, "--port", link, "--calibration", args.calibration,
+                            "--snapshot", adjusted_png, "--samples", "20",
+                            "--adjust", "index_pip:120:-5", "--adjust", "7:80:+10",
+                            "--save", adjusted], capture_output=True, text=True,
+                           timeout=120, env=env)
+        print(a.stdout + a.stderr)
+    png = b""
+    if os.path.exists(out):
+        with open(out, "rb") as f:
             png = f.read()
-        checks = [
-            (r.returncode == 0, f"glove-view --snapshot exits 0 (got {r.returncode})"),
-            (png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000,
-             f"{out} is a picture ({len(png)} bytes)"),
-            ("50 samples in" in r.stdout, "every sample drawn (50)"),
-            ("per sample" in r.stdout and "evaluate" in r.stdout and "draw" in r.stdout,
-             "the time per sample is reported (evaluate, draw, both)"),
-        ]
-        for ok, what in checks:
-            print(f"{'ok' if ok else 'FAIL'}: {what}")
-            failures += not ok
-    finally:
-        if sim.poll() is None:
-            try:
-                sim.stdin.write("quit\n")
-                sim.stdin.flush()
-                sim.wait(timeout=10)
-            except (BrokenPipeError, subprocess.TimeoutExpired):
-                sim.kill()
-    print("PASS" if not failures else f"{failures} failure(s)")
-    sys.exit(1 if failures else 0)
+    with open(args.calibration) as f:
+        loaded = json.load(f)
+    got = {}
+    if os.path.exists(adjusted):
+        with open(adjusted) as f:
+            got = json.load(f)
+    want_gain = list(loaded["gain"])
+    want_offset = list(loaded["offset"])
+    want_gain[5] *= 1.2
+    want_offset[5] -= 5
+    want_gain[7] *= 0.8
+    want_offset[7] += 10
+    def close(a, b):
+        return len(a) == len(b) and all(abs(x - y) <= 1e-9 * max(1, abs(y))
+                                        for x, y in zip(a, b))
+    with open(args.calibration, "rb") as f:
+        untouched = f.read() == loaded_bytes
+    for ok, what in [
+        (r.returncode == 0, f"glove-view --snapshot exits 0 (got {r.returncode})"),
+        (png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000,
+         f"{out} is a picture ({len(png)} bytes)"),
+        ("50 samples in" in r.stdout, "every sample drawn (50)"),
+        ("per sample" in r.stdout and "evaluate" in r.stdout and "draw" in r.stdout,
+         "the time per sample is reported (evaluate, draw, both)"),
+        (a.returncode == 0 and os.path.exists(adjusted_png),
+         f"glove-view --adjust ... --snapshot exits 0 (got {a.returncode}), draws"),
+        (close(got.get("gain", []), want_gain) and close(got.get("offset", []), want_offset),
+         "--save writes the loaded calibration with index_pip's gain x1.2 and offset -5, "
+         "middle_mcp's x0.8 and +10, and no other change"),
+        (got.get("cross") == loaded.get("cross"), "the cross terms as loaded"),
+        (untouched, "the --calibration file is untouched"),
+        ("adjusted middle_mcp  gain 80 %" in a.stdout,
+         "the caption of the sensor the bars show last (middle_mcp) is printed"),
+    ]:
+        print(f"{'ok' if ok else 'FAIL'}: {what}")
+        checks.append(ok)
+    verdict(checks)
 
 
 if __name__ == "__main__":

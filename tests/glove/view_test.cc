@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dag/glove/calibration.h"
+#include "dag/glove/trackbars.h"
 #include "dag/glove/view.h"
 #include "dag/registry.h"
 
@@ -29,6 +30,13 @@ std::vector<uint8_t> RecordAt(const Calibration& c, const std::array<double, kSe
   const std::array<double, kSensors> raw = c.RawFor(angles);
   std::vector<uint8_t> record(kSensors);
   for (int k = 0; k < kSensors; ++k) record[k] = static_cast<uint8_t>(std::lround(raw[k]));
+  return record;
+}
+
+// A record of every sensor at another value: 50, 55, ..., 155.
+std::vector<uint8_t> RampRecord() {
+  std::vector<uint8_t> record(kSensors);
+  for (int k = 0; k < kSensors; ++k) record[k] = static_cast<uint8_t>(50 + 5 * k);
   return record;
 }
 
@@ -59,8 +67,7 @@ TEST(HandView, AnglesAreTheCalibrations) {
   const std::unique_ptr<Model> hand = LoadModel("hand");
   const Calibration truth = Truth();
   HandView view(*hand, truth, ViewOptions());
-  std::vector<uint8_t> record(kSensors);
-  for (int k = 0; k < kSensors; ++k) record[k] = static_cast<uint8_t>(50 + 5 * k);
+  const std::vector<uint8_t> record = RampRecord();
   view.SetRecord(record);
   std::array<double, kSensors> raw{};
   for (int k = 0; k < kSensors; ++k) raw[k] = record[k];
@@ -77,6 +84,43 @@ TEST(HandView, AnglesAreTheCalibrations) {
       EXPECT_NEAR(view.angles()[k], 1.2 * expected[k], 1e-12);
     } else {
       EXPECT_DOUBLE_EQ(view.angles()[k], expected[k]) << SensorNames()[k];
+    }
+  }
+}
+
+// The panel's text, as glove-view's trackbars change a gain and an offset.
+TEST(HandView, ThePanelSaysTheJointAngles) {
+  const std::unique_ptr<Model> hand = LoadModel("hand");
+  const Calibration truth = Truth();
+  HandView view(*hand, truth, ViewOptions());
+  const std::vector<uint8_t> record = RampRecord();
+  view.SetRecord(record);
+  std::vector<std::string> lines = view.PanelLines();
+  ASSERT_EQ(lines.size(), 1u + kSensors);
+  EXPECT_EQ(lines[0], "joint angles (deg)");
+  for (int k = 0; k < kSensors; ++k) {
+    EXPECT_EQ(lines[1 + k].rfind(std::string(SensorNames()[k]) + " ", 0), 0u) << lines[1 + k];
+    EXPECT_EQ(lines[1 + k].size(), 29u) << lines[1 + k];
+  }
+  // index_mcp (truth_22.json: gain 0.008965, offset 60.27) at raw 70: 0.08723 rad.
+  EXPECT_EQ(lines[1 + 4], "index_mcp" + std::string(17, ' ') + "5.0");
+  // The bars at 120 % of its gain: 6.0 degrees; then at 100 % and its offset 10
+  // counts up (70.27, above the raw 70): -0.14 degrees.
+  CalibrationTrackbars bars(truth);
+  bars.Apply("index_mcp:120:0");
+  view.set_calibration(bars.Adjusted());
+  EXPECT_EQ(view.PanelLines()[1 + 4], "index_mcp" + std::string(17, ' ') + "6.0");
+  bars.Apply("index_mcp:100:+10");
+  view.set_calibration(bars.Adjusted());
+  EXPECT_EQ(view.PanelLines()[1 + 4], "index_mcp" + std::string(16, ' ') + "-0.1");
+  // That line changed, and those of the abduction sensors beside index_mcp (3
+  // and 10), whose angles take in its angle through the cross terms; no other.
+  const std::vector<std::string> now = view.PanelLines();
+  for (int k = 0; k < kSensors; ++k) {
+    if (k == 4 || k == 3 || k == 10) {
+      EXPECT_NE(now[1 + k], lines[1 + k]) << SensorNames()[k];
+    } else {
+      EXPECT_EQ(now[1 + k], lines[1 + k]) << SensorNames()[k];
     }
   }
 }

@@ -1,5 +1,7 @@
 #include "dag/glove/poses.h"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -132,6 +134,24 @@ std::vector<Pose> ParsePoses(const std::string& text, const std::string& where) 
     poses.push_back(std::move(pose));
   }
   return poses;
+}
+
+std::string BundledPosesPath() {
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n <= 0) {
+    throw std::runtime_error(
+        "cannot tell where this program is (/proc/self/exe) to find its "
+        "calibration poses; give --poses POSES.json");
+  }
+  std::string dir(exe, static_cast<size_t>(n));
+  dir.erase(dir.find_last_of('/') + 1);
+  const std::string path = dir + DAG_GLOVE_POSES_FROM_BIN;
+  if (::access(path.c_str(), R_OK) != 0) {
+    throw std::runtime_error("no calibration poses beside the program: " + path +
+                             " is not there; give --poses POSES.json");
+  }
+  return path;
 }
 
 std::vector<Pose> ReadPoses(const std::string& path) {

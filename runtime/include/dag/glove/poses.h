@@ -29,6 +29,12 @@ struct Pose {
 // poses[2] (fist): unknown joint 'index_mpc'; did you mean 'index_mcp'?").
 std::vector<Pose> ReadPoses(const std::string& path);
 std::vector<Pose> ParsePoses(const std::string& json, const std::string& where);
+// The protocol the glove programs bring (their --poses default):
+// share/dagc/hand/calibration_poses.json beside the running program's bin
+// directory -- where `cmake --install` puts both, wherever the prefix is moved,
+// and where the build tree copies it (build/share/...). Throws
+// std::runtime_error saying where it looked when the file is not there.
+std::string BundledPosesPath();
 // The pose of that name, or nullptr.
 const Pose* FindPose(const std::vector<Pose>& poses, const std::string& name);
 

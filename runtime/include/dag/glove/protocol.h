@@ -21,6 +21,8 @@ namespace dag {
 namespace glove {
 
 inline constexpr int kDefaultBaud = 115200;
+// The rates the driver can set (`--baud`), the default first.
+inline const std::vector<int> kBaudRates = {115200, 57600, 38400, 19200, 9600};
 // The sample period of 'T w1 w2' is w1 * w2 / kPeriodClock seconds.
 inline constexpr double kPeriodClock = 115200.0;
 

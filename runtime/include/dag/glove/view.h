@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -47,6 +48,14 @@ class HandView {
   const std::array<double, kSensors>& angles() const { return angles_; }
   const std::vector<uint8_t>& record() const { return record_; }
 
+  // The panel's text: a heading, then each sensor's joint angle in degrees
+  // ("index_mcp               45.0"), in sensor order.
+  std::vector<std::string> PanelLines() const;
+  // The sensor whose line the panel marks (glove-view's trackbars show it), -1
+  // for none; a line drawn under the hand (the trackbars' caption), "" for none.
+  void set_selected_sensor(int sensor) { selected_ = sensor; }
+  void set_caption(std::string caption) { caption_ = std::move(caption); }
+
   // Draws the hand as the last SetRecord left it; the picture is valid until
   // the next call.
   const cv::Mat& Draw();
@@ -63,6 +72,8 @@ class HandView {
   std::vector<double> positions_;
   std::vector<uint8_t> record_;
   std::array<double, kSensors> angles_{};
+  int selected_ = -1;
+  std::string caption_;
   cv::Mat picture_;
 };
 
