@@ -246,8 +246,8 @@ class Bench:
         return run_capped(cmd, self.args.time_cap, self.mem, cwd=os.path.dirname(obj))
 
     def run_model(self, model, dag_path, nodes_hint, kind):
-        """kind: "face", "grid", "hand" or "other" (no hand-written code or Ceres
-        functor)."""
+        """kind: "face", "grid", "hand", "hand_bench" or "other" (no hand-written code
+        or Ceres functor)."""
         a = self.args
         tools = [t for t in a.tools if kind != "other" or t not in ("hand", "ceres_autodiff")]
         work = os.path.join(self.out, "work", model)
@@ -364,10 +364,18 @@ class Bench:
                 raise RuntimeError(f"{src}: {c['stderr']}")
             objs.append(obj)
 
-        # Hand-written code and the Ceres functor share the data tables.
-        if kind in ("face", "grid", "hand") and ("hand" in tools or "ceres_autodiff" in tools):
+        # Hand-written code and the Ceres functor share the data tables (models/hand:
+        # the model's frames, hand_frames.cc, which reads the model's CSV files).
+        if kind in ("face", "grid", "hand", "hand_bench") and (
+                "hand" in tools or "ceres_autodiff" in tools):
             mdir = os.path.dirname(dag_path)
+            shared_sources = []
+            defines = []
             if kind == "hand":
+                data_src = os.path.join(CPP, "hand_frames.cc")
+                shared_sources = [os.path.join(CPP, "hand_frames.h"), data_src]
+                defines = [f'HAND_MODEL_DIR="{mdir}"']
+            elif kind == "hand_bench":
                 with open(dag_path[:-len(".dag")] + "_chain.json") as f:
                     chain = json.load(f)
                 data_src = os.path.join(work, "hand_chain_data.cc")
@@ -382,13 +390,14 @@ class Bench:
                 rest = read_obj_vertices(os.path.join(mdir, model + ".obj"))
                 weights = read_weight_columns(os.path.join(mdir, model + "_regions.csv"),
                                               ["brow", "left", "right", "jaw"], len(rest))
-            if kind != "hand":
+            if kind in ("face", "grid"):
                 data_src = os.path.join(work, "hand_data.cc")
                 write_hand_data(data_src, rest, weights)
-            c = self.compile(data_src, data_src + ".o", includes=[CPP])
+            data_obj = os.path.join(work, os.path.basename(data_src) + ".o")
+            c = self.compile(data_src, data_obj, defines=defines, includes=[CPP])
             if c["status"] != "ok":
-                raise RuntimeError(f"hand_data.cc: {c['stderr']}")
-            objs.append(data_src + ".o")
+                raise RuntimeError(f"{os.path.basename(data_src)}: {c['stderr']}")
+            objs.append(data_obj)
             data_s, data_cpu = c["wall_s"], c["cpu_s"]
             for tool, src in (("hand", f"hand_{kind}.cc"), ("ceres_autodiff", f"ceres_{kind}.cc")):
                 if tool not in tools:
@@ -401,13 +410,19 @@ class Bench:
                              compile_s=c["wall_s"], note=c["stderr"][-400:])
                     continue
                 objs.append(os.path.join(work, src + ".o"))
-                info[tool] = {"generate_s": None, "lines": count_lines([os.path.join(CPP, src)]),
+                info[tool] = {"generate_s": None,
+                              "lines": count_lines([os.path.join(CPP, src)] + shared_sources),
                               "compile_s": c["wall_s"] + data_s,
                               "compile_cpu_s": c["cpu_s"] + data_cpu,
-                              "note": "hand-written; compile_s includes the data tables"}
+                              "note": "hand-written; compile_s includes the data tables" + (
+                                  "; lines include the model's frames (hand_frames.h, "
+                                  "hand_frames.cc), read from its CSV files at start-up"
+                                  if shared_sources else "")}
 
         for tool in EXTERNAL:
             if tool not in tools:
+                continue
+            if a.external_models and model not in a.external_models:
                 continue
             if kind == "grid" and nodes >= a.external_max_nodes:
                 self.row(model, nodes, tool, "dense", status="skipped",
@@ -456,10 +471,13 @@ class Bench:
             row.update(eval_us_median=r["eval_us_median"], eval_us_min=r["eval_us_min"],
                        eval_us_max=r["eval_us_max"], max_rel_diff=r["max_rel_diff"],
                        calls=r["calls"], checked_vectors=r["checked_vectors"])
+            if "max_rel_diff_interpreted" in r:
+                row["max_rel_diff_interpreted"] = r["max_rel_diff_interpreted"]
             if r["init_s"]:
                 row["init_s"] = r["init_s"]
             if tool == "store_bound":
                 row.update(max_rel_diff=None, note="writes the bytes, not the values")
+                row.pop("max_rel_diff_interpreted", None)
             elif r["max_rel_diff"] is None or r["max_rel_diff"] > MAX_REL_DIFF:
                 row["status"] = "mismatch"
         self.save()
@@ -470,11 +488,17 @@ class Bench:
         a = self.args
         name = f"{model}_{tool}"
         gdir = os.path.join(work, tool)
-        log(f"{model}: {tool} generate")
-        g = run_capped([self.venv_python, os.path.join(HERE, "external_gen.py"), tool, ir_path,
-                        gdir, name], a.time_cap, self.mem, cwd=work)
+        # SymForce's Jacobian: of the flattened positions (dense), or chained over the
+        # DAG from each node's own (per_node)
+        per_node = tool == "symforce" and a.symforce_jacobian == "per-node"
+        base = "per_node" if per_node else "dense"
+        log(f"{model}: {tool} generate" + (" (Jacobian per node)" if per_node else ""))
+        g = run_capped([self.venv_python, os.path.join(HERE, "external_gen.py"),
+                        "symforce_per_node" if per_node else tool, ir_path, gdir, name],
+                       a.time_cap, self.mem, cwd=work)
         if g["status"] != "ok":
-            self.row(model, nodes, tool, "dense", status=g["status"], generate_s=g["wall_s"],
+            self.row(model, nodes, tool, base, status=g["status"], generate_s=g["wall_s"],
+                     generate_maxrss_mb=g["maxrss_mb"],
                      note=f"generation: {g['status']} (caps {a.time_cap:.0f} s, "
                           f"{a.mem_cap_gb:g} GB) " + g["stderr"][-300:])
             if g["status"] in ("timeout", "memory") and kind == "grid":
@@ -494,9 +518,12 @@ class Bench:
             defines = [f'SYMFORCE_HEADER="{name}.h"', f"SYMFORCE_FUNC=sym::{func}",
                        f"BENCH_P={P}", f"BENCH_R={3 * nodes}"]
             adapter = "symforce_adapter.cc"
-        variants = [("dense", self.opt)]
+        if per_node:
+            info["note"] = ("SymForce's Jacobian chained over the DAG: each scalar operation's "
+                            "and node's formula differentiated in its operands")
+        variants = [(base, self.opt)]
         if a.o0_fallback:
-            variants.append(("dense_O0", ["-O0"]))
+            variants.append((base + "_O0", ["-O0"]))
         for variant, opt in variants:
             log(f"{model}: {tool} compile {' '.join(opt)}")
             if tool == "casadi":
@@ -514,7 +541,7 @@ class Bench:
                     obj = merged
             else:
                 # header-only: the adapter's compile is the generated code's compile
-                obj = os.path.join(work, f"{name}{'_O0' if variant != 'dense' else ''}.o")
+                obj = os.path.join(work, f"{name}{'_O0' if variant.endswith('_O0') else ''}.o")
                 c = self.compile(os.path.join(CPP, adapter), obj, defines=defines,
                                  includes=[CPP, gdir, "/usr/include/eigen3"], opt=opt)
             if c["status"] == "ok":
@@ -522,8 +549,9 @@ class Bench:
                             compile_maxrss_mb=c["maxrss_mb"])
                 if variant != "dense":
                     info["variant"] = variant
-                    info["note"] = (f"{' '.join(self.opt)} build exceeded a cap; "
-                                    "this is an -O0 build")
+                if variant.endswith("_O0"):
+                    info["note"] = (info.get("note", "") + f"; {' '.join(self.opt)} build "
+                                    "exceeded a cap; this is an -O0 build").lstrip("; ")
                 return obj, info
             self.row(model, nodes, tool, variant, status=c["status"], compile_s=c["wall_s"],
                      compile_maxrss_mb=c["maxrss_mb"],
@@ -578,12 +606,15 @@ class Bench:
         if "face" in a.models:
             models.append(("face", os.path.join(ROOT, "models", "face", "face.dag"), 0, "face"))
         if "hand" in a.models:
-            # the benchmark's hand (tests/bench/hand_model.py) until models/hand has
-            # hand-written code of its own
+            # the glove's hand, with hand-written code and a Ceres functor of its own
+            models.append(("hand", os.path.join(ROOT, "models", "hand", "hand.dag"), 0, "hand"))
+        if "hand_bench" in a.models:
+            # the benchmark's stand-in hand (tests/bench/hand_model.py): 25 frames, one
+            # sensor per joint, 425 nodes on rigid rings
             hdir = os.path.join(self.out, "models")
             subprocess.run([PYTHON_PROJECT, os.path.join(HERE, "hand_model.py"), hdir],
                            check=True, stdout=subprocess.DEVNULL)
-            models.append(("hand_bench", os.path.join(hdir, "hand_bench.dag"), 0, "hand"))
+            models.append(("hand_bench", os.path.join(hdir, "hand_bench.dag"), 0, "hand_bench"))
         if "grid" in a.models:
             gdir = os.path.join(self.out, "models")
             for n in a.sizes:
@@ -594,7 +625,7 @@ class Bench:
         if "others" in a.models:
             for d in sorted(os.listdir(os.path.join(ROOT, "models"))):
                 path = os.path.join(ROOT, "models", d, d + ".dag")
-                if d != "face" and os.path.exists(path):
+                if d not in ("face", "hand") and os.path.exists(path):
                     models.append((d, path, 0, "other"))
         if a.append and os.path.exists(os.path.join(self.out, "results.json")):
             # keep the rows of an earlier run that this one does not redo: other models
@@ -643,11 +674,13 @@ def ensure_runtime():
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--smoke", action="store_true",
-                   help="seconds: face, grid_1000 and the hand, dagc/interpreted/hand/"
+                   help="seconds: face, grid_1000 and models/hand, dagc/interpreted/hand/"
                         "store_bound")
     p.add_argument("--sizes", default=None, help="grid sizes, e.g. 1000,10000")
     p.add_argument("--tools", default=None, help="comma list of " + ",".join(ALL_TOOLS))
-    p.add_argument("--models", default=None, help="comma list of face,grid,hand,others")
+    p.add_argument("--models", default=None,
+                   help="comma list of face,grid,hand,hand_bench,others (default: all but "
+                        "hand_bench)")
     p.add_argument("--out", default=os.path.join(ROOT, "build", "bench"))
     p.add_argument("--opt", default="-O2 -march=native", help="flags of every compile")
     p.add_argument("--time-cap", type=float, default=900.0,
@@ -661,6 +694,13 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=20240601)
     p.add_argument("--external-max-nodes", type=int, default=1000000,
                    help="grid sizes from this on skip SymForce and CasADi")
+    p.add_argument("--symforce-jacobian", choices=("whole", "per-node"), default="whole",
+                   help="SymForce's Jacobian: sf.Matrix.jacobian of the flattened positions "
+                        "(whole, variant dense), or chained over the DAG from each scalar "
+                        "operation's and node's own (per-node, variant per_node)")
+    p.add_argument("--external-models", default=None,
+                   help="SymForce and CasADi run on these models only (comma list, e.g. "
+                        "hand); the other tools on every model")
     p.add_argument("--append", action="store_true",
                    help="keep the rows of OUT/results.json of the models or tools this "
                         "run does not redo")
@@ -686,6 +726,7 @@ def main(argv=None):
         a.vectors = min(a.vectors, 4)
         a.order_models = a.order_models or "grid_1000"
     a.order_models = a.order_models.split(",") if a.order_models else None
+    a.external_models = a.external_models.split(",") if a.external_models else None
     a.sizes = [int(s) for s in (a.sizes or ",".join(map(str, DEFAULT_SIZES))).split(",")]
     a.tools = (a.tools or ",".join(ALL_TOOLS)).split(",")
     a.models = (a.models or "face,grid,hand,others").split(",")

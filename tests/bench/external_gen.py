@@ -2,7 +2,7 @@
 """Builds a model from its IR in SymForce or CasADi and has the package generate its
 C/C++ code for the positions and the full Jacobian, the way a user of that package would:
 
-    external_gen.py casadi|symforce IR.json OUTDIR NAME
+    external_gen.py casadi|symforce|symforce_per_node IR.json OUTDIR NAME
 
 Writes, in OUTDIR:
   casadi:   NAME.c, NAME.h   (casadi.CodeGenerator; function NAME(q) -> positions, J^T)
@@ -10,6 +10,13 @@ Writes, in OUTDIR:
 and NAME.stats.json with the phases' times. The Jacobian is the package's own
 differentiation (casadi.jacobian, sf.Matrix.jacobian); both write it transposed
 (P x 3N, column-major), which is the (3N x P) row-major layout of dagc's Evaluate.
+
+symforce_per_node: the same SymForce code generation, with the Jacobian by the chain
+rule over the DAG (ir_symbolic.build_positions_and_jacobian): SymForce's jacobian of
+each scalar operation and each node's formula in its operands, chained forward, instead
+of sf.Matrix.jacobian of the flattened positions (which on a frame chain differentiates
+every path from an output to the parameters apart: on models/hand it does not finish
+within 8 GB).
 
 Run by tests/bench/run under a memory and a time cap, in the bench venv.
 """
@@ -19,7 +26,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from ir_symbolic import build_positions  # noqa: E402
+from ir_symbolic import build_positions, build_positions_and_jacobian  # noqa: E402
 
 
 def gen_casadi(ir, outdir, name, stats):
@@ -58,7 +65,7 @@ def gen_casadi(ir, outdir, name, stats):
     stats["files"] = [name + ".c", name + ".h"]
 
 
-def gen_symforce(ir, outdir, name, stats):
+def gen_symforce(ir, outdir, name, stats, per_node=False):
     import symforce
 
     import symforce.symbolic as sf
@@ -83,11 +90,33 @@ def gen_symforce(ir, outdir, name, stats):
     t0 = time.perf_counter()
     q = sf.Matrix(nparams, 1).symbolic("q")
     qs = [q[i] for i in range(nparams)]
-    pos = build_positions(ir, qs, Ops)
-    p = sf.Matrix(len(pos), 1, [sf.S(x) for x in pos])
-    stats["build_s"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    jac = p.jacobian(q)
+    if per_node:
+        count = [0]
+
+        def symbols(n):
+            count[0] += n
+            return [sf.Symbol(f"_x{count[0] - n + k}") for k in range(n)]
+
+        def jacobian(exprs, syms):
+            return [[sf.S(e).diff(x) for x in syms] for e in exprs]
+
+        def subs(e, at):
+            return sf.S(e).subs(at)
+
+        pos, rows = build_positions_and_jacobian(ir, qs, Ops, symbols, jacobian, subs)
+        p = sf.Matrix(len(pos), 1, [sf.S(x) for x in pos])
+        jac = sf.Matrix.zeros(len(pos), nparams)
+        for r, d in enumerate(rows):
+            for c, e in d.items():
+                jac[r, c] = sf.S(e)
+        stats["build_s"] = time.perf_counter() - t0
+        stats["jacobian"] = "per node (chained)"
+    else:
+        pos = build_positions(ir, qs, Ops)
+        p = sf.Matrix(len(pos), 1, [sf.S(x) for x in pos])
+        stats["build_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        jac = p.jacobian(q)
     stats["jacobian_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     cg = Codegen(
@@ -103,7 +132,7 @@ def gen_symforce(ir, outdir, name, stats):
 
 
 def main():
-    if len(sys.argv) != 5 or sys.argv[1] not in ("casadi", "symforce"):
+    if len(sys.argv) != 5 or sys.argv[1] not in ("casadi", "symforce", "symforce_per_node"):
         sys.exit(__doc__)
     tool, ir_path, outdir, name = sys.argv[1:]
     with open(ir_path) as f:
@@ -111,7 +140,10 @@ def main():
     os.makedirs(outdir, exist_ok=True)
     stats = {"tool": tool}
     t0 = time.perf_counter()
-    (gen_casadi if tool == "casadi" else gen_symforce)(ir, outdir, name, stats)
+    if tool == "casadi":
+        gen_casadi(ir, outdir, name, stats)
+    else:
+        gen_symforce(ir, outdir, name, stats, per_node=tool == "symforce_per_node")
     stats["total_s"] = time.perf_counter() - t0
     with open(os.path.join(outdir, name + ".stats.json"), "w") as f:
         json.dump(stats, f, indent=1)

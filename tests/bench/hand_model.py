@@ -11,7 +11,7 @@ of its own axes through its own origin; every surface node is `frame.at(u, v, w)
 the frame of its segment (so it moves rigidly with it). The model is written the way a
 user writes it today, one statement per frame and per node, without loops.
 
-The chain file describes the same model for the hand-written C++ (cpp/hand_hand.cc):
+The chain file describes the same model for the hand-written C++ (cpp/hand_hand_bench.cc, cpp/ceres_hand_bench.cc):
 the frames in order (parent, offset in the parent's axes, axis and sense of the turn,
 sensor) and the nodes (frame, local coordinates), in output order. Both files come from
 the tables below, so the two cannot disagree; the harness checks the hand-written

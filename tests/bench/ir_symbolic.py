@@ -97,6 +97,42 @@ class _Algebra:
         pass         # the package's expressions go to NaN, as the C++ does
 
 
+BINARY = ("add", "sub", "mul", "div", "pow", "mod", "min", "max", "atan2")
+
+
+def _apply(op, args, ops):
+    """The scalar operation `op` (spec/ir.md) on its operands' values."""
+    if op == "neg":
+        return -args[0]
+    if op in BINARY:
+        a, b = args
+        if op == "add":
+            return _add(a, b)
+        if op == "sub":
+            return _sub(a, b)
+        if op == "mul":
+            return _mul(a, b)
+        if op == "div":
+            return a / b
+        if op == "pow":
+            return ops.pow(a, b)
+        if op == "mod":
+            return ops.fmod(a, b)
+        if op == "min":
+            return ops.fmin(a, b)
+        if op == "max":
+            return ops.fmax(a, b)
+        return ops.atan2(a, b)
+    if op == "abs":
+        return ops.fabs(args[0])
+    return getattr(ops, op)(args[0])
+
+
+def _operands(s):
+    """The scalar operands of scalar item s (not const, param, comp)."""
+    return [s[1], s[2]] if s[0] in BINARY else [s[1]]
+
+
 def build_positions(ir, q, ops):
     """Returns [x0, y0, z0, x1, ...] for ir["outputs"], as expressions of the list q."""
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
@@ -117,32 +153,8 @@ def build_positions(ir, q, ops):
             v = q[s[1]]
         elif op == "comp":
             v = node(s[1])[s[2]]
-        elif op == "neg":
-            v = -scalar(s[1])
-        elif op in ("add", "sub", "mul", "div", "pow", "mod", "min", "max", "atan2"):
-            a, b = scalar(s[1]), scalar(s[2])
-            if op == "add":
-                v = _add(a, b)
-            elif op == "sub":
-                v = _sub(a, b)
-            elif op == "mul":
-                v = _mul(a, b)
-            elif op == "div":
-                v = a / b
-            elif op == "pow":
-                v = ops.pow(a, b)
-            elif op == "mod":
-                v = ops.fmod(a, b)
-            elif op == "min":
-                v = ops.fmin(a, b)
-            elif op == "max":
-                v = ops.fmax(a, b)
-            else:
-                v = ops.atan2(a, b)
-        elif op == "abs":
-            v = ops.fabs(scalar(s[1]))
         else:
-            v = getattr(ops, op)(scalar(s[1]))
+            v = _apply(op, [scalar(j) for j in _operands(s)], ops)
         svals[i] = v
         return v
 
@@ -164,3 +176,98 @@ def build_positions(ir, q, ops):
     for n in ir["outputs"]:
         out.extend(node(n))
     return out
+
+
+def build_positions_and_jacobian(ir, q, ops, symbols, jacobian, subs):
+    """The positions as build_positions does, and their Jacobian by the chain rule over
+    the DAG instead of by differentiating the flattened positions: every scalar
+    operation and every node's formula is written in fresh symbols for its operands
+    (`symbols(n)`: n new symbols), differentiated there by the package
+    (`jacobian(exprs, syms)`: rows of d expr / d sym) and evaluated at the operands
+    (`subs(expr, {sym: value})`); each item's derivatives with respect to q are then
+    sum_k d item / d operand_k * d operand_k / d q, built once per item and shared by
+    everything above it (forward mode; common subexpressions per frame and per node,
+    never a tree expanded from the root).
+
+    Returns (positions, rows): positions as build_positions, rows[3 * k + axis] a dict
+    {parameter index: expression} of output k's non-zero derivatives."""
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
+    scalars = ir["scalars"]
+    nodes = ir["nodes"]
+    svals, sders = [None] * len(scalars), [None] * len(scalars)
+    nvals, nders = [None] * len(nodes), [None] * len(nodes)
+    local = {}  # op -> (syms, d op / d sym per operand): each rule differentiated once
+    algebra = _Algebra(ops)
+
+    def zero(e):
+        try:
+            return e == 0
+        except TypeError:
+            return False
+
+    def chain(row, operand_ders):
+        """sum_k row[k] * operand_ders[k] (dicts by parameter)."""
+        out = {}
+        for lk, od in zip(row, operand_ders):
+            if zero(lk):
+                continue
+            for p, e in od.items():
+                t = _mul(lk, e)
+                out[p] = _add(out[p], t) if p in out else t
+        return out
+
+    def scalar(i):
+        if svals[i] is not None:
+            return svals[i], sders[i]
+        s = scalars[i]
+        op = s[0]
+        if op == "const":
+            v, d = ops.const(s[1]), {}
+        elif op == "param":
+            v, d = q[s[1]], {s[1]: 1.0}
+        elif op == "comp":
+            pv, pd = node(s[1])
+            v, d = pv[s[2]], pd[s[2]]
+        else:
+            args = [scalar(j) for j in _operands(s)]
+            vals = [a[0] for a in args]
+            v = _apply(op, vals, ops)
+            if op not in local:
+                syms = symbols(len(vals))
+                local[op] = (syms, jacobian([_apply(op, syms, ops)], syms)[0])
+            syms, row = local[op]
+            at = dict(zip(syms, vals))
+            d = chain([subs(e, at) for e in row], [a[1] for a in args])
+        svals[i], sders[i] = v, d
+        return v, d
+
+    def node(i):
+        if nvals[i] is not None:
+            return nvals[i], nders[i]
+        spec = deps.kind(nodes[i]["dep"]["kind"])
+        node_ops, scalar_ops, numbers = spec.split(spec.from_json(nodes[i]["dep"]))
+        numbers = [float(x) for x in numbers]
+        nargs = [node(n) for n in node_ops]
+        sargs = [scalar(j) for j in scalar_ops]
+        v = spec.position(algebra, spec.view([a[0] for a in nargs], [a[0] for a in sargs],
+                                             numbers))
+        syms = symbols(3 * len(nargs) + len(sargs))
+        nsyms = [syms[3 * k:3 * k + 3] for k in range(len(nargs))]
+        ssyms = syms[3 * len(nargs):]
+        f = spec.position(algebra, spec.view(nsyms, ssyms, numbers))
+        rows = jacobian(list(f), syms)
+        at = {}
+        for k, a in enumerate(nargs):
+            at.update(zip(nsyms[k], a[0]))
+        at.update(zip(ssyms, [a[0] for a in sargs]))
+        operand_ders = [a[1][c] for a in nargs for c in range(3)] + [a[1] for a in sargs]
+        d = [chain([subs(e, at) for e in row], operand_ders) for row in rows]
+        nvals[i], nders[i] = v, d
+        return v, d
+
+    positions, out = [], []
+    for n in ir["outputs"]:
+        v, d = node(n)
+        positions.extend(v)
+        out.extend(d)
+    return positions, out

@@ -25,6 +25,18 @@ def _fmt(v, digits=3):
     return f"{v:.{digits}g}"
 
 
+def _diff(r):
+    """max_rel_diff against dagc, and against the interpreted DAG where it differs."""
+    if r["max_rel_diff"] is None:
+        return ""
+    out = f"{r['max_rel_diff']:.1e}"
+    d2 = r.get("max_rel_diff_interpreted")
+    if d2 is not None and r["tool"] != "interpreted" and (
+            r["max_rel_diff"] > 1e-9 or d2 > 1e-9):
+        out += f" (interpreted DAG: {d2:.1e})"
+    return out
+
+
 def _model_key(model):
     if model == "face":
         return (0, 0, model)
@@ -165,15 +177,30 @@ def hand_goals(runs, model):
         ok = peak <= 500
         out.append(f"- g++ ≤ 500 MB: {peak:,.0f} MB peak resident — "
                    f"**{'met' if ok else 'missed'}**")
-    hand = best(runs, model, "hand")
+    def flagged(tool):
+        """The fastest row of a tool, or else its fastest timed row whose values
+        differ from dagc's, with what to say about that."""
+        r = best(runs, model, tool)
+        if r is not None:
+            return r, ""
+        rows = [x for x in runs if x["model"] == model and x["tool"] == tool
+                and x["status"] == "mismatch" and x["eval_us_median"] is not None]
+        if not rows:
+            return None, ""
+        r = min(rows, key=lambda x: x["eval_us_median"])
+        d2 = r.get("max_rel_diff_interpreted")
+        return r, (f"; its values differ from dagc's by {r['max_rel_diff']:.1e} (over 1e-9)"
+                   + (f", from the interpreted DAG's by {d2:.1e}" if d2 is not None else ""))
+
+    hand, why = flagged("hand")
     if hand:
         ratio = d / hand["eval_us_median"]
         out.append(f"- Evaluate within 1.25× of the hand-written code: {ratio:.2f}× "
-                   f"({d:.1f} vs {hand['eval_us_median']:.1f} µs) — "
+                   f"({d:.1f} vs {hand['eval_us_median']:.1f} µs{why}) — "
                    f"**{'met' if ratio <= 1.25 else 'missed'}**")
     for tool, name in (("symforce", "SymForce"), ("casadi", "CasADi"),
                        ("ceres_autodiff", "Ceres AutoDiff")):
-        r = best(runs, model, tool)
+        r, why = flagged(tool)
         if r is None:
             why = [x for x in runs if x["model"] == model and x["tool"] == tool]
             out.append(f"- faster than {name}: no figure in this run"
@@ -181,8 +208,8 @@ def hand_goals(runs, model):
             continue
         ratio = r["eval_us_median"] / d
         label = "" if r["variant"] == "dense" else f", {r['variant']} build"
-        out.append(f"- faster than {name}: {ratio:.2f}× ({r['eval_us_median']:.1f} µs{label}) "
-                   f"— **{'met' if ratio > 1 else 'missed'}**")
+        out.append(f"- faster than {name}: {ratio:.2f}× ({r['eval_us_median']:.1f} µs{label}"
+                   f"{why}) — **{'met' if ratio > 1 else 'missed'}**")
     return out
 
 
@@ -222,7 +249,35 @@ def order_study(runs):
         (i0, i1, ig), (d0, d1, dg) = cells
         lines.append(f"| {run} | {model} | {_fmt(nodes)} | {i0} | {i1} | {ig} | {d1} | {d0} | "
                      f"{dg} |")
+    lines += [""] + order_verdict(runs, keys, fig)
     return lines
+
+
+def order_verdict(runs, keys, fig):
+    """The paper's claim (a topological order alone, 35-45 % faster) against each
+    measured pair: 'faster by' is 1 - ordered / unordered time, medians of one run."""
+    out = []
+    for tool, slow, fast, what in (
+            ("interpreted", "ondemand", "topological",
+             "the interpreted DAG replaying a recorded topological order instead of its "
+             "on-demand recursion"),
+            ("dagc", "unscheduled", "dense",
+             "dagc's code with its schedule pass instead of without")):
+        gains = []
+        for run, model in keys:
+            a, b = fig(run, model, tool, slow), fig(run, model, tool, fast)
+            if a and b:
+                gains.append((model, 100 * (1 - b["eval_us_median"] / a["eval_us_median"])))
+        if not gains:
+            continue
+        within = [m for m, g in gains if 35 <= g <= 45]
+        above = [m for m, g in gains if g > 45]
+        verdict = ("reproduced on " + ", ".join(within) if within else "not reproduced")
+        if above:
+            verdict += "; more than 45 % on " + ", ".join(above)
+        out.append(f"- {what}: " + ", ".join(f"{m} {g:+.1f} %" for m, g in gains) +
+                   f" — the claim of 35–45 % is {verdict}.")
+    return out
 
 
 def table(runs):
@@ -233,11 +288,13 @@ def table(runs):
     for r in sorted(runs, key=lambda r: (run_of(r),) + _sort_key(r)):
         ref = reference(runs, r["model"], run_of(r))
         med = r["eval_us_median"]
-        if r["status"] == "mismatch":
+        if r["status"] == "mismatch" and med is None:
             ev = "FAIL (values differ)"
             per = ratio = ""
         elif med is not None:
             ev = f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
+            if r["status"] == "mismatch":
+                ev += " (values differ)"
             per = _fmt(med / r["nodes"] * 1000) if r["nodes"] else ""
             ratio = f"{med / ref['eval_us_median']:.2f}" if ref else ""
         else:
@@ -250,7 +307,7 @@ def table(runs):
                 note = lines_[0].split(":")[0] + ": … " + lines_[-1][:70]
             note = note.replace("|", "/")
             status = f"{status}: {note}"
-        diff = "" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
+        diff = _diff(r)
         lines.append(f"| {run_of(r)} | {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | "
                      f"{r['variant']} | {_fmt(r['generate_s'])} | {_fmt(r['lines'])} | "
                      f"{_fmt(r['compile_s'])} | {_fmt(r.get('compile_maxrss_mb'))} | "
@@ -332,12 +389,15 @@ def model_table(runs, model):
            "(min–max) | × dagc | max rel diff |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for r in sorted((r for r in runs if r["model"] == model), key=_sort_key):
         med = r["eval_us_median"]
+        timed = med is not None and r["status"] in ("ok", "mismatch")
         ev = (f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
-              if med is not None and r["status"] == "ok" else _cell(r))
-        ratio = (f"{med / ref['eval_us_median']:.2f}" if ref and med and r["status"] == "ok"
+              if timed else _cell(r))
+        if timed and r["status"] == "mismatch":
+            ev += " (values differ)"
+        ratio = (f"{med / ref['eval_us_median']:.2f}" if ref and med and timed
                  and run_of(r) == run_of(ref) else "" if run_of(r) == run_of(ref or r)
                  else f"(run {run_of(r)})")
-        diff = "—" if r["max_rel_diff"] is None else f"{r['max_rel_diff']:.1e}"
+        diff = _diff(r) or "—"
         comp = _fmt(r["compile_s"])
         if r.get("compile_maxrss_mb"):
             comp += f" ({r['compile_maxrss_mb']:,.0f})"

@@ -1,7 +1,7 @@
 // Tables of the hand model's hand-written evaluation and Ceres functor: the frame chain
 // and the nodes of tests/bench/hand_model.py, written per model by tests/bench/bench.py
 // (hand_chain_data.cc) from the chain file the model generator writes beside the .dag.
-// The code that uses them is written by hand (hand_hand.cc, ceres_hand.cc).
+// The code that uses them is written by hand (hand_hand_bench.cc, ceres_hand_bench.cc).
 //
 // Frame f (parents come first; frame 0 is the wrist, posed by rot and t) is its parent's
 // child at `offset` (in the parent's axes), turned about its own axis `axis` (0 x, 1 y,

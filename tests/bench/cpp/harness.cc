@@ -1,5 +1,6 @@
 // One process per model: checks every registered evaluator against dagc's dense
-// Evaluate on the same parameter vectors, then times each (warm-up, then many calls;
+// Evaluate on the same parameter vectors (and, when it is linked, against the interpreted
+// DAG too: a second reference that does not share dagc's back end), then times each (warm-up, then many calls;
 // median, min and max of single calls). Prints a JSON object on stdout.
 //
 //   bench_harness --ir MODEL.json --params PARAMS.txt [--seconds S] [--max-calls N]
@@ -79,6 +80,7 @@ std::string JsonString(const std::string& s) {
 struct Result {
   double init_s = 0.0;
   double max_rel_diff = 0.0;
+  double max_rel_diff_interpreted = 0.0;  // against the interpreted DAG, when linked
   std::vector<double> call_us;
   double checked = 0;
   std::string error;
@@ -160,12 +162,19 @@ int main(int argc, char** argv) {
     results[t].init_s = Seconds(t0, Clock::now());
   }
 
+  // The second reference, independent of dagc's back end: the interpreted DAG.
+  int ref2 = -1;
+  for (size_t t = 0; t < reg.size(); ++t)
+    if (reg[t].tool == "interpreted" && reg[t].variant == "dense" && results[t].error.empty())
+      ref2 = static_cast<int>(t);
   const size_t np = 3 * N, nj = 3 * N * P;
   std::vector<double> pos_ref(np), jac_ref(nj), pos(np), jac(nj);
+  std::vector<double> pos_ref2(ref2 >= 0 ? np : 0), jac_ref2(ref2 >= 0 ? nj : 0);
   // Agreement with dagc's dense Evaluate: positions, and each Jacobian column.
   const int nk = std::min<int>(check_vectors, static_cast<int>(qs.size()));
   for (int k = 0; k < nk; ++k) {
     ref->eval(qs[k].data(), pos_ref.data(), jac_ref.data());
+    if (ref2 >= 0) reg[ref2].eval(qs[k].data(), pos_ref2.data(), jac_ref2.data());
     for (size_t t = 0; t < reg.size(); ++t) {
       const auto& v = reg[t];
       auto& r = results[t];
@@ -192,11 +201,19 @@ int main(int argc, char** argv) {
       for (size_t c = 0; c < P; ++c)
         d = std::max(d, MaxRelDiff(jac.data() + c, jac_ref.data() + c, np, P));
       r.max_rel_diff = std::max(r.max_rel_diff, d);
+      if (ref2 >= 0) {
+        double d2 = MaxRelDiff(pos.data(), pos_ref2.data(), np, 1);
+        for (size_t c = 0; c < P; ++c)
+          d2 = std::max(d2, MaxRelDiff(jac.data() + c, jac_ref2.data() + c, np, P));
+        r.max_rel_diff_interpreted = std::max(r.max_rel_diff_interpreted, d2);
+      }
       r.checked += 1;
     }
   }
   std::vector<double>().swap(pos_ref);
   std::vector<double>().swap(jac_ref);
+  std::vector<double>().swap(pos_ref2);
+  std::vector<double>().swap(jac_ref2);
 
   // Timing, one evaluator at a time, cycling through the vectors.
   for (size_t t = 0; t < reg.size(); ++t) {
@@ -243,10 +260,17 @@ int main(int argc, char** argv) {
         n % 2 ? r.call_us[n / 2] : 0.5 * (r.call_us[n / 2 - 1] + r.call_us[n / 2]);
     std::printf(
         ", \"calls\": %zu, \"eval_us_median\": %s, \"eval_us_min\": %s, \"eval_us_max\": "
-        "%s, \"checked_vectors\": %d, \"max_rel_diff\": %s}",
+        "%s, \"checked_vectors\": %d, \"max_rel_diff\": %s",
         n, JsonNumber(median).c_str(), JsonNumber(r.call_us.front()).c_str(),
         JsonNumber(r.call_us.back()).c_str(), static_cast<int>(r.checked),
         r.max_rel_diff == HUGE_VAL ? "1e308" : JsonNumber(r.max_rel_diff).c_str());
+    if (ref2 >= 0)
+      std::printf(", \"max_rel_diff_interpreted\": %s}",
+                  r.max_rel_diff_interpreted == HUGE_VAL
+                      ? "1e308"
+                      : JsonNumber(r.max_rel_diff_interpreted).c_str());
+    else
+      std::printf("}");
   }
   std::printf("\n]}\n");
   return 0;
