@@ -22,6 +22,7 @@ Run by tests/bench/run under a memory and a time cap, in the bench venv.
 """
 import json
 import os
+import resource
 import sys
 import time
 
@@ -103,7 +104,18 @@ def gen_symforce(ir, outdir, name, stats, per_node=False):
         def subs(e, at):
             return sf.S(e).subs(at)
 
-        pos, rows = build_positions_and_jacobian(ir, qs, Ops, symbols, jacobian, subs)
+        def add_all(terms):
+            return sf.Add(*[sf.S(t) for t in terms])
+
+        def progress(done, total):
+            if done % 25 == 0 or done == total:
+                print(f"per-node Jacobian: {done} of {total} nodes after "
+                      f"{time.perf_counter() - t0:.0f} s, {time.process_time():.0f} s CPU, "
+                      f"peak {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB",
+                      file=sys.stderr, flush=True)
+
+        pos, rows = build_positions_and_jacobian(ir, qs, Ops, symbols, jacobian, subs, add_all,
+                                                 progress=progress)
         p = sf.Matrix(len(pos), 1, [sf.S(x) for x in pos])
         jac = sf.Matrix.zeros(len(pos), nparams)
         for r, d in enumerate(rows):

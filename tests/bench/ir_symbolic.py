@@ -178,25 +178,37 @@ def build_positions(ir, q, ops):
     return out
 
 
-def build_positions_and_jacobian(ir, q, ops, symbols, jacobian, subs):
+def _sum(terms):
+    out = terms[0]
+    for t in terms[1:]:
+        out = _add(out, t)
+    return out
+
+
+def build_positions_and_jacobian(ir, q, ops, symbols, jacobian, subs, add_all=_sum,
+                                 progress=None):
     """The positions as build_positions does, and their Jacobian by the chain rule over
     the DAG instead of by differentiating the flattened positions: every scalar
     operation and every node's formula is written in fresh symbols for its operands
     (`symbols(n)`: n new symbols), differentiated there by the package
     (`jacobian(exprs, syms)`: rows of d expr / d sym) and evaluated at the operands
-    (`subs(expr, {sym: value})`); each item's derivatives with respect to q are then
+    (`subs(expr, {sym: value})`), and a derivative's terms summed in one go
+    (`add_all(terms)`: summed one by one, a package's sums are rebuilt at every term);
+    each item's derivatives with respect to q are then
     sum_k d item / d operand_k * d operand_k / d q, built once per item and shared by
     everything above it (forward mode; common subexpressions per frame and per node,
     never a tree expanded from the root).
 
     Returns (positions, rows): positions as build_positions, rows[3 * k + axis] a dict
-    {parameter index: expression} of output k's non-zero derivatives."""
+    {parameter index: expression} of output k's non-zero derivatives. `progress(done,
+    total)` is called after each node."""
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 100000))
     scalars = ir["scalars"]
     nodes = ir["nodes"]
     svals, sders = [None] * len(scalars), [None] * len(scalars)
     nvals, nders = [None] * len(nodes), [None] * len(nodes)
     local = {}  # op -> (syms, d op / d sym per operand): each rule differentiated once
+    done = [0]
     algebra = _Algebra(ops)
 
     def zero(e):
@@ -207,14 +219,13 @@ def build_positions_and_jacobian(ir, q, ops, symbols, jacobian, subs):
 
     def chain(row, operand_ders):
         """sum_k row[k] * operand_ders[k] (dicts by parameter)."""
-        out = {}
+        terms = {}
         for lk, od in zip(row, operand_ders):
             if zero(lk):
                 continue
             for p, e in od.items():
-                t = _mul(lk, e)
-                out[p] = _add(out[p], t) if p in out else t
-        return out
+                terms.setdefault(p, []).append(_mul(lk, e))
+        return {p: t[0] if len(t) == 1 else add_all(t) for p, t in terms.items()}
 
     def scalar(i):
         if svals[i] is not None:
@@ -263,6 +274,9 @@ def build_positions_and_jacobian(ir, q, ops, symbols, jacobian, subs):
         operand_ders = [a[1][c] for a in nargs for c in range(3)] + [a[1] for a in sargs]
         d = [chain([subs(e, at) for e in row], operand_ders) for row in rows]
         nvals[i], nders[i] = v, d
+        done[0] += 1
+        if progress:
+            progress(done[0], len(nodes))
         return v, d
 
     positions, out = [], []

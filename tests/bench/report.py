@@ -228,9 +228,11 @@ def order_study(runs):
         return []
 
     def fig(run, model, tool, variant):
+        # a timing comparison: a row whose values differ from dagc's in the last digits
+        # (status mismatch, its max_rel_diff in the table) still has its time
         for r in runs:
             if (run_of(r), r["model"], r["tool"], r["variant"]) == (run, model, tool, variant) \
-                    and r["status"] == "ok" and r["eval_us_median"] is not None:
+                    and r["status"] in ("ok", "mismatch") and r["eval_us_median"] is not None:
                 return r
         return None
 
@@ -267,16 +269,18 @@ def order_verdict(runs, keys, fig):
         for run, model in keys:
             a, b = fig(run, model, tool, slow), fig(run, model, tool, fast)
             if a and b:
-                gains.append((model, 100 * (1 - b["eval_us_median"] / a["eval_us_median"])))
+                gains.append((model, 100 * (1 - b["eval_us_median"] / a["eval_us_median"]),
+                              100 * (1 - b["eval_us_min"] / a["eval_us_min"])))
         if not gains:
             continue
-        within = [m for m, g in gains if 35 <= g <= 45]
-        above = [m for m, g in gains if g > 45]
+        within = [m for m, g, _ in gains if 35 <= g <= 45]
+        above = [m for m, g, _ in gains if g > 45]
         verdict = ("reproduced on " + ", ".join(within) if within else "not reproduced")
         if above:
             verdict += "; more than 45 % on " + ", ".join(above)
-        out.append(f"- {what}: " + ", ".join(f"{m} {g:+.1f} %" for m, g in gains) +
-                   f" — the claim of 35–45 % is {verdict}.")
+        out.append(f"- {what}: " + ", ".join(f"{m} {g:+.1f} % (minimum {gm:+.1f} %)"
+                                             for m, g, gm in gains) +
+                   f" — the claim of 35–45 % (medians) is {verdict}.")
     return out
 
 
