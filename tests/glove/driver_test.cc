@@ -325,7 +325,9 @@ TEST(Stream, SurvivesUnplugAndReconnect) {
       ++n;
       if (stream.reconnects() >= 1) ++after_reconnect;
       // Flushed as it arrives: the file holds every sample returned so far.
-      if (n % 25 == 0) ASSERT_EQ(SampleLines(ReadFile(log_path)), n);
+      if (n % 25 == 0) {
+        ASSERT_EQ(SampleLines(ReadFile(log_path)), n);
+      }
     }
     EXPECT_EQ(SampleLines(ReadFile(log_path)), n);
     stream.Stop();

@@ -8,7 +8,10 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
+#include "dag/eval_json.h"
 #include "dag/glove/calibration.h"
 
 namespace dag {
@@ -17,33 +20,10 @@ namespace {
 
 constexpr double kDegree = M_PI / 180.0;
 
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1,
-                         diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 std::string Suggestion(const std::string& name) {
-  std::string best;
-  size_t best_distance = 3;
-  for (const char* candidate : SensorNames()) {
-    const size_t d = EditDistance(name, candidate);
-    if (d < best_distance) {
-      best_distance = d;
-      best = candidate;
-    }
-  }
-  return best.empty() ? "" : "; did you mean '" + best + "'?";
+  const std::vector<std::string> names(SensorNames().begin(), SensorNames().end());
+  const std::string near = internal::Closest(name, names);
+  return near.empty() ? "" : "; did you mean '" + near + "'?";
 }
 
 }  // namespace
