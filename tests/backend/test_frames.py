@@ -217,7 +217,6 @@ def test_joints_in_the_world_take_their_derivatives_from_the_positions(tmp_path)
 
 @needs_cxx
 def test_the_benchmark_hand_matches_the_reference(tmp_path):
-    sys.path.insert(0, os.path.join(ROOT, "tests", "bench"))
     from hand_model import write_hand_model
     model = load_model(write_hand_model(str(tmp_path / "model")))
     assert sum(1 for n in range(len(model.nodes)) if analyse(model).of(n)) > 500

@@ -30,6 +30,7 @@ CPP = os.path.join(HERE, "cpp")
 DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
 PYTHON_PROJECT = os.path.join(ROOT, ".venv", "bin", "python")
 
+ALL_MODELS = ["face", "grid", "hand", "others"]
 ALL_TOOLS = ["dagc", "interpreted", "ceres_autodiff", "symforce", "casadi", "hand",
              "store_bound"]
 SMOKE_TOOLS = ["dagc", "interpreted", "hand", "store_bound"]
@@ -175,27 +176,6 @@ def read_weight_columns(path, columns, n):
     return table
 
 
-def write_hand_chain(path, chain):
-    """The tables of hand_chain.h from the chain file of tests/bench/hand_model.py."""
-    with open(path, "w") as f:
-        f.write("// Written by tests/bench/bench.py from the model's chain file.\n")
-        f.write('#include "hand_chain.h"\nnamespace hand_chain {\n')
-        f.write(f"extern const int kNumFrames = {len(chain['frames'])};\n")
-        f.write("extern const Frame kFrames[] = {\n")
-        for fr in chain["frames"]:
-            off = ", ".join(repr(float(x)) for x in fr["offset"])
-            f.write(f"    {{{fr['parent']}, {{{off}}}, {fr['axis']}, {fr['sense']}, "
-                    f"{fr['sensor']}, {float(fr['angle'])!r}}},  // {fr['name']}\n")
-        f.write("};\n")
-        f.write(f"extern const int kNumNodes = {len(chain['nodes'])};\n")
-        f.write("extern const int kNodeFrame[] = {\n")
-        f.write(",\n".join(str(n["frame"]) for n in chain["nodes"]))
-        f.write("};\nextern const double kNodeLocal[] = {\n")
-        f.write(",\n".join(", ".join(repr(float(x)) for x in n["local"])
-                           for n in chain["nodes"]))
-        f.write("};\n}  // namespace hand_chain\n")
-
-
 def write_hand_data(path, rest, weights):
     with open(path, "w") as f:
         f.write("// Written by tests/bench/bench.py from the model's OBJ and CSV files.\n")
@@ -246,8 +226,8 @@ class Bench:
         return run_capped(cmd, self.args.time_cap, self.mem, cwd=os.path.dirname(obj))
 
     def run_model(self, model, dag_path, nodes_hint, kind):
-        """kind: "face", "grid", "hand", "hand_bench" or "other" (no hand-written code
-        or Ceres functor)."""
+        """kind: "face", "grid", "hand" or "other" (no hand-written code or Ceres
+        functor)."""
         a = self.args
         tools = [t for t in a.tools if kind != "other" or t not in ("hand", "ceres_autodiff")]
         work = os.path.join(self.out, "work", model)
@@ -366,7 +346,7 @@ class Bench:
 
         # Hand-written code and the Ceres functor share the data tables (models/hand:
         # the model's frames, hand_frames.cc, which reads the model's CSV files).
-        if kind in ("face", "grid", "hand", "hand_bench") and (
+        if kind in ("face", "grid", "hand") and (
                 "hand" in tools or "ceres_autodiff" in tools):
             mdir = os.path.dirname(dag_path)
             shared_sources = []
@@ -375,11 +355,6 @@ class Bench:
                 data_src = os.path.join(CPP, "hand_frames.cc")
                 shared_sources = [os.path.join(CPP, "hand_frames.h"), data_src]
                 defines = [f'HAND_MODEL_DIR="{mdir}"']
-            elif kind == "hand_bench":
-                with open(dag_path[:-len(".dag")] + "_chain.json") as f:
-                    chain = json.load(f)
-                data_src = os.path.join(work, "hand_chain_data.cc")
-                write_hand_chain(data_src, chain)
             elif kind == "face":
                 rest = read_obj_vertices(os.path.join(mdir, "face.obj"))
                 weights = read_weight_columns(
@@ -608,13 +583,6 @@ class Bench:
         if "hand" in a.models:
             # the glove's hand, with hand-written code and a Ceres functor of its own
             models.append(("hand", os.path.join(ROOT, "models", "hand", "hand.dag"), 0, "hand"))
-        if "hand_bench" in a.models:
-            # the benchmark's stand-in hand (tests/bench/hand_model.py): 25 frames, one
-            # sensor per joint, 425 nodes on rigid rings
-            hdir = os.path.join(self.out, "models")
-            subprocess.run([PYTHON_PROJECT, os.path.join(HERE, "hand_model.py"), hdir],
-                           check=True, stdout=subprocess.DEVNULL)
-            models.append(("hand_bench", os.path.join(hdir, "hand_bench.dag"), 0, "hand_bench"))
         if "grid" in a.models:
             gdir = os.path.join(self.out, "models")
             for n in a.sizes:
@@ -679,8 +647,7 @@ def main(argv=None):
     p.add_argument("--sizes", default=None, help="grid sizes, e.g. 1000,10000")
     p.add_argument("--tools", default=None, help="comma list of " + ",".join(ALL_TOOLS))
     p.add_argument("--models", default=None,
-                   help="comma list of face,grid,hand,hand_bench,others (default: all but "
-                        "hand_bench)")
+                   help="comma list of " + ",".join(ALL_MODELS) + " (default: all)")
     p.add_argument("--out", default=os.path.join(ROOT, "build", "bench"))
     p.add_argument("--opt", default="-O2 -march=native", help="flags of every compile")
     p.add_argument("--time-cap", type=float, default=900.0,
@@ -733,6 +700,9 @@ def main(argv=None):
     for t in a.tools:
         if t not in ALL_TOOLS:
             p.error(f"unknown tool {t!r}")
+    for m in a.models:
+        if m not in ALL_MODELS:
+            p.error(f"unknown model {m!r} (the models are {', '.join(ALL_MODELS)})")
     if "dagc" not in a.tools:
         a.tools.insert(0, "dagc")  # the reference of every comparison
     sys.path.insert(0, HERE)

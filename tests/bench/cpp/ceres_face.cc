@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "bench.h"
+#include "ceres_variant.h"
 #include "hand_data.h"
 #include "pose.h"
 
@@ -65,21 +66,7 @@ struct FaceFunctor {
   }
 };
 
-std::unique_ptr<ceres::CostFunction> cost;
-
-bench::Registrar dense([] {
-  bench::Variant v;
-  v.tool = "ceres_autodiff";
-  v.variant = "dense";
-  v.init = [] {
-    cost = std::make_unique<ceres::AutoDiffCostFunction<FaceFunctor, ceres::DYNAMIC, P>>(
-        new FaceFunctor, 3 * hand_data::kNumNodes);
-  };
-  v.eval = [](const double* q, double* p, double* j) {
-    const double* params[1] = {q};
-    double* jacobians[1] = {j};
-    cost->Evaluate(params, p, jacobians);
-  };
-  return v;
-}());
+bench::Registrar dense(bench::CeresAutoDiffVariant<P>("ceres_face.cc", [] {
+  return bench::CeresFunctor<FaceFunctor>{std::make_unique<FaceFunctor>(), hand_data::kNumNodes};
+}));
 }  // namespace

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "bench.h"
+#include "ceres_variant.h"
 #include "hand_data.h"
 #include "pose.h"
 
@@ -56,21 +57,7 @@ struct GridFunctor {
   }
 };
 
-std::unique_ptr<ceres::CostFunction> cost;
-
-bench::Registrar dense([] {
-  bench::Variant v;
-  v.tool = "ceres_autodiff";
-  v.variant = "dense";
-  v.init = [] {
-    cost = std::make_unique<ceres::AutoDiffCostFunction<GridFunctor, ceres::DYNAMIC, P>>(
-        new GridFunctor, 3 * hand_data::kNumNodes);
-  };
-  v.eval = [](const double* q, double* p, double* j) {
-    const double* params[1] = {q};
-    double* jacobians[1] = {j};
-    cost->Evaluate(params, p, jacobians);
-  };
-  return v;
-}());
+bench::Registrar dense(bench::CeresAutoDiffVariant<P>("ceres_grid.cc", [] {
+  return bench::CeresFunctor<GridFunctor>{std::make_unique<GridFunctor>(), hand_data::kNumNodes};
+}));
 }  // namespace

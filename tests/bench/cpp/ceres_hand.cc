@@ -7,10 +7,10 @@
 
 #include <cmath>
 #include <memory>
-#include <stdexcept>
 #include <vector>
 
 #include "bench.h"
+#include "ceres_variant.h"
 #include "hand_frames.h"
 #include "pose.h"
 
@@ -76,27 +76,9 @@ struct HandFunctor {
   Hand hand;
 };
 
-std::unique_ptr<ceres::CostFunction> cost;
-
-bench::Registrar dense([] {
-  bench::Variant v;
-  v.tool = "ceres_autodiff";
-  v.variant = "dense";
-  v.init = [] {
-    if (bench::Model().num_params != kNumParams)
-      throw std::runtime_error("ceres_hand.cc: not models/hand");
-    Hand h = Load(ModelDir());
-    const int n = static_cast<int>(h.nodes.size());
-    if (n != bench::Model().num_nodes)
-      throw std::runtime_error("ceres_hand.cc: the CSVs give another number of nodes");
-    cost = std::make_unique<ceres::AutoDiffCostFunction<HandFunctor, ceres::DYNAMIC, kNumParams>>(
-        new HandFunctor(std::move(h)), 3 * n);
-  };
-  v.eval = [](const double* q, double* p, double* j) {
-    const double* params[1] = {q};
-    double* jacobians[1] = {j};
-    cost->Evaluate(params, p, jacobians);
-  };
-  return v;
-}());
+bench::Registrar dense(bench::CeresAutoDiffVariant<kNumParams>("ceres_hand.cc", [] {
+  Hand h = Load(ModelDir());
+  const int n = static_cast<int>(h.nodes.size());
+  return bench::CeresFunctor<HandFunctor>{std::make_unique<HandFunctor>(std::move(h)), n};
+}));
 }  // namespace

@@ -1,25 +1,24 @@
 #!/usr/bin/env python3
-"""Writes the benchmark's articulated model: a right hand for a 22-sensor CyberGlove, a
-chain of affine frames from a posed wrist, with a surface of rigid rings on every segment.
+"""Writes an articulated model for the back end's tests (tests/backend/test_frames.py):
+a right hand for a 22-sensor CyberGlove, a chain of affine frames from a posed wrist,
+with a surface of rigid rings on every segment.
 
-    tests/bench/hand_model.py OUTDIR   -> OUTDIR/hand_bench.dag, OUTDIR/hand_bench_chain.json
+    tests/backend/hand_model.py OUTDIR   -> OUTDIR/hand_bench.dag
 
 The parameters are the glove's 22 raw sensor values, a calibration gain and offset per
 sensor (each joint angle is `gain[k] * (raw[k] - offset[k])`) and the pose of the wrist
 (`rot[4]`, `t[3]`): 73. Every joint frame is its parent frame's child, turned about one
 of its own axes through its own origin; every surface node is `frame.at(u, v, w)` of
-the frame of its segment (so it moves rigidly with it). The model is written the way a
-user writes it today, one statement per frame and per node, without loops.
+the frame of its segment (so it moves rigidly with it). The model is written one
+statement per frame and per node, without loops; 21 or 22 nodes a segment (593 with
+ghosts), enough for the joints' derivatives from the positions to save work, which the
+test checks.
 
-The chain file describes the same model for the hand-written C++ (cpp/hand_hand_bench.cc, cpp/ceres_hand_bench.cc):
-the frames in order (parent, offset in the parent's axes, axis and sense of the turn,
-sensor) and the nodes (frame, local coordinates), in output order. Both files come from
-the tables below, so the two cannot disagree; the harness checks the hand-written
-values against dagc's.
+It was the benchmark's stand-in hand (`hand_bench`, hence the model's name) until
+models/hand existed; the benchmark no longer runs it (tests/bench/README.md).
 
 Deterministic: the same script always writes byte-identical files.
 """
-import json
 import math
 import os
 import sys
@@ -205,8 +204,8 @@ def write_hand_model(outdir: str) -> str:
     arrays, tris = surface(index)
     names = [f["name"] for f in frames]
     axes = ["axis_x", "axis_y", "axis_z"]
-    L = [f"// Benchmark model: a 22-sensor CyberGlove hand as a chain of {len(frames)} frames,",
-         "// written by tests/bench/hand_model.py (do not edit).",
+    L = [f"// A 22-sensor CyberGlove hand as a chain of {len(frames)} frames,",
+         "// written by tests/backend/hand_model.py (do not edit).",
          f"model {NAME};", "",
          '// The glove\'s sensors (order of shared/design/cyberglove.md) and their linear',
          "// calibration: joint angle = gain * (raw - offset), radians.",
@@ -255,10 +254,6 @@ def write_hand_model(outdir: str) -> str:
     path = os.path.join(outdir, NAME + ".dag")
     with open(path, "w") as f:
         f.write("\n".join(L) + "\n")
-    nodes = [{"frame": fi, "local": list(p)} for _, fi, pts in arrays for p in pts]
-    with open(os.path.join(outdir, NAME + "_chain.json"), "w") as f:
-        json.dump({"sensors": SENSORS, "frames": frames, "nodes": nodes}, f, indent=1)
-        f.write("\n")
     return path
 
 
