@@ -51,6 +51,16 @@ one cross product per joint it hangs from: 12 operations instead of 18, and none
 chain's 3 x 3 products by every joint angle above. (With few nodes per frame, as the
 tests' two fingers with 4 a segment, the frames' shared derivatives were cheaper: 7 %
 more operations there; 10 % fewer on the benchmark's hand, 20 % on the glove's.)
+
+Neither `p - t` nor `p - o_j` is computed as a difference of positions
+(`FlatLowering.framed`): at a translation of metres that rounds to 1e-12 mm in entries
+that are 0 exactly (a point on a joint's axis) and costs the other entries the digits of
+the translation. Each frame's origin is also kept relative to the pose
+(`frame_offset`, `o - t`, summed from the chain's steps `o_child - o_parent`), `p - t`
+is that plus `A c`, and a joint's lever is summed up the chain from the node's own frame
+(`A c`, then each turn's step). The derivatives are then the same numbers wherever the
+model is, and a point on its own turn's axis (a joint's origin, which the front end
+places in the turn) has no derivative by that turn at all.
 """
 
 from __future__ import annotations
@@ -117,13 +127,6 @@ def affine_point(g: Graph, o: list, A: list, c: list) -> list:
     axis j)."""
     return [dsum(g, [o[a]] + [dmul(g, c[j], A[3 * a + j]) for j in range(3)])
             for a in range(3)]
-
-
-def blend_parts(g: Graph, parts: list, c: list) -> tuple:
-    """blend_point and each frame's part of it, w o + A s (3 Duals each)."""
-    each = [[dsum(g, [dmul(g, w, o[a])] + [dmul(g, s[j], A[3 * a + j]) for j in range(3)])
-             for a in range(3)] for o, A, w, s in parts]
-    return [dsum(g, [c[a]] + [e[a] for e in each]) for a in range(3)], each
 
 
 def blend_point(g: Graph, parts: list, c: list) -> list:
@@ -225,6 +228,8 @@ class FlatLowering:
         self.joint_spin = True             # Options.joint_spin
         self._joints = None                # not decided yet (FlatLowering.joints)
         self.turn_d: dict = {}             # turn frame id -> its angle's derivatives
+        self.offset_memo: dict = {}        # frame id -> o - t (FlatLowering.frame_offset)
+        self.delta_memo: dict = {}         # (frame, turn) -> o_F - o_j
 
     def pose(self):
         """(frame id, {q_k: spin w_k as 3 flat values}, t as 3 flat values) of the posed
@@ -311,62 +316,187 @@ class FlatLowering:
                 return False
         return True
 
-    def jointed(self, g: Graph, val: list, parts: list, name: str, inv=None) -> list:
-        """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
-        derivatives by the angles of the turns it hangs from, when the frames carry none
-        (FlatLowering.joints): for turn j, z_j x (sum of the parts below it - their
-        weights times o_j), z_j its axis in the world. `parts`: [(frame id, w, the part
-        w o + A s: 3 Duals)], one for a node of one frame; `name`: the node's C++ name."""
-        if not self.joints():
-            return val
+    def frame_offset(self, fid: int):
+        """The origin of frame `fid` less the pose's translation (the world origin when
+        there is no pose), 3 Duals, computed from the chain's own short offsets
+        (`o_child - o_parent = A_parent centre`) rather than as a difference of world
+        positions metres out; None for a frame that is not a chain of turns from the pose
+        (or the world)."""
+        if fid in self.offset_memo:
+            return self.offset_memo[fid]
+        f = self.frames.frames[fid]
+        pose = self.pose()
+        zero = Dual(self.g.const(0.0))
+        if pose is None and fid in self.frames.turned:
+            got = self.frame_value(fid)[0]     # the world's origin: o itself
+        elif fid == 0 or (pose is not None and fid == pose[0]):
+            got = [zero] * 3
+        elif f.kind == "turn":
+            parent = self.frame_offset(f.parent)
+            got = None if parent is None else [
+                dadd(self.g, parent[a], step) for a, step in enumerate(self._step(fid))]
+        else:
+            got = None
+        if got is not None and fid > 0 and (pose is None or fid != pose[0]):
+            for a in range(3):
+                self.g.set_hint(got[a].v, f"{self.names.node_ident(f.name)}_o_rel_{AXES[a]}")
+        self.offset_memo[fid] = got
+        return got
+
+    def _step(self, fid: int) -> list:
+        """o_F - o_parent of the turn F: its centre in the parent's axes (3 Duals)."""
+        f = self.frames.frames[fid]
+        _, pA = self.frame_value(f.parent)
+        g = self.g
+        step = [dsum(g, [dmul(g, Dual(g.const(f.center[j])), pA[3 * a + j])
+                         for j in range(3) if f.center[j] != 0.0] or [Dual(g.const(0.0))])
+                for a in range(3)]
+        for a in range(3):
+            g.set_hint(step[a].v, f"{self.names.node_ident(f.name)}_step_{AXES[a]}")
+        return step
+
+    def on_axis(self, fid: int, rows) -> bool:
+        """Whether local coordinates `rows` (one tuple per node or loop row) of frame `fid`
+        all lie on the axis of the turn that makes it: such a point does not move with
+        the turn's angle (a joint's origin and axis point, which the front end leaves
+        where they are, are placed in the turn; frames.py)."""
+        f = self.frames.frames[fid]
+        if f.kind != "turn":
+            return False
+        return all(s[b] == 0.0 for s in rows for b in range(3) if f.turn_axis[b] == 0.0)
+
+    def framed(self, g: Graph, parts: list, c: list, wsum: Dual, name: str, inv=None,
+               single: bool = False) -> list:
+        """A node placed by frames.py: `c + sum over parts of (w o_F + A_F s)`, with its
+        derivatives. `parts`: [(frame id, w, s, on_axis)] with w a Dual, s 3 Duals (numbers
+        or table columns) and on_axis whether s lies on the axis of the turn F
+        (FlatLowering.on_axis); `wsum` the sum of the weights; `single`: one frame, w 1,
+        c 0. `g` is the flat graph or a loop body's, `inv` maps a flat Dual into it;
+        `name`: the node's C++ name.
+
+        With the pose's spin or the joints' (the module docstring), every derivative by a
+        rotation is taken from the node's position relative to the rotation's origin,
+        and that difference is made of the chain's own offsets: `p - wsum t - c =
+        sum (w (o_F - t) + A_F s)` (FlatLowering.frame_offset), and for a joint
+        j above F the lever `sum (w (o_F - o_j) + A_F s)` (FlatLowering._jointed).
+        Nothing is then a difference of world coordinates, which at a translation of
+        metres would round to about 1e-12 mm in derivatives that are 0 exactly."""
         into = inv or (lambda d: d)
+        pose = self.pose()
+        offsets = [self.frame_offset(fid) for fid, _, _, _ in parts] \
+            if pose is not None or self.joints() else [None]
+        if any(o is None for o in offsets):
+            frames = []
+            for fid, w, s, _ in parts:
+                o, A = self.frame_value(fid)
+                frames.append(([into(x) for x in o], [into(x) for x in A], w, s))
+            if single:
+                val = affine_point(g, frames[0][0], frames[0][1], parts[0][2])
+            else:
+                val = blend_point(g, frames, c)
+            return self.spun(g, val, wsum, c, name, inv)
+        As, local = [], []
+        for (fid, w, s, _), lo in zip(parts, offsets):
+            _, A = self.frame_value(fid)
+            A = [into(x) for x in A]
+            As.append([dsum(g, [dmul(g, s[j], A[3 * a + j]) for j in range(3)])
+                       for a in range(3)])
+            local.append([dadd(g, dmul(g, w, into(lo[a])), As[-1][a]) for a in range(3)])
+        rel = [dsum(g, [part[a] for part in local]) for a in range(3)]
+        if single:      # o + A c: a position costs no more than before
+            o = self.frame_value(parts[0][0])[0]
+            val = [dadd(g, into(o[a]), As[0][a]) for a in range(3)]
+        elif pose is not None:
+            t = [into(self.scalar(x)) for x in self.frames.frames[pose[0]].t]
+            val = [dsum(g, [c[a], dmul(g, wsum, t[a]), rel[a]]) for a in range(3)]
+        else:
+            val = [dadd(g, c[a], rel[a]) for a in range(3)]
+        if pose is not None:
+            for a in range(3):
+                g.set_hint(rel[a].v, f"{name}_rel_{AXES[a]}")
+        if self.joints():
+            val = self._jointed(g, val, parts, As, name, into)
+        if pose is None:
+            return val
+        return self._spin(g, val, [Dual(x.v) for x in rel], into)
+
+    def _jointed(self, g: Graph, val: list, parts: list, As: list, name: str, into) -> list:
+        """`val` with its derivatives by the angles of the turns it hangs from (the frames
+        carry none: FlatLowering.joints): for turn j, z_j x lever_j, z_j its axis in the
+        world and lever_j the parts below it relative to its origin o_j,
+        `sum (w (o_F - o_j) + A_F s)`. The levers are summed up the chain from the
+        deepest turn, each the one below it plus that turn's weight times its step
+        (`o_child - o_j`, FlatLowering._step), so that no lever is a difference of
+        positions. A part on the axis of its own turn has no lever there, and a turn that
+        only such parts hang from no derivative at all."""
         frames = self.frames.frames
-        under: dict = {}                      # turn -> the parts that hang from it
-        for i, (fid, _, _) in enumerate(parts):
+        own: dict = {}                        # turn -> the parts in that frame
+        for i, (fid, _, _, _) in enumerate(parts):
+            if frames[fid].kind == "turn":
+                own.setdefault(fid, []).append(i)
+        below: dict = {}                      # turn -> the turns it is the parent of
+        depth: dict = {}
+        for fid in list(own):
             f = fid
-            while f > 0 and frames[f].kind == "turn":
-                under.setdefault(f, []).append(i)
-                f = frames[f].parent
+            while frames[f].kind == "turn" and f not in depth:
+                parent = frames[f].parent
+                if frames[parent].kind == "turn":
+                    below.setdefault(parent, set()).add(f)
+                depth[f] = None
+                f = parent
+        for f in depth:
+            n, p = 0, f
+            while frames[p].kind == "turn":
+                n, p = n + 1, frames[p].parent
+            depth[f] = n
         acc = [dict(v.d) for v in val]
-        for j in sorted(under):
+        full: dict = {}                       # turn -> (lever of all parts below, weight)
+        for j in sorted(depth, key=lambda f: (-depth[f], f)):
+            terms = [[] for _ in range(3)]
+            weight = []
+            axial = []
+            for i in own.get(j, ()):
+                weight.append(parts[i][1])
+                if parts[i][3]:
+                    axial.append(As[i])
+                else:
+                    for r in range(3):
+                        terms[r].append(As[i][r])
+            for c in sorted(below.get(j, ())):
+                lev, w = full[c]
+                step = self._step(c)
+                weight.append(w)
+                for r in range(3):
+                    terms[r] += [lev[r], dmul(g, w, into(Dual(step[r].v)))]
+            w = dsum(g, weight)
+            lever = [Dual(dsum(g, terms[r]).v if terms[r] else g.const(0.0))
+                     for r in range(3)]
+            whole = [dsum(g, [lever[r]] + [x[r] for x in axial]) for r in range(3)]
+            full[j] = ([Dual(x.v) for x in whole], w)
             d_angle = self.turn_d.get(j)
-            if not d_angle:
-                continue                      # a constant angle
-            o, A = self.frame_value(j)
+            if not d_angle or all(g.is_const(x.v, 0.0) for x in lever):
+                continue                      # a constant angle, or nothing that it moves
+            _, A = self.frame_value(j)
             ax = frames[j].turn_axis
             z = [dsum(g, [dmul(g, Dual(g.const(ax[b])), into(Dual(A[3 * r + b].v)))
                           for b in range(3) if ax[b] != 0.0]) for r in range(3)]
-            idx = under[j]
-            w = dsum(g, [parts[i][1] for i in idx])
-            rel = [dsub(g, dsum(g, [parts[i][2][r] for i in idx]),
-                        dmul(g, w, into(Dual(o[r].v)))) for r in range(3)]
-            rel = [Dual(x.v) for x in rel]
             joint = self.names.node_ident(frames[j].name)
             for r in range(3):
-                g.set_hint(rel[r].v, f"{name}_rel_{joint}_{AXES[r]}")
+                g.set_hint(lever[r].v, f"{name}_rel_{joint}_{AXES[r]}")
                 g.set_hint(z[r].v, f"{joint}_turn_{AXES[r]}")
-            turn = [dsub(g, dmul(g, z[1], rel[2]), dmul(g, z[2], rel[1])),
-                    dsub(g, dmul(g, z[2], rel[0]), dmul(g, z[0], rel[2])),
-                    dsub(g, dmul(g, z[0], rel[1]), dmul(g, z[1], rel[0]))]
+            turn = [dsub(g, dmul(g, z[1], lever[2]), dmul(g, z[2], lever[1])),
+                    dsub(g, dmul(g, z[2], lever[0]), dmul(g, z[0], lever[2])),
+                    dsub(g, dmul(g, z[0], lever[1]), dmul(g, z[1], lever[0]))]
             for key, coef in d_angle.items():
                 for a in range(3):
                     term = dmul(g, into(Dual(coef)), turn[a]).v
                     acc[a][key] = g.add(acc[a][key], term) if key in acc[a] else term
         return [Dual(val[a].v, dict(sorted(acc[a].items()))) for a in range(3)]
 
-    def spun(self, g: Graph, val: list, wsum: Dual, c: list, name: str, inv=None) -> list:
-        """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
-        derivatives by the pose's rotation, w_k x (p - wsum t - c), when the frames carry
-        none (FlatLowering.pose). `name`: the node's C++ name, for p - t."""
-        pose = self.pose()
-        if pose is None:
-            return val
-        _, spin, t = pose
-        into = inv or (lambda d: d)
-        d = [dsub(g, Dual(val[a].v), dadd(g, dmul(g, wsum, into(Dual(t[a]))), c[a]))
-             for a in range(3)]
-        for a in range(3):
-            g.set_hint(d[a].v, f"{name}_rel_{AXES[a]}")
+    def _spin(self, g: Graph, val: list, d: list, into) -> list:
+        """`val` with its derivatives by the pose's rotation, w_k x d, d = p - t (less the
+        blend's constant and weights: FlatLowering.framed)."""
+        _, spin, _ = self.pose()
         out = []
         for a in range(3):
             b, e = (a + 1) % 3, (a + 2) % 3
@@ -377,6 +507,23 @@ class FlatLowering:
                 acc[k] = x.v
             out.append(Dual(val[a].v, dict(sorted(acc.items()))))
         return out
+
+    def spun(self, g: Graph, val: list, wsum: Dual, c: list, name: str, inv=None) -> list:
+        """The node value `val` (in graph `g`; `inv` maps a flat Dual into it) with its
+        derivatives by the pose's rotation, w_k x (p - wsum t - c), when the frames carry
+        none (FlatLowering.pose) but a frame of the node is no chain of turns from it
+        (FlatLowering.framed computes p - t from the chain otherwise). `name`: the
+        node's C++ name, for p - t."""
+        pose = self.pose()
+        if pose is None:
+            return val
+        into = inv or (lambda d: d)
+        t = pose[2]
+        d = [dsub(g, Dual(val[a].v), dadd(g, dmul(g, wsum, into(Dual(t[a]))), c[a]))
+             for a in range(3)]
+        for a in range(3):
+            g.set_hint(d[a].v, f"{name}_rel_{AXES[a]}")
+        return self._spin(g, val, [Dual(x.v) for x in d], into)
 
     def frame_value(self, fid: int):
         """The origin (3 Duals) and axes (9 Duals, row-major: column j is axis j) of frame
@@ -535,25 +682,19 @@ class FlatLowering:
             blend = self.frames.blend_of(n)
             placed = self.frames.of(n) if blend is None else None
             if placed is not None and placed[0] != 0:
-                o, A = self.frame_value(placed[0])
-                val = affine_point(g, o, A, [Dual(g.const(x)) for x in placed[1]])
-                zero, one = Dual(g.const(0.0)), Dual(g.const(1.0))
-                name = self.names.node_ident(nodes[n].name)
-                val = self.jointed(g, val, [(placed[0], one, val)], name)
-                val = self.spun(g, val, one, [zero] * 3, name)
+                k = lambda x: Dual(g.const(x))
+                zero, one = k(0.0), k(1.0)
+                fid, c = placed
+                val = self.framed(g, [(fid, one, [k(x) for x in c], self.on_axis(fid, [c]))],
+                                  [zero] * 3, one, self.names.node_ident(nodes[n].name),
+                                  single=True)
             elif blend is not None:
                 k = lambda x: Dual(g.const(x))
-                parts = [(*self.frame_value(fid), k(w), [k(x) for x in sv])
+                parts = [(fid, k(w), [k(x) for x in sv], self.on_axis(fid, [sv]))
                          for fid, w, sv in blend[0]]
-                if self.joints():
-                    val, each = blend_parts(g, parts, [k(x) for x in blend[1]])
-                    val = self.jointed(g, val, [(fid, part[2], e) for (fid, _, _), part, e
-                                                in zip(blend[0], parts, each)],
-                                       self.names.node_ident(nodes[n].name))
-                else:
-                    val = blend_point(g, parts, [k(x) for x in blend[1]])
-                val = self.spun(g, val, k(sum(w for _, w, _ in blend[0])),
-                                [k(x) for x in blend[1]], self.names.node_ident(nodes[n].name))
+                val = self.framed(g, parts, [k(x) for x in blend[1]],
+                                  k(sum(w for _, w, _ in blend[0])),
+                                  self.names.node_ident(nodes[n].name))
             else:
                 node_ops, scalar_ops, numbers = dep.operands()
                 ins = [self.node(m) for m in node_ops]
@@ -712,13 +853,13 @@ class BodyLowering:
             fid = places[0][0] if places[0] is not None else 0
             if fid != 0 and all(pl is not None and pl[0] == fid for pl in places):
                 # in one moving frame: o + A c, the local coordinates from the tables
-                o, A = self.flat.frame_value(fid)
-                c = [Dual(g.table([pl[1][j] for pl in places])) for j in range(3)]
-                val = affine_point(g, [self._inv(x) for x in o], [self._inv(x) for x in A], c)
+                rows = [pl[1] for pl in places]
+                c = [Dual(g.table([r[j] for r in rows])) for j in range(3)]
                 zero, one = Dual(g.const(0.0)), Dual(g.const(1.0))
-                name = names.loop_ident(model.nodes[rep[pos]].name)
-                val = self.flat.jointed(g, val, [(fid, one, val)], name, self._inv)
-                val = self.flat.spun(g, val, one, [zero] * 3, name, self._inv)
+                val = self.flat.framed(g, [(fid, one, c, self.flat.on_axis(fid, rows))],
+                                       [zero] * 3, one,
+                                       names.loop_ident(model.nodes[rep[pos]].name),
+                                       self._inv, single=True)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
@@ -733,22 +874,14 @@ class BodyLowering:
                 # coordinates from the tables
                 parts = []
                 for i, fid in enumerate(key):
-                    o, A = self.flat.frame_value(fid)
                     w = Dual(g.table([b[0][i][1] for b in blends]))
-                    sv = [Dual(g.table([b[0][i][2][j] for b in blends])) for j in range(3)]
-                    parts.append(([self._inv(x) for x in o], [self._inv(x) for x in A], w, sv))
+                    rows = [b[0][i][2] for b in blends]
+                    sv = [Dual(g.table([r[j] for r in rows])) for j in range(3)]
+                    parts.append((fid, w, sv, self.flat.on_axis(fid, rows)))
                 c = [Dual(g.table([b[1][j] for b in blends])) for j in range(3)]
-                if self.flat.joints():
-                    val, each = blend_parts(g, parts, c)
-                    val = self.flat.jointed(g, val, [(fid, part[2], e) for fid, part, e
-                                                     in zip(key, parts, each)],
-                                            names.loop_ident(model.nodes[rep[pos]].name),
-                                            self._inv)
-                else:
-                    val = blend_point(g, parts, c)
                 wsum = Dual(g.table([sum(w for _, w, _ in b[0]) for b in blends]))
-                val = self.flat.spun(g, val, wsum, c,
-                                     names.loop_ident(model.nodes[rep[pos]].name), self._inv)
+                val = self.flat.framed(g, parts, c, wsum,
+                                       names.loop_ident(model.nodes[rep[pos]].name), self._inv)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
                     val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),

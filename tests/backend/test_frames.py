@@ -9,6 +9,7 @@ import random
 import shutil
 import sys
 
+import numpy as np
 import pytest
 
 import harness
@@ -290,3 +291,72 @@ def test_every_surface_node_of_the_glove_hand_is_computed_in_a_loop():
     assert {looped[f"palm_skin[{s}][{r}][3]"] for s in range(2) for r in (1, 2)} == {4}
     # each finger's ring at its base joint, the point on the joint's axis included
     assert {looped[f"skin[{d}][0][{k}]"] for d in range(1, 5) for k in range(8)} == {8}
+
+
+@pytest.fixture(scope="module")
+def glove_hand(tmp_path_factory):
+    """models/hand built with the test driver: (model, executable)."""
+    model = load_model(os.path.join(ROOT, "models", "hand", "hand.dag"))
+    return model, harness.build(model, str(tmp_path_factory.mktemp("glove_hand")), opt="-O1")
+
+
+FAR = (4800.0, -4900.0, 4700.0)     # mm: near the bounds of the pose's translation
+
+
+@needs_cxx
+def test_the_glove_hands_derivatives_are_the_same_wherever_it_is(glove_hand):
+    # p = t + M f(angles), so every Jacobian column but t's is the same at t = 0 and
+    # metres out. Differences of world positions there round to about 1e-12 mm, also in
+    # entries that are 0 exactly; the back end took the joints' derivatives from p - o_j
+    # until it built every lever from the chain's offsets: 2e-8 in the measure below (the
+    # bench's, 1e-6 of a column's largest entry as the floor), against 0 now.
+    model, exe = glove_hand
+    names = [p.name for p in model.params]
+    T = [names.index(f"t[{a}]") for a in range(3)]
+    rng = random.Random(23)
+    qs = []
+    for _ in range(3):
+        q = [rng.uniform(p.lo, p.hi) if p.lo is not None else p.default for p in model.params]
+        far = list(q)
+        for a, i in enumerate(T):
+            q[i], far[i] = 0.0, FAR[a]
+        qs += [q, far]
+    res = harness.run(exe, qs)
+    N, P = len(model.outputs), model.num_params
+    for k in range(0, len(qs), 2):
+        near = res[k]["J"][0].reshape(3 * N, P)
+        far = res[k + 1]["J"][0].reshape(3 * N, P)
+        for c in range(P):
+            if c in T:
+                assert np.array_equal(near[:, c], far[:, c])     # 1s and 0s
+                continue
+            floor = max(1e-6 * np.abs(near[:, c]).max(), 1e-300)
+            err = np.abs(far[:, c] - near[:, c]) / np.maximum(np.abs(near[:, c]), floor)
+            row = int(err.argmax())
+            assert err[row] <= 1e-12, (names[c], model.nodes[model.outputs[row // 3]].name,
+                                       err[row])
+        moved = (res[k + 1]["P"][0] - res[k]["P"][0]).reshape(N, 3)
+        assert np.abs(moved - np.array(FAR)).max() <= 1e-12 * max(FAR)
+
+
+@needs_cxx
+def test_the_forearm_has_no_derivatives_by_the_wrist(glove_hand):
+    # The wrist's pitch turns about the forearm frame's own x axis, through its origin:
+    # the analysis places those two points in the turn, where they do not move, so the
+    # forearm's skin (a combination of the forearm frame's points) has the pose's
+    # columns alone, not the wrist's raw value, gain and offset as structural non-zeros.
+    model, exe = glove_hand
+    names = [p.name for p in model.params]
+    row_start, cols = harness.run(exe, [[p.default for p in model.params]])[0]["pattern"]
+    fore = [i for i, r in enumerate(model.outputs)
+            if model.nodes[r].name.startswith("forearm_skin")]
+    assert len(fore) == 16
+    got = set()
+    for i in fore:
+        for row in range(3 * i, 3 * i + 3):
+            got |= {names[c] for c in cols[row_start[row]:row_start[row + 1]]}
+    assert got == {f"rot[{k}]" for k in range(4)} | {f"t[{a}]" for a in range(3)}
+    # the palm does move with the wrist
+    palm = next(i for i, r in enumerate(model.outputs)
+                if model.nodes[r].name.startswith("palm_skin"))
+    assert "raw[20]" in {names[c] for c in cols[row_start[3 * palm]:row_start[3 * palm + 3]]}

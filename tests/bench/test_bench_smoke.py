@@ -93,13 +93,10 @@ def test_the_hand_written_hand_agrees_with_the_interpreted_dag(smoke):
     assert hand[0]["max_rel_diff_interpreted"] <= 1e-9, hand[0]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "dagc's back end derives each joint's and the pose's derivatives from the node's world "
-    "position (z x (p - o)), which at translations of metres rounds more than the chain: "
-    "on models/hand its Jacobian differs from the interpreted DAG's by about 1e-8 in "
-    "entries that are zero in exact arithmetic (tests/bench/README.md, 'The hand'); "
-    "strict, so that this fails once it is mended"))
 def test_dagc_agrees_with_the_interpreted_dag_on_the_hand(smoke):
+    # every evaluator against dagc's Evaluate, at translations of metres: dagc's joints'
+    # and pose's derivatives are built from the chain's offsets (lower.py, `framed`);
+    # while they were differences of world positions this was 1.1e-8
     _, data = smoke
     rows = [r for r in data["runs"] if r["model"] == "hand" and r["tool"] != "store_bound"]
     assert rows
