@@ -230,6 +230,7 @@ class Bench:
         functor)."""
         a = self.args
         tools = [t for t in a.tools if kind != "other" or t not in ("hand", "ceres_autodiff")]
+        self.hand_frames_linked = False  # hand_frames.cc's object is in objs
         work = os.path.join(self.out, "work", model)
         shutil.rmtree(work, ignore_errors=True)
         os.makedirs(work)
@@ -373,6 +374,8 @@ class Bench:
             if c["status"] != "ok":
                 raise RuntimeError(f"{os.path.basename(data_src)}: {c['stderr']}")
             objs.append(data_obj)
+            if kind == "hand":
+                self.hand_frames_linked = True
             data_s, data_cpu = c["wall_s"], c["cpu_s"]
             for tool, src in (("hand", f"hand_{kind}.cc"), ("ceres_autodiff", f"ceres_{kind}.cc")):
                 if tool not in tools:
@@ -407,7 +410,10 @@ class Bench:
                 self.row(model, nodes, tool, "dense", status="skipped",
                          note=f"exceeded a cap at {self.failed_at[tool]} nodes")
                 continue
-            got = self.external(tool, model, nodes, P, ir_path, work, kind)
+            if tool == "symforce" and a.symforce_jacobian == "per-frame":
+                got = self.symforce_per_frame(model, nodes, work, kind, dag_path)
+            else:
+                got = self.external(tool, model, nodes, P, ir_path, work, kind)
             if got:
                 objs.append(got[0])
                 info[tool] = got[1]
@@ -539,6 +545,62 @@ class Bench:
                 self.failed_at.setdefault(tool, nodes)
         return None
 
+    def symforce_per_frame(self, model, nodes, work, kind, dag_path):
+        """SymForce's leaves chained by hand (variant per_frame, models/hand only): the
+        functions of symforce_frames.py, generated with their Jacobians, and the chain
+        rule over the hand's frames in cpp/symforce_frames_adapter.cc. Returns (object,
+        info) or None; records failure rows itself."""
+        a = self.args
+        if kind != "hand":
+            self.row(model, nodes, "symforce", "per_frame", status="skipped",
+                     note="SymForce's leaves chained by hand exist for models/hand only")
+            return None
+        gdir = os.path.join(work, "symforce_per_frame")
+        log(f"{model}: symforce generate (leaves per frame)")
+        g = run_capped([self.venv_python, os.path.join(HERE, "symforce_frames.py"), gdir],
+                       a.time_cap, self.mem, cwd=work)
+        if g["status"] != "ok":
+            self.row(model, nodes, "symforce", "per_frame", status=g["status"],
+                     generate_s=g["wall_s"], generate_maxrss_mb=g["maxrss_mb"],
+                     note=f"generation: {g['status']} " + g["stderr"][-300:])
+            return None
+        generated = [os.path.join(gdir, f) for f in sorted(os.listdir(gdir))
+                     if f.endswith(".h")]
+        adapter = os.path.join(CPP, "symforce_frames_adapter.cc")
+        by_hand = [adapter, os.path.join(CPP, "hand_frames.h"),
+                   os.path.join(CPP, "hand_frames.cc")]
+        info = {"generate_s": g["wall_s"], "generate_cpu_s": g["cpu_s"],
+                "generate_maxrss_mb": g["maxrss_mb"], "lines": count_lines(generated),
+                "handwritten_lines": count_lines(by_hand),
+                "note": "SymForce leaves, chained by hand: SymForce generated the frames' "
+                        "and points' functions with their Jacobians (symforce_frames.py); "
+                        "the chain rule over the hand's frames, read from its CSV files, "
+                        "is hand-written (symforce_frames_adapter.cc, hand_frames.*); "
+                        "lines: generated, handwritten_lines: by hand; compile_s: the "
+                        "adapter with the generated functions"}
+        log(f"{model}: symforce compile (leaves per frame)")
+        obj = os.path.join(work, "symforce_per_frame.o")
+        c = self.compile(adapter, obj, includes=[CPP, gdir, "/usr/include/eigen3"])
+        if c["status"] != "ok":
+            self.row(model, nodes, "symforce", "per_frame", status=c["status"],
+                     compile_s=c["wall_s"], compile_maxrss_mb=c["maxrss_mb"],
+                     **dict(info, note="compile: " + c["stderr"][-400:]))
+            return None
+        info.update(compile_s=c["wall_s"], compile_cpu_s=c["cpu_s"],
+                    compile_maxrss_mb=c["maxrss_mb"])
+        if not self.hand_frames_linked:
+            frames_obj = os.path.join(work, "hand_frames_sf.o")
+            fc = self.compile(os.path.join(CPP, "hand_frames.cc"), frames_obj,
+                              defines=[f'HAND_MODEL_DIR="{os.path.dirname(dag_path)}"'],
+                              includes=[CPP])
+            if fc["status"] != "ok":
+                raise RuntimeError("hand_frames.cc: " + fc["stderr"])
+            merged = obj + ".all.o"
+            subprocess.run(["ld", "-r", "-o", merged, obj, frames_obj], check=True)
+            obj = merged
+            self.hand_frames_linked = True
+        return obj, info
+
     def machine(self):
         cpu = platform.processor()
         try:
@@ -661,10 +723,14 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=20240601)
     p.add_argument("--external-max-nodes", type=int, default=1000000,
                    help="grid sizes from this on skip SymForce and CasADi")
-    p.add_argument("--symforce-jacobian", choices=("whole", "per-node"), default="whole",
+    p.add_argument("--symforce-jacobian", choices=("whole", "per-node", "per-frame"),
+                   default="whole",
                    help="SymForce's Jacobian: sf.Matrix.jacobian of the flattened positions "
-                        "(whole, variant dense), or chained over the DAG from each scalar "
-                        "operation's and node's own (per-node, variant per_node)")
+                        "(whole, variant dense), chained over the DAG from each scalar "
+                        "operation's and node's own (per-node, variant per_node), or "
+                        "SymForce's functions of one frame and point with their Jacobians, "
+                        "chained by hand in C++ (per-frame, variant per_frame: models/hand "
+                        "only)")
     p.add_argument("--external-models", default=None,
                    help="SymForce and CasADi run on these models only (comma list, e.g. "
                         "hand); the other tools on every model")

@@ -13,6 +13,21 @@ TOOL_ORDER = ["dagc", "hand", "store_bound", "symforce", "casadi", "ceres_autodi
               "interpreted"]
 
 
+# Variants whose name alone would mislead: what each is, in the tables and the goals.
+VARIANT_LABEL = {("symforce", "per_frame"): "per_frame (SymForce leaves, chained by hand)"}
+
+
+def _variant(r):
+    return VARIANT_LABEL.get((r["tool"], r["variant"]), r["variant"])
+
+
+def _lines(r):
+    """Generated lines, and the hand-written ones beside them where there are both."""
+    if r.get("handwritten_lines") is None:
+        return _fmt(r["lines"])
+    return f"{_fmt(r['lines'])} + {_fmt(r['handwritten_lines'])} by hand"
+
+
 def _fmt(v, digits=3):
     if v is None:
         return ""
@@ -207,7 +222,9 @@ def hand_goals(runs, model):
                        + (f" ({why[0]['status']})" if why else " (not run)"))
             continue
         ratio = r["eval_us_median"] / d
-        label = "" if r["variant"] == "dense" else f", {r['variant']} build"
+        label = ("" if r["variant"] == "dense" else
+                 f", {_variant(r)}" if (tool, r["variant"]) in VARIANT_LABEL else
+                 f", {r['variant']} build")
         out.append(f"- faster than {name}: {ratio:.2f}× ({r['eval_us_median']:.1f} µs{label}"
                    f"{why}) — **{'met' if ratio > 1 else 'missed'}**")
     return out
@@ -313,7 +330,7 @@ def table(runs):
             status = f"{status}: {note}"
         diff = _diff(r)
         lines.append(f"| {run_of(r)} | {r['model']} | {_fmt(r['nodes'])} | {r['tool']} | "
-                     f"{r['variant']} | {_fmt(r['generate_s'])} | {_fmt(r['lines'])} | "
+                     f"{_variant(r)} | {_fmt(r['generate_s'])} | {_lines(r)} | "
                      f"{_fmt(r['compile_s'])} | {_fmt(r.get('compile_maxrss_mb'))} | "
                      f"{ev} | {per} | {ratio} | {diff} | {status} |")
     return lines
@@ -405,8 +422,8 @@ def model_table(runs, model):
         comp = _fmt(r["compile_s"])
         if r.get("compile_maxrss_mb"):
             comp += f" ({r['compile_maxrss_mb']:,.0f})"
-        out.append(f"| {r['tool']} | {r['variant']} | {_fmt(r['generate_s'])} | "
-                   f"{_fmt(r['lines'])} | {comp} | {ev} | {ratio} | {diff} |")
+        out.append(f"| {r['tool']} | {_variant(r)} | {_fmt(r['generate_s'])} | "
+                   f"{_lines(r)} | {comp} | {ev} | {ratio} | {diff} |")
     return out
 
 

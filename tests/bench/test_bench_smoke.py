@@ -2,7 +2,8 @@
 models/hand through dagc, the interpreted DAG, the hand-written code and the store bound,
 and the order study on the grid (the interpreted DAG in a topological order, dagc's code
 without its schedule pass). Checks the results' schema and that every evaluator agrees
-with dagc's Evaluate, and on the hand with the interpreted DAG."""
+with dagc's Evaluate, and on the hand with the interpreted DAG; where the bench venv
+has SymForce, also SymForce's leaves chained by hand (variant per_frame) on the hand."""
 import json
 import os
 import subprocess
@@ -102,3 +103,37 @@ def test_dagc_agrees_with_the_interpreted_dag_on_the_hand(smoke):
     assert rows
     for r in rows:
         assert r["status"] == "ok", r
+
+
+BENCH_VENV_PYTHON = os.path.join(ROOT, "build", "bench", "venv", "bin", "python")
+
+
+def _has_symforce():
+    if not os.path.exists(BENCH_VENV_PYTHON):
+        return False
+    return subprocess.run([BENCH_VENV_PYTHON, "-c", "import symforce.symbolic"],
+                          capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not _has_symforce(), reason=(
+    "SymForce is installed only by the benchmark's full run (tests/bench/run, into "
+    "build/bench/venv)"))
+def test_symforce_leaves_chained_by_hand_agree_with_the_interpreted_dag(tmp_path):
+    # the variant per_frame: SymForce's generated functions of one frame and one point,
+    # with their Jacobians, chained over models/hand's frames in C++
+    # (cpp/symforce_frames_adapter.cc), against the runtime's interpreted DAG
+    proc = subprocess.run(
+        [os.path.join(ROOT, ".venv", "bin", "python"), os.path.join(HERE, "bench.py"),
+         "--models", "hand", "--tools", "dagc,interpreted,symforce",
+         "--symforce-jacobian", "per-frame", "--no-order-study", "--seconds", "0.1",
+         "--vectors", "4", "--venv-python", BENCH_VENV_PYTHON, "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=900)
+    assert proc.returncode in (0, 1), proc.stdout[-3000:] + proc.stderr[-3000:]
+    with open(tmp_path / "results.json") as f:
+        rows = [r for r in json.load(f)["runs"] if r["tool"] == "symforce"]
+    assert len(rows) == 1 and rows[0]["variant"] == "per_frame", rows
+    r = rows[0]
+    assert r["status"] in ("ok", "mismatch"), r   # mismatch: against dagc (see above)
+    assert r["checked_vectors"] == 4, r
+    assert r["max_rel_diff_interpreted"] <= 1e-9, r
+    assert r["lines"] > 0 and r["handwritten_lines"] > 0, r
