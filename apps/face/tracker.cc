@@ -50,6 +50,18 @@ constexpr BoxLayout kBoxLayout[] = {
 constexpr double kEyeBoxX = 0.33, kEyeBoxY = 0.42;
 // Width of the face the model's mask spans at the box's width, mm per box.
 constexpr double kMaskWidthPerBox = 165.0;
+// The nostrils of the mask: the middles of the dark openings seen from the
+// front, either side of the midline below the nose tip (mm, the mask's frame;
+// face-synth paints them there).
+constexpr double kNostrilX = 7.5, kNostrilBelowTip = 9.0;
+// How much darker than its surroundings a nostril is at least, grey levels.
+constexpr double kNostrilContrast = 12.0;
+// An eye rim's edge is the outermost of at least this part of the strongest
+// change along the normal.
+constexpr double kEyeEdgeFraction = 0.5;
+// The weight of a nostril's residual (per pixel; chosen on tools/face-bench's
+// synthetic sequence, 2 and 4 tried: 1.03 and 0.97 px).
+constexpr double kNostrilWeight = 4.0;
 
 // Adds the time of its scope to *total, less what *exclude grew by meanwhile
 // (the model's evaluations inside a solve count as model time only).
@@ -190,6 +202,37 @@ FaceTracker::FaceTracker(const Model& model, TrackerOptions options)
   }
   const std::vector<double> neutral = Positions(model.DefaultParams());
   for (int n = 0; n < model.num_nodes(); ++n) neutral_y_.push_back(neutral[3 * n + 1]);
+  // The points of the surface at the nostrils: seen from the front, the
+  // front-most front-facing triangle over the place across and down.
+  const int tip = landmark_nodes_[0];
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::Vector2d at((s ? 1 : -1) * kNostrilX,
+                             neutral[3 * tip + 1] - kNostrilBelowTip);
+    double front = -HUGE_VAL;
+    for (const Triangle& t : model.triangles()) {
+      Eigen::Vector3d v[3];
+      for (int k = 0; k < 3; ++k)
+        v[k] = Eigen::Vector3d(neutral[3 * t[k]], neutral[3 * t[k] + 1],
+                               neutral[3 * t[k] + 2]);
+      const Eigen::Vector2d e1 = (v[1] - v[0]).head<2>(),
+                            e2 = (v[2] - v[0]).head<2>(),
+                            r = at - v[0].head<2>();
+      const double det = e1.x() * e2.y() - e1.y() * e2.x();
+      if (!(det > 1e-12)) continue;  // degenerate or facing away from the front
+      const double b1 = (r.x() * e2.y() - r.y() * e2.x()) / det,
+                   b2 = (e1.x() * r.y() - e1.y() * r.x()) / det;
+      if (b1 < 0 || b2 < 0 || b1 + b2 > 1) continue;
+      const double z = (1 - b1 - b2) * v[0].z() + b1 * v[1].z() + b2 * v[2].z();
+      if (z > front) {
+        front = z;
+        nostrils_[s] =
+            SurfacePoint{{{t[0], t[1], t[2]}}, {{1 - b1 - b2, b1, b2}}};
+      }
+    }
+    if (!(front > -HUGE_VAL))
+      throw std::invalid_argument(
+          "the model's mask does not cover its nostrils");
+  }
   FindRims();
 }
 
@@ -446,6 +489,18 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
       problem.AddResidualBlock(new EdgeResidual(&cache, e.node, camera_, e.normal, e.target, 1.0 / 1.5),
                                new ceres::CauchyLoss(1.0), cache.blocks());
     }
+    // The nostrils, for the length of the nose (the rims say nothing of it):
+    // where both are found.
+    std::vector<Eigen::Vector2d> nostrils;
+    if (radius > 0 && fit_static &&
+        FindNostrils(smooth_, q, std::max(3.0, radius), &nostrils)) {
+      for (int s = 0; s < 2; ++s) {
+        problem.AddResidualBlock(
+            new ProjectionResidual(&cache, nostrils_[s], camera_, nostrils[s],
+                                   kNostrilWeight),
+            new ceres::CauchyLoss(1.0), cache.blocks());
+      }
+    }
     if (fit_static) AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2);
     // Roughly frontal: the box says little about the turn of the head.
     std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
@@ -519,6 +574,8 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
   std::vector<int> nodes;
   for (const SurfacePoint& p : points) nodes.insert(nodes.end(), p.nodes.begin(), p.nodes.end());
   for (const Rim& rim : rims_) nodes.insert(nodes.end(), rim.nodes.begin(), rim.nodes.end());
+  for (const SurfacePoint& p : nostrils_)
+    nodes.insert(nodes.end(), p.nodes.begin(), p.nodes.end());
   std::sort(nodes.begin(), nodes.end());
   nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
 
@@ -848,6 +905,52 @@ void FaceTracker::Verify(const cv::Mat& gray) {
   }
 }
 
+bool FaceTracker::FindNostrils(const cv::Mat& smooth,
+                               const std::vector<double>& q, double radius,
+                               std::vector<Eigen::Vector2d>* found) const {
+  found->clear();
+  const std::vector<double> positions = Positions(q);
+  const Mesh mesh = MeshFromPositions(model_, positions.data());
+  const int h = static_cast<int>(std::ceil(radius));
+  for (const SurfacePoint& nostril : nostrils_) {
+    Eigen::Vector2d p;
+    if (!camera_.Project(nostril.At(mesh), &p)) return false;
+    const int cx = static_cast<int>(std::lround(p.x())),
+              cy = static_cast<int>(std::lround(p.y()));
+    if (cx - h - 1 < 0 || cy - h - 1 < 0 || cx + h + 1 >= smooth.cols ||
+        cy + h + 1 >= smooth.rows)
+      return false;
+    // The darkest point of the window, inside it (not on its border) and
+    // darker than the border's mean by a margin: a nostril, not a blotch.
+    int bx = cx, by = cy;
+    double lowest = HUGE_VAL, ring = 0;
+    int ring_count = 0;
+    for (int y = cy - h; y <= cy + h; ++y) {
+      for (int x = cx - h; x <= cx + h; ++x) {
+        const double v = smooth.at<float>(y, x);
+        if (std::abs(x - cx) == h || std::abs(y - cy) == h)
+          ring += v, ++ring_count;
+        if (v < lowest) lowest = v, bx = x, by = y;
+      }
+    }
+    ring /= ring_count;
+    if (std::abs(bx - cx) == h || std::abs(by - cy) == h) return false;
+    if (!(ring - lowest >= kNostrilContrast)) return false;
+    // Sub-pixel: the vertex of a parabola through the minimum and its
+    // neighbours.
+    auto vertex = [](double a, double b, double c) {
+      const double d = a - 2 * b + c;
+      return d > 0 ? std::clamp(0.5 * (a - c) / d, -0.5, 0.5) : 0.0;
+    };
+    const double dx = vertex(smooth.at<float>(by, bx - 1), lowest,
+                             smooth.at<float>(by, bx + 1));
+    const double dy = vertex(smooth.at<float>(by - 1, bx), lowest,
+                             smooth.at<float>(by + 1, bx));
+    found->emplace_back(bx + dx, by + dy);
+  }
+  return true;
+}
+
 void FaceTracker::FindRims() {
   // Directed boundary edges: an edge of one triangle only, in its direction.
   std::map<std::pair<int, int>, int> uses;
@@ -934,9 +1037,16 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
         g[k + steps] = rim.polarity == 0 ? std::fabs(change) : rim.polarity * change;
       }
       (void)g_prev;
+      // The eyes: the outermost edge of at least half the strongest's change
+      // (the skin's border; inside it the iris and pupil make stronger ones).
+      double floor = 0;
+      if (rim.polarity == 0) {
+        for (double v : g) floor = std::max(floor, kEyeEdgeFraction * v);
+      }
       for (int k = -steps; k <= steps; ++k) {
         const double v = g[k + steps];
-        if (!(v > best)) continue;
+        if (!(v > best) || v < floor) continue;
+        if (rim.polarity == 0 && std::isfinite(best_s)) break;
         // A local maximum only (the edge, not its shoulder).
         if (k > -steps && !(v >= g[k + steps - 1])) continue;
         if (k < steps && !(v >= g[k + steps + 1])) continue;

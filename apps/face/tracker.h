@@ -186,6 +186,10 @@ class FaceTracker {
   // mean over the rim nodes of the squared distance (pixels) to the edge,
   // those without one within 3 pixels counted at 3.
   double EdgeMisfit(const std::vector<double>& q) const;
+  // The mask's nostrils in `smooth` near where q puts them (within +-radius
+  // pixels): both (true) or none.
+  bool FindNostrils(const cv::Mat& smooth, const std::vector<double>& q,
+                    double radius, std::vector<Eigen::Vector2d>* found) const;
   void FindRims();
   // The box the detector would give for the model at q.
   Box ExpectedDetection(const std::vector<double>& q) const;
@@ -200,6 +204,7 @@ class FaceTracker {
   std::vector<int> static_params_, local_params_, rot_params_;
   std::vector<Rim> rims_;
   std::vector<double> neutral_y_;  // per node, at the default parameters
+  SurfacePoint nostrils_[2];       // the subject's right, left
 
   PinholeCamera camera_;
   int frame_ = 0;

@@ -93,6 +93,29 @@ TEST(FaceTracker, FollowsASyntheticFaceWithinTwoPixels) {
   EXPECT_LT(worst, 4.0);
 }
 
+// The length of the nose, which the rims and the detector's box say nothing
+// of, from the nostrils at the acquisition: both people of face-synth, one
+// with a shorter nose than the mask's (-2 mm), one with a longer (+2 mm).
+TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
+  for (const int cut : {-1, 0}) {
+    SynthOptions o;  // 640x480: the nostrils are a few pixels across
+    o.frames = 1;
+    o.cut = cut;
+    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
+    const Sequence run = TrackSynthetic(o);
+    ASSERT_TRUE(run.tracked[0].tracking) << "cut " << cut;
+    const double truth = run.truth[0].Param("nose_length");
+    EXPECT_NEAR(std::fabs(truth), 2.0, 1e-9);
+    // Without the nostrils the fit left it at the mask's 0. With them it has
+    // the right sign and about the right size, though it overshoots (by 0.8
+    // to 1.6 mm here, depending on the noise).
+    const double found =
+        run.tracked[0].Param("nose_length") * (truth > 0 ? 1 : -1);
+    EXPECT_GT(found, 1.0) << "cut " << cut;
+    EXPECT_LT(found, 4.0) << "cut " << cut;
+  }
+}
+
 TEST(FaceTracker, FollowsTheJawOpening) {
   const Sequence run = TrackSynthetic(Small(60));
   // The jaw opens and closes twice in 60 frames (up to 0.64): the track must
