@@ -455,7 +455,7 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     if (radius > 0 && options_.edge_weight <= 0) break;
     Stopwatch w(&times_.solve, &times_.model);
     std::vector<EdgeTarget> edges;
-    if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius));
+    if (radius > 0) edges = FindEdges(smooth_, q, std::max(2.0, radius), nullptr, /*skin_border=*/true);
     TimedCache cache(model_, q, t.nodes, &times_.model);
     ceres::Problem::Options problem_options;
     problem_options.evaluation_callback = &cache;
@@ -525,7 +525,7 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
 double FaceTracker::EdgeMisfit(const std::vector<double>& q) const {
   constexpr double kRadius = 3.0;
   int considered = 0;
-  const std::vector<EdgeTarget> edges = FindEdges(smooth_, q, kRadius, &considered);
+  const std::vector<EdgeTarget> edges = FindEdges(smooth_, q, kRadius, &considered, /*skin_border=*/true);
   if (considered == 0) return HUGE_VAL;
   double sum = (considered - static_cast<double>(edges.size())) * kRadius * kRadius;
   for (const EdgeTarget& e : edges) sum += std::min(e.offset * e.offset, kRadius * kRadius);
@@ -993,7 +993,8 @@ void FaceTracker::FindRims() {
 
 std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smooth,
                                                             const std::vector<double>& q,
-                                                            double radius, int* considered) const {
+                                                            double radius, int* considered,
+                                                            bool skin_border) const {
   std::vector<EdgeTarget> edges;
   if (considered) *considered = 0;
   const std::vector<double> positions = Positions(q);
@@ -1037,10 +1038,11 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
         g[k + steps] = rim.polarity == 0 ? std::fabs(change) : rim.polarity * change;
       }
       (void)g_prev;
-      // The eyes: the outermost edge of at least half the strongest's change
-      // (the skin's border; inside it the iris and pupil make stronger ones).
+      // The eyes, when acquiring: the outermost edge of at least half the
+      // strongest's change (the skin's border; inside it the iris and pupil
+      // make stronger ones).
       double floor = 0;
-      if (rim.polarity == 0) {
+      if (rim.polarity == 0 && skin_border) {
         for (double v : g) floor = std::max(floor, kEyeEdgeFraction * v);
       }
       for (int k = -steps; k <= steps; ++k) {

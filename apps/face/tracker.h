@@ -165,9 +165,13 @@ class FaceTracker {
   void Verify(const cv::Mat& gray);
   // Along the image normal of every rim node, within +-radius pixels, the
   // strongest edge of `smooth` (a blurred grey image); *considered (when
-  // given): how many rim nodes were searched.
+  // given): how many rim nodes were searched. With skin_border (the
+  // acquisition), an eye rim's edge is the outermost of at least half the
+  // strongest change instead (every frame, that would take a frame of
+  // glasses for it).
   std::vector<EdgeTarget> FindEdges(const cv::Mat& smooth, const std::vector<double>& q,
-                                    double radius, int* considered = nullptr) const;
+                                    double radius, int* considered = nullptr,
+                                    bool skin_border = false) const;
   // What the acquisition fits the model to: the detector's box, the targets
   // of the landmarks and eye centres in it, the nodes they and the rims need.
   struct AcquisitionTargets {
