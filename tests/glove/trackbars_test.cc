@@ -37,6 +37,25 @@ TEST(CalibrationTrackbars, AtTheStartTheBarsAreTheLoadedCalibration) {
   }
 }
 
+TEST(CalibrationTrackbars, SensorsWhoseBarsAreNotMovedKeepTheLoadedNumbers) {
+  // Bit for bit, so that a calibration saved after moving one bar differs from
+  // the loaded one in that sensor alone: gains of a real calibration
+  // (tests/glove/data/truth_22.json) that `gain * 100 / 100.0` moved by an ulp.
+  Calibration loaded = Loaded();
+  const double gains[] = {0.011903, 0.011355, 0.010542, 0.005441, 0.012254};
+  for (int k = 0; k < 5; ++k) loaded.gain[7 + k] = gains[k];
+  CalibrationTrackbars bars(loaded);
+  bars.SelectSensor(3);
+  bars.SetGainPosition(105);
+  const Calibration adjusted = bars.Adjusted();
+  for (int k = 0; k < kSensors; ++k) {
+    if (k == 3) continue;
+    EXPECT_EQ(adjusted.gain[k], loaded.gain[k]) << k;
+    EXPECT_EQ(adjusted.offset[k], loaded.offset[k]) << k;
+  }
+  EXPECT_DOUBLE_EQ(adjusted.gain[3], loaded.gain[3] * 1.05);
+}
+
 TEST(CalibrationTrackbars, EachBarChangesTheSensorShownAlone) {
   CalibrationTrackbars bars(Loaded());
   bars.SelectSensor(5);

@@ -77,7 +77,8 @@ void CalibrationTrackbars::Apply(const std::string& setting) {
 Calibration CalibrationTrackbars::Adjusted() const {
   Calibration adjusted = loaded_;
   for (int k = 0; k < kSensors; ++k) {
-    adjusted.gain[k] = loaded_.gain[k] * gain_percent_[k] / 100.0;
+    // the ratio first: at 100 % it is 1 and the gain keeps its bits
+    adjusted.gain[k] = loaded_.gain[k] * (gain_percent_[k] / 100.0);
     adjusted.offset[k] =
         loaded_.offset[k] + (offset_position_[k] - kOffsetCentre);
   }
