@@ -60,6 +60,15 @@ add_test(NAME glove.view.snapshot
     --work ${CMAKE_CURRENT_BINARY_DIR}/view_snapshot)
 set_tests_properties(glove.view.snapshot PROPERTIES TIMEOUT 300)
 
+# glove-view's window on a virtual display (Xvfb), clicked and typed at with xdotool:
+# the hand drawn, a trackbar moved, the calibration saved with `s`, closed with `q`.
+add_test(NAME glove.view.window
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/window_e2e.py
+    --bin $<TARGET_FILE_DIR:glove-view>
+    --calibration ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/view_window)
+set_tests_properties(glove.view.window PROPERTIES TIMEOUT 300)
+
 # glove-sim and glove-calibrate on bad command lines and files, and an input that ends
 # early: one-line errors, exit 2 for usage, nothing written.
 add_test(NAME glove.usage
