@@ -21,6 +21,14 @@ inline constexpr std::array<const char*, 6> kTrackedLandmarks = {
     "nose_tip", "right_eye_outer", "left_eye_outer",
     "mouth_right", "mouth_left", "chin"};
 
+// The face model's nostrils: the middles of its dark openings seen from the
+// front, either side of the midline below the nose tip (mm, the mask's frame,
+// at the neutral shape). face-synth paints them there; face-tracker's
+// acquisition finds them for the length of the nose. (They belong in
+// models/face as points of the mask, beside its landmarks.)
+inline constexpr double kNostrilX = 7.5;
+inline constexpr double kNostrilBelowTip = 9.0;
+
 // The vertical field of view assumed for a video whose camera is unknown. With
 // a face far from the camera compared with its depth the exact value matters
 // little: depth and focal length trade off.

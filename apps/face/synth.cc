@@ -123,8 +123,8 @@ cv::Mat PaintTexture(const Model& model, const std::vector<double>& neutral,
       }
       // Nostrils.
       for (int s = 0; s < 2; ++s) {
-        const double dx = (p.x - (s ? 1 : -1) * 7.5) / 3.2;
-        const double dy = (p.y - (nose.y - 9.0)) / 1.8;
+        const double dx = (p.x - (s ? 1 : -1) * kNostrilX) / 3.2;
+        const double dy = (p.y - (nose.y - kNostrilBelowTip)) / 1.8;
         color *= 1.0 - 0.75 * std::exp(-(dx * dx + dy * dy) * 2.0);
       }
       color = color * (1 - dark) + cv::Vec3d(30, 38, 50) * dark;

@@ -50,10 +50,6 @@ constexpr BoxLayout kBoxLayout[] = {
 constexpr double kEyeBoxX = 0.33, kEyeBoxY = 0.42;
 // Width of the face the model's mask spans at the box's width, mm per box.
 constexpr double kMaskWidthPerBox = 165.0;
-// The nostrils of the mask: the middles of the dark openings seen from the
-// front, either side of the midline below the nose tip (mm, the mask's frame;
-// face-synth paints them there).
-constexpr double kNostrilX = 7.5, kNostrilBelowTip = 9.0;
 // How much darker than its surroundings a nostril is at least, grey levels.
 constexpr double kNostrilContrast = 12.0;
 // An eye rim's edge is the outermost of at least this part of the strongest
