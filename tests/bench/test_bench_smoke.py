@@ -2,8 +2,9 @@
 models/hand through dagc, the interpreted DAG, the hand-written code and the store bound,
 and the order study on the grid (the interpreted DAG in a topological order, dagc's code
 without its schedule pass). Checks the results' schema and that every evaluator agrees
-with dagc's Evaluate, and on the hand with the interpreted DAG; where the bench venv
-has SymForce, also SymForce's leaves chained by hand (variant per_frame) on the hand."""
+with dagc's Evaluate, and on the hand with the interpreted DAG; and SymForce's leaves
+chained by hand (variant per_frame) on the hand, in the bench's own venv (installed
+here when it is missing)."""
 import json
 import os
 import subprocess
@@ -108,17 +109,23 @@ def test_dagc_agrees_with_the_interpreted_dag_on_the_hand(smoke):
 BENCH_VENV_PYTHON = os.path.join(ROOT, "build", "bench", "venv", "bin", "python")
 
 
-def _has_symforce():
-    if not os.path.exists(BENCH_VENV_PYTHON):
-        return False
-    return subprocess.run([BENCH_VENV_PYTHON, "-c", "import symforce.symbolic"],
-                          capture_output=True).returncode == 0
+@pytest.fixture(scope="module")
+def bench_venv():
+    """build/bench/venv with SymForce: installed by `tests/bench/run --install` (pinned
+    in tools/bench-requirements.txt; about 45 s and 0.8 GB) when it is not there yet."""
+    def has_symforce():
+        return os.path.exists(BENCH_VENV_PYTHON) and subprocess.run(
+            [BENCH_VENV_PYTHON, "-c", "import symforce.symbolic"],
+            capture_output=True).returncode == 0
+    if not has_symforce():
+        proc = subprocess.run([RUN, "--install"], capture_output=True, text=True,
+                              timeout=1200)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    assert has_symforce()
+    return BENCH_VENV_PYTHON
 
 
-@pytest.mark.skipif(not _has_symforce(), reason=(
-    "SymForce is installed only by the benchmark's full run (tests/bench/run, into "
-    "build/bench/venv)"))
-def test_symforce_leaves_chained_by_hand_agree_with_the_interpreted_dag(tmp_path):
+def test_symforce_leaves_chained_by_hand_agree_with_the_interpreted_dag(bench_venv, tmp_path):
     # the variant per_frame: SymForce's generated functions of one frame and one point,
     # with their Jacobians, chained over models/hand's frames in C++
     # (cpp/symforce_frames_adapter.cc), against the runtime's interpreted DAG
@@ -126,7 +133,7 @@ def test_symforce_leaves_chained_by_hand_agree_with_the_interpreted_dag(tmp_path
         [os.path.join(ROOT, ".venv", "bin", "python"), os.path.join(HERE, "bench.py"),
          "--models", "hand", "--tools", "dagc,interpreted,symforce",
          "--symforce-jacobian", "per-frame", "--no-order-study", "--seconds", "0.1",
-         "--vectors", "4", "--venv-python", BENCH_VENV_PYTHON, "--out", str(tmp_path)],
+         "--vectors", "4", "--venv-python", bench_venv, "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=900)
     assert proc.returncode in (0, 1), proc.stdout[-3000:] + proc.stderr[-3000:]
     with open(tmp_path / "results.json") as f:
