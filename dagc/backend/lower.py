@@ -229,7 +229,6 @@ class FlatLowering:
         self._joints = None                # not decided yet (FlatLowering.joints)
         self.turn_d: dict = {}             # turn frame id -> its angle's derivatives
         self.offset_memo: dict = {}        # frame id -> o - t (FlatLowering.frame_offset)
-        self.delta_memo: dict = {}         # (frame, turn) -> o_F - o_j
 
     def pose(self):
         """(frame id, {q_k: spin w_k as 3 flat values}, t as 3 flat values) of the posed
@@ -435,23 +434,18 @@ class FlatLowering:
             if frames[fid].kind == "turn":
                 own.setdefault(fid, []).append(i)
         below: dict = {}                      # turn -> the turns it is the parent of
-        depth: dict = {}
-        for fid in list(own):
+        turns = set()                         # every turn a part hangs from
+        for fid in own:
             f = fid
-            while frames[f].kind == "turn" and f not in depth:
-                parent = frames[f].parent
-                if frames[parent].kind == "turn":
-                    below.setdefault(parent, set()).add(f)
-                depth[f] = None
-                f = parent
-        for f in depth:
-            n, p = 0, f
-            while frames[p].kind == "turn":
-                n, p = n + 1, frames[p].parent
-            depth[f] = n
+            while frames[f].kind == "turn" and f not in turns:
+                turns.add(f)
+                if frames[frames[f].parent].kind == "turn":
+                    below.setdefault(frames[f].parent, set()).add(f)
+                f = frames[f].parent
         acc = [dict(v.d) for v in val]
         full: dict = {}                       # turn -> (lever of all parts below, weight)
-        for j in sorted(depth, key=lambda f: (-depth[f], f)):
+        # a frame comes after its parent in frames.py's list: children first from the end
+        for j in sorted(turns, reverse=True):
             terms = [[] for _ in range(3)]
             weight = []
             axial = []
