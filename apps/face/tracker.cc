@@ -273,13 +273,16 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
     Stopwatch w(&times_.flow, &times_.model);
     std::swap(prev_gray_, gray_);  // the last frame's, kept for the lost face's look
     cv::cvtColor(frame, gray_, cv::COLOR_BGR2GRAY);
-    cv::resize(gray_, thumb, cv::Size(64, 48), 0, 0, cv::INTER_AREA);
+    cv::buildOpticalFlowPyramid(gray_, pyramid_, cv::Size(15, 15), 3);
+    // The thumbnail from the pyramid's level 2 (a quarter across): an area
+    // resize of the whole frame by a factor like 11.25 costs as much as the
+    // pyramid itself.
+    cv::resize(pyramid_[2 * 2], thumb, cv::Size(64, 48), 0, 0, cv::INTER_AREA);
     if (!prev_thumb_.empty()) {
       cv::Mat diff;
       cv::absdiff(thumb, prev_thumb_, diff);
       cut = cv::mean(diff)[0] > options_.cut_threshold;
     }
-    cv::buildOpticalFlowPyramid(gray_, pyramid_, cv::Size(15, 15), 3);
   }
   // A frame that loses the track says so; the tracker then looks for a face in
   // the same frame, and a track found there is reported from the next frame.
@@ -322,8 +325,8 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
   return record;
 }
 
-bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
-                         std::vector<cv::Point2d>* eyes, double min_width, double max_width) {
+bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face, double min_width,
+                         double max_width) {
   Stopwatch w(&times_.detect, &times_.model);
   ++times_.detections;
   info_.detector_ran = true;
@@ -350,22 +353,27 @@ bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
   face->y = roi.y + best.y / scale;
   face->w = best.width / scale;
   face->h = best.height / scale;
-  eyes->clear();
-  // The eyes: one in each upper quarter of the box, at full resolution.
-  const cv::Rect upper = cv::Rect(cv::Point(static_cast<int>(face->x), static_cast<int>(face->y + 0.15 * face->h)),
-                                  cv::Size(static_cast<int>(face->w), static_cast<int>(0.45 * face->h))) &
+  return true;
+}
+
+std::vector<cv::Point2d> FaceTracker::FindEyes(const cv::Mat& gray, const Box& face) {
+  Stopwatch w(&times_.detect, &times_.model);
+  std::vector<cv::Point2d> eyes;
+  // One in each upper quarter of the box, at full resolution.
+  const cv::Rect upper = cv::Rect(cv::Point(static_cast<int>(face.x), static_cast<int>(face.y + 0.15 * face.h)),
+                                  cv::Size(static_cast<int>(face.w), static_cast<int>(0.45 * face.h))) &
                          cv::Rect(0, 0, gray.cols, gray.rows);
-  if (upper.area() <= 0) return true;
+  if (upper.area() <= 0) return eyes;
   std::vector<cv::Rect> found;
-  const int min_eye = std::max(8, static_cast<int>(face->w / 8));
+  const int min_eye = std::max(8, static_cast<int>(face.w / 8));
   eye_cascade_.detectMultiScale(gray(upper), found, 1.1, 3, cv::CASCADE_SCALE_IMAGE,
                                 cv::Size(min_eye, min_eye),
-                                cv::Size(static_cast<int>(face->w / 2.5), static_cast<int>(face->w / 2.5)));
+                                cv::Size(static_cast<int>(face.w / 2.5), static_cast<int>(face.w / 2.5)));
   cv::Point2d side[2];
   double best_size[2] = {0, 0};
   for (const cv::Rect& e : found) {
     const cv::Point2d c(upper.x + e.x + e.width / 2.0, upper.y + e.y + e.height / 2.0);
-    const double u = (c.x - face->x) / face->w;
+    const double u = (c.x - face.x) / face.w;
     const int s = u < 0.5 ? 0 : 1;  // 0: the image's left, the subject's right
     if (std::fabs(u - (s ? 1 - kEyeBoxX : kEyeBoxX)) > 0.14) continue;
     if (e.width > best_size[s] || (e.width == best_size[s] && c.x < side[s].x)) {
@@ -374,16 +382,15 @@ bool FaceTracker::Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
     }
   }
   if (best_size[0] > 0 && best_size[1] > 0) {
-    eyes->push_back(side[0]);
-    eyes->push_back(side[1]);
+    eyes.push_back(side[0]);
+    eyes.push_back(side[1]);
   }
-  return true;
+  return eyes;
 }
 
 bool FaceTracker::Acquire(const cv::Mat& gray) {
   Box face;
-  std::vector<cv::Point2d> eyes;
-  if (!Detect(gray, cv::Rect(0, 0, gray.cols, gray.rows), &face, &eyes)) return false;
+  if (!Detect(gray, cv::Rect(0, 0, gray.cols, gray.rows), &face)) return false;
   // The same person as the one whose track was lost, when found soon at the
   // size they had: without a cut between (they were covered, turned away or
   // left the picture) anywhere, after a cut only where they were and looking
@@ -406,7 +413,7 @@ bool FaceTracker::Acquire(const cv::Mat& gray) {
       }
     }
   }
-  FitToDetection(gray, face, eyes, /*fit_static=*/!same_person);
+  FitToDetection(gray, face, FindEyes(gray, face), /*fit_static=*/!same_person);
   features_.clear();
   AttachFeatures(gray);
   since_verify_ = 0;
@@ -887,14 +894,13 @@ void FaceTracker::Verify(const cv::Mat& gray) {
       cv::Rect(0, 0, gray.cols, gray.rows);
   if (roi.width < 48 || roi.height < 48) return;
   Box found;
-  std::vector<cv::Point2d> eyes;
-  if (!Detect(gray, roi, &found, &eyes, 0.7 * expected.w, 1.45 * expected.w)) return;
+  if (!Detect(gray, roi, &found, 0.7 * expected.w, 1.45 * expected.w)) return;
   const double shift = std::hypot(found.x + found.w / 2 - expected.x - expected.w / 2,
                                   found.y + found.h / 2 - expected.y - expected.h / 2);
   const double ratio = found.w / expected.w;
   if (shift > 0.25 * expected.w || ratio < 0.75 || ratio > 1.33) {
     // The track has drifted from the face: fit again, the person's shape kept.
-    FitToDetection(gray, found, eyes, /*fit_static=*/false);
+    FitToDetection(gray, found, FindEyes(gray, found), /*fit_static=*/false);
     features_.clear();
     AttachFeatures(gray);
     info_.event = "re-fitted";

@@ -151,8 +151,10 @@ class FaceTracker {
 
   bool Acquire(const cv::Mat& gray);
   // The largest face in `roi` of widths in [min_width, max_width] (0: any).
-  bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face,
-              std::vector<cv::Point2d>* eyes, double min_width = 0, double max_width = 0);
+  bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face, double min_width = 0, double max_width = 0);
+  // The eye centres in `face`'s upper quarters: none, or the image's left one
+  // and the right one.
+  std::vector<cv::Point2d> FindEyes(const cv::Mat& gray, const Box& face);
   void Smooth(const cv::Mat& gray, const cv::Rect& roi);
   // A 24x24 thumbnail of the middle of `box` (empty when it is mostly outside).
   cv::Mat Look(const cv::Mat& gray, const Box& box) const;
