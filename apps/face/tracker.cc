@@ -849,7 +849,7 @@ void FaceTracker::Solve(std::vector<double>* q, int* iterations) {
   solver.max_num_iterations = options_.max_iterations;
   solver.num_threads = 1;
   solver.logging_type = ceres::SILENT;
-  solver.function_tolerance = 1e-5;
+  solver.function_tolerance = 1e-4;
   ceres::Solver::Summary summary;
   ceres::Solve(solver, &problem, &summary);
   ++times_.solves;
