@@ -151,6 +151,21 @@ double Sample(const cv::Mat& image, double x, double y) {
   return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
 
+// Sample() of both channels of a CV_32FC2 image (NAN outside).
+cv::Vec2d SampleChroma(const cv::Mat& image, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows) return cv::Vec2d(NAN, NAN);
+  const double fx = x - x0, fy = y - y0;
+  const cv::Vec2f* r0 = image.ptr<cv::Vec2f>(y0);
+  const cv::Vec2f* r1 = image.ptr<cv::Vec2f>(y0 + 1);
+  cv::Vec2d v;
+  for (int c = 0; c < 2; ++c) {
+    v[c] = (1 - fy) * ((1 - fx) * r0[x0][c] + fx * r0[x0 + 1][c]) +
+           fy * ((1 - fx) * r1[x0][c] + fx * r1[x0 + 1][c]);
+  }
+  return v;
+}
+
 }  // namespace
 
 // The cache with the time of its model evaluations (once per solver point,
@@ -305,7 +320,7 @@ FrameRecord FaceTracker::Process(const cv::Mat& frame) {
     lost_at_cut_ = cut;
   }
   if (!tracking_) {
-    tracking_ = Acquire(gray_);
+    tracking_ = Acquire(gray_, frame);
     if (tracking_ && !lost_now) info_.event = "acquired";
   }
   prev_thumb_ = thumb;
@@ -388,7 +403,7 @@ std::vector<cv::Point2d> FaceTracker::FindEyes(const cv::Mat& gray, const Box& f
   return eyes;
 }
 
-bool FaceTracker::Acquire(const cv::Mat& gray) {
+bool FaceTracker::Acquire(const cv::Mat& gray, const cv::Mat& colour) {
   Box face;
   if (!Detect(gray, cv::Rect(0, 0, gray.cols, gray.rows), &face)) return false;
   // The same person as the one whose track was lost, when found soon at the
@@ -413,7 +428,7 @@ bool FaceTracker::Acquire(const cv::Mat& gray) {
       }
     }
   }
-  FitToDetection(gray, face, FindEyes(gray, face), /*fit_static=*/!same_person);
+  FitToDetection(gray, face, FindEyes(gray, face), /*fit_static=*/!same_person, colour);
   features_.clear();
   AttachFeatures(gray);
   since_verify_ = 0;
@@ -438,6 +453,24 @@ void FaceTracker::Smooth(const cv::Mat& gray, const cv::Rect& roi) {
   cv::Mat window;
   gray(r).convertTo(window, CV_32F);
   cv::GaussianBlur(window, smooth_(r), cv::Size(0, 0), 1.0);
+}
+
+void FaceTracker::SmoothChroma(const cv::Mat& colour, const cv::Rect& roi) {
+  chroma_valid_ = false;
+  if (colour.empty() || colour.type() != CV_8UC3) return;
+  if (chroma_.size() != colour.size()) chroma_.create(colour.size(), CV_32FC2);
+  const cv::Rect r = roi & cv::Rect(0, 0, colour.cols, colour.rows);
+  if (r.area() <= 0) return;
+  cv::Mat window(r.size(), CV_32FC2);
+  for (int y = 0; y < r.height; ++y) {
+    const cv::Vec3b* in = colour.ptr<cv::Vec3b>(r.y + y) + r.x;
+    cv::Vec2f* out = window.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < r.width; ++x) {
+      out[x] = cv::Vec2f(static_cast<float>(in[x][2]) - in[x][1], static_cast<float>(in[x][0]) - in[x][1]);
+    }
+  }
+  cv::GaussianBlur(window, chroma_(r), cv::Size(0, 0), 1.0);
+  chroma_valid_ = true;
 }
 
 void FaceTracker::AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem) {
@@ -536,7 +569,8 @@ double FaceTracker::EdgeMisfit(const std::vector<double>& q) const {
 }
 
 void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
-                                 const std::vector<cv::Point2d>& eyes, bool fit_static) {
+                                 const std::vector<cv::Point2d>& eyes, bool fit_static,
+                                 const cv::Mat& colour) {
   // Start frontal, at the depth where the mask is as wide as the box.
   std::vector<double> q = model_.DefaultParams();
   if (!fit_static) {
@@ -582,9 +616,15 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
   std::sort(nodes.begin(), nodes.end());
   nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
 
+  chroma_valid_ = false;
   if (options_.edge_weight > 0) {
-    Smooth(gray, cv::Rect(static_cast<int>(face.x - 0.4 * face.w), static_cast<int>(face.y - 0.5 * face.h),
-                          static_cast<int>(1.8 * face.w), static_cast<int>(2.0 * face.h)));
+    const cv::Rect around(static_cast<int>(face.x - 0.4 * face.w), static_cast<int>(face.y - 0.5 * face.h),
+                          static_cast<int>(1.8 * face.w), static_cast<int>(2.0 * face.h));
+    Smooth(gray, around);
+    // The outline's edges also in colour: where the background is as bright
+    // as the shaded skin at the chin or jaw, only the colour tells them apart
+    // (and in grey the shading's own edge, inside the face, takes the rim).
+    SmoothChroma(colour, around);
   }
   const AcquisitionTargets t{face, points, targets, weights, nodes};
   // What a box and one picture say least about is started from several
@@ -643,6 +683,7 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     }
     q = best_q;
   }
+  chroma_valid_ = false;  // this frame's, for this fit only
   q_ = q;
   if (fit_static || !prepared_) {
     // A new person: their shape is prepared once and held from now on.
@@ -1031,6 +1072,7 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
       if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop
       (void)eye;
       const int steps = static_cast<int>(std::ceil(radius));
+      const bool use_chroma = skin_border && chroma_valid_ && rim.outline;
       double best = options_.edge_min_gradient, best_s = NAN;
       double g_prev = NAN, g_best_prev = NAN, g_best_next = NAN;
       std::vector<double> g(2 * steps + 1, NAN);
@@ -1038,6 +1080,11 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
         const Eigen::Vector2d f = pixel[i] + (k + 0.5) * normal, h = pixel[i] + (k - 0.5) * normal;
         const double change = Sample(smooth, f.x(), f.y()) - Sample(smooth, h.x(), h.y());
         g[k + steps] = rim.polarity == 0 ? std::fabs(change) : rim.polarity * change;
+        if (use_chroma) {
+          const cv::Vec2d c = SampleChroma(chroma_, f.x(), f.y()) - SampleChroma(chroma_, h.x(), h.y());
+          const double colour_change = std::hypot(c[0], c[1]);
+          if (!(g[k + steps] >= colour_change)) g[k + steps] = colour_change;
+        }
       }
       (void)g_prev;
       // The eyes, when acquiring: the outermost edge of at least half the

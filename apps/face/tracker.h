@@ -149,18 +149,22 @@ class FaceTracker {
     double x = 0, y = 0, w = 0, h = 0;
   };
 
-  bool Acquire(const cv::Mat& gray);
+  // `colour`: the frame (BGR), for the outline's edges (empty: grey only).
+  bool Acquire(const cv::Mat& gray, const cv::Mat& colour);
   // The largest face in `roi` of widths in [min_width, max_width] (0: any).
   bool Detect(const cv::Mat& gray, const cv::Rect& roi, Box* face, double min_width = 0, double max_width = 0);
   // The eye centres in `face`'s upper quarters: none, or the image's left one
   // and the right one.
   std::vector<cv::Point2d> FindEyes(const cv::Mat& gray, const Box& face);
   void Smooth(const cv::Mat& gray, const cv::Rect& roi);
+  // chroma_ of a BGR image in `roi`; chroma_valid_ says whether it was made.
+  void SmoothChroma(const cv::Mat& colour, const cv::Rect& roi);
   // A 24x24 thumbnail of the middle of `box` (empty when it is mostly outside).
   cv::Mat Look(const cv::Mat& gray, const Box& box) const;
   void AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* problem);
+  // `colour` (the frame, BGR; may be empty) for the outline's edges.
   void FitToDetection(const cv::Mat& gray, const Box& face, const std::vector<cv::Point2d>& eyes,
-                      bool fit_static);
+                      bool fit_static, const cv::Mat& colour = cv::Mat());
   bool Track(const cv::Mat& gray);
   void Solve(std::vector<double>* q, int* iterations);
   void AttachFeatures(const cv::Mat& gray);
@@ -170,7 +174,10 @@ class FaceTracker {
   // given): how many rim nodes were searched. With skin_border (the
   // acquisition), an eye rim's edge is the outermost of at least half the
   // strongest change instead (every frame, that would take a frame of
-  // glasses for it).
+  // glasses for it). With skin_border and chroma_valid_, the outline's edge
+  // is the stronger of the change of brightness (of its polarity) and the
+  // change of colour (either way): against a background as bright as the
+  // shaded skin beside it, a face's border shows in its colour only.
   std::vector<EdgeTarget> FindEdges(const cv::Mat& smooth, const std::vector<double>& q,
                                     double radius, int* considered = nullptr,
                                     bool skin_border = false) const;
@@ -230,6 +237,10 @@ class FaceTracker {
   std::vector<cv::Mat> pyramid_, prev_pyramid_;
   cv::Mat gray_;
   cv::Mat smooth_;  // CV_32F, blurred grey, valid around the face
+  // CV_32FC2, blurred (R - G, B - G) around the face, made for one
+  // acquisition's fit from its frame (chroma_valid_ while it runs).
+  cv::Mat chroma_;
+  bool chroma_valid_ = false;
   cv::Mat prev_thumb_;
   FrameInfo info_;
   mutable StageTimes times_;  // Positions() counts model time

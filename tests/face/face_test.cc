@@ -116,6 +116,28 @@ TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
   }
 }
 
+// The chin and jaw from their colour: at face-synth's seeds 3 and 4 the
+// shaded skin at the chin is as bright as the background behind it, so in
+// grey the rim took the shading's edge, a few millimetres up the chin, and the
+// lower face was acquired short (face_height 0.92 for 0.96, the chin 8.7 and
+// 6.5 pixels high at 640x480 in tools/face-bench). The colour shows the border.
+TEST(FaceTracker, AcquisitionFindsTheChinAgainstABackgroundAsDark) {
+  for (const unsigned seed : {3u, 4u}) {
+    SynthOptions o;
+    o.frames = 1;
+    o.seed = seed;
+    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
+    const Sequence run = TrackSynthetic(o);
+    ASSERT_TRUE(run.tracked[0].tracking) << "seed " << seed;
+    const Eigen::Vector2d* truth = run.truth[0].Landmark("chin");
+    const Eigen::Vector2d* found = run.tracked[0].Landmark("chin");
+    ASSERT_TRUE(truth && found);
+    EXPECT_LT((*truth - *found).norm(), 2.0) << "seed " << seed;
+    EXPECT_NEAR(run.tracked[0].Param("face_height"), run.truth[0].Param("face_height"), 0.02)
+        << "seed " << seed;
+  }
+}
+
 TEST(FaceTracker, FollowsTheJawOpening) {
   const Sequence run = TrackSynthetic(Small(60));
   // The jaw opens and closes twice in 60 frames (up to 0.64): the track must
