@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
     if (!overlay.empty()) overlay_file = std::make_unique<dag::face::AtomicFile>(overlay);
     std::vector<dag::face::FrameRecord> records;
     int failures = 0, tracked = 0;
+    bool quit = false;
     cv::Mat frame;
     for (;;) {
       bool ok;
@@ -175,11 +176,20 @@ int main(int argc, char** argv) {
         }
         if (display) {
           cv::imshow("face-tracker", drawn);
-          if ((cv::waitKey(1) & 0xff) == 27) break;
+          // Esc, q or closing the window stops (what was tracked is written
+          // as usual); space holds the frame until the next space.
+          auto open = [] { return cv::getWindowProperty("face-tracker", cv::WND_PROP_VISIBLE) > 0; };
+          int key = cv::waitKey(1) & 0xff;
+          if (key == ' ') {
+            do key = cv::waitKey(100) & 0xff;
+            while (key != ' ' && key != 27 && key != 'q' && open());
+          }
+          quit = key == 27 || key == 'q' || !open();
         }
         times->draw += dag::face::ThreadSeconds() - t0;
       }
       records.push_back(std::move(record));
+      if (quit) break;
       if (!input.empty() && records.size() % 30 == 0) {
         std::cerr << "face-tracker: frame " << records.size() << "/" << total << ", tracked " << tracked
                   << "\n";

@@ -1,12 +1,15 @@
 """What the end-to-end tests of the glove programs share (usage_e2e.py, view_e2e.py):
 their command line, a mistake's check (exit status, one line naming the program), a
-glove-sim on a pseudo-terminal that takes poses, and the verdict."""
+glove-sim on a pseudo-terminal that takes poses, and the verdict (tests/e2e.py's)."""
 import argparse
 import os
 import queue
 import subprocess
 import sys
 import threading
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from e2e import verdict  # noqa: E402,F401  (the glove scripts import it from here)
 
 
 def arguments(doc, *names):
@@ -97,10 +100,3 @@ def nothing_written(path):
     written = os.path.exists(path)
     print(f"{'FAIL' if written else 'ok'}: nothing written to {path}")
     return not written
-
-
-def verdict(checks):
-    """Prints PASS or the number of failures and exits 0 or 1; `checks` are booleans."""
-    failures = list(checks).count(False)
-    print("PASS" if not failures else f"{failures} failure(s)")
-    sys.exit(1 if failures else 0)

@@ -12,78 +12,14 @@ Usage: window_e2e.py --bin DIR --calibration CALIB.json --work DIR
 """
 import json
 import os
-import shutil
-import struct
 import subprocess
+import sys
 import time
 
-from glove_programs import GloveSim, arguments, verdict
+from glove_programs import GloveSim, arguments
 
-
-def read_xwd(data):
-    """(width, height, rows of (r, g, b)) of an X window dump of a TrueColor window
-    (xwd's format, version 7, 32 bits a pixel)."""
-    f = struct.unpack(">25I", data[:100])
-    header_size, version, fmt, width, height = f[0], f[1], f[2], f[4], f[5]
-    byte_order, bits_per_pixel, bytes_per_line, ncolors = f[7], f[11], f[12], f[19]
-    masks = f[14:17]
-    if version != 7 or fmt != 2 or bits_per_pixel != 32:
-        raise SystemExit(f"xwd: an unexpected dump (version {version}, format {fmt}, "
-                         f"{bits_per_pixel} bits a pixel)")
-    shifts = [(m & -m).bit_length() - 1 for m in masks]
-    start = header_size + 12 * ncolors
-    order = "<" if byte_order == 0 else ">"
-    rows = []
-    for y in range(height):
-        at = start + y * bytes_per_line
-        pixels = struct.unpack(f"{order}{width}I", data[at:at + 4 * width])
-        rows.append([tuple((p & m) >> s for m, s in zip(masks, shifts)) for p in pixels])
-    return width, height, rows
-
-
-class Display:
-    """Xvfb on a display of its choosing (-displayfd) as a context: the environment
-    for its clients."""
-
-    def __enter__(self):
-        read, write = os.pipe()
-        self.proc = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0",
-                                      "1280x1000x24", "-nolisten", "tcp"],
-                                     pass_fds=(write,), stderr=subprocess.DEVNULL)
-        os.close(write)
-        with os.fdopen(read) as f:
-            number = f.readline().strip()
-        if not number:
-            self.proc.kill()
-            raise SystemExit("Xvfb did not start")
-        self.env = dict(os.environ, DISPLAY=":" + number)
-        return self
-
-    def __exit__(self, *exc):
-        self.proc.terminate()
-        self.proc.wait(timeout=10)
-        return False
-
-    def run(self, *cmd):
-        return subprocess.run(cmd, env=self.env, capture_output=True, text=True,
-                              timeout=30)
-
-    def window(self, name, timeout=60):
-        """The id of the window called `name`, once it is there."""
-        end = time.time() + timeout
-        while time.time() < end:
-            r = self.run("xdotool", "search", "--name", f"^{name}$")
-            if r.returncode == 0 and r.stdout.split():
-                return r.stdout.split()[0]
-            time.sleep(0.2)
-        raise SystemExit(f"no window {name!r} after {timeout} s")
-
-    def dump(self, window):
-        r = subprocess.run(["xwd", "-id", window, "-silent"], env=self.env,
-                           capture_output=True, timeout=30)
-        if r.returncode != 0:
-            raise SystemExit(f"xwd failed: {r.stderr.decode(errors='replace')}")
-        return read_xwd(r.stdout)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from e2e import Checks, Display, missing_tools  # noqa: E402
 
 
 def skin(rows):
@@ -108,10 +44,7 @@ def bars(rows):
 
 def main():
     args = arguments(__doc__, "--bin", "--calibration")
-    missing = [p for p in ("Xvfb", "xdotool", "xwd") if shutil.which(p) is None]
-    if missing:
-        raise SystemExit(f"window_e2e.py: needs {', '.join(missing)} "
-                         "(Debian's xvfb, xdotool, x11-apps: tools/setup installs them)")
+    missing_tools(*Display.NEEDS)
     link = os.path.join(args.work, "glove")
     saved = os.path.join(args.work, "saved.json")
     if os.path.exists(saved):
@@ -119,24 +52,12 @@ def main():
     with open(args.calibration, "rb") as f:
         loaded_bytes = f.read()
     loaded = json.loads(loaded_bytes)
-    checks = []
-
-    def check(ok, what):
-        print(f"{'ok' if ok else 'FAIL'}: {what}", flush=True)
-        checks.append(bool(ok))
-
-    runtime_dir = os.path.join(args.work, "xdg")
-    os.makedirs(runtime_dir, mode=0o700, exist_ok=True)
-    with Display() as x, GloveSim(args.bin, link, args.calibration, seed=5) as sim:
+    check = Checks()
+    with Display(args.work) as x, GloveSim(args.bin, link, args.calibration, seed=5) as sim:
         sim.pose("fist")
-        # under AddressSanitizer (the sanitizer tree): leaks inside the window's
-        # desktop libraries are theirs, not glove-view's
-        supp = os.path.join(os.path.dirname(os.path.abspath(__file__)), "window_lsan.supp")
-        lsan = ":".join(filter(None, [os.environ.get("LSAN_OPTIONS"), f"suppressions={supp}"]))
-        env = dict(x.env, XDG_RUNTIME_DIR=runtime_dir, LSAN_OPTIONS=lsan)
         view = subprocess.Popen([os.path.join(args.bin, "glove-view"), "--port", link,
                                  "--calibration", args.calibration, "--save", saved],
-                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                env=x.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
         try:
             hand = x.window("glove-view")
@@ -189,7 +110,7 @@ def main():
           got.get("dip_coupling") == loaded["dip_coupling"], "the cross terms as loaded")
     with open(args.calibration, "rb") as f:
         check(f.read() == loaded_bytes, "the --calibration file is untouched")
-    verdict(checks)
+    check.verdict()
 
 
 if __name__ == "__main__":
