@@ -55,6 +55,10 @@ constexpr double kNostrilContrast = 12.0;
 // An eye rim's edge is the outermost of at least this part of the strongest
 // change along the normal.
 constexpr double kEyeEdgeFraction = 0.5;
+// An eye rim's corner: a node where the rim turns by more than this, degrees
+// (at the eye corners its sides meet at 50-60 degrees in the image, a turn of
+// 120-130; every other node of an eye's rim turns by less than 20).
+constexpr double kEyeCornerTurnDeg = 60.0;
 // The weight of a nostril's residual (per pixel; chosen on tools/face-bench's
 // synthetic sequence, 2 and 4 tried: 1.03 and 0.97 px).
 constexpr double kNostrilWeight = 4.0;
@@ -1067,6 +1071,20 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
       if (!ok[i] || !ok[a] || !ok[b]) continue;
       const Eigen::Vector2d tangent = pixel[b] - pixel[a];
       if (tangent.norm() < 1e-6) continue;
+      // An eye's corners, when acquiring: along the corner's normal (the
+      // eye's axis) the opening narrows to nothing, so under the blur its
+      // change grows inwards from the tip and the edge found sits a pixel or
+      // two inside the corner (or, where that change stays weak, on the skin's
+      // texture outside). Both eyes came out narrower, and since the model
+      // widens an eye only by moving it (eye_spacing), closer together. The
+      // lids beside a corner, whose normals cross the axis, place it.
+      if (skin_border && rim.polarity == 0) {
+        const Eigen::Vector2d in = pixel[i] - pixel[a], out = pixel[b] - pixel[i];
+        if (in.norm() > 1e-9 && out.norm() > 1e-9 &&
+            in.normalized().dot(out.normalized()) < std::cos(kEyeCornerTurnDeg * M_PI / 180.0)) {
+          continue;
+        }
+      }
       if (considered) ++*considered;
       Eigen::Vector2d normal = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
       if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop

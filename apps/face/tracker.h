@@ -174,7 +174,8 @@ class FaceTracker {
   // given): how many rim nodes were searched. With skin_border (the
   // acquisition), an eye rim's edge is the outermost of at least half the
   // strongest change instead (every frame, that would take a frame of
-  // glasses for it). With skin_border and chroma_valid_, the outline's edge
+  // glasses for it), and its corners are not searched (along a corner's
+  // normal the opening narrows to nothing: the edge found is inside it). With skin_border and chroma_valid_, the outline's edge
   // is the stronger of the change of brightness (of its polarity) and the
   // change of colour (either way): against a background as bright as the
   // shaded skin beside it, a face's border shows in its colour only.

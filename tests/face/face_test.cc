@@ -138,6 +138,35 @@ TEST(FaceTracker, AcquisitionFindsTheChinAgainstABackgroundAsDark) {
   }
 }
 
+// The eyes' spacing: face-synth's person has the eye centres 2 mm further
+// apart than the mask. The acquisition searched an eye rim's edge at its
+// corners too, along the eye's axis, where the opening narrows to nothing:
+// the edge found sat inside the corner, the eyes came out narrower and, the
+// model widening an eye only by moving it, closer together: at 320x240 the
+// outer corners 1.3 to 2.0 pixels (1.6 on the mean) too close over seeds 1-5,
+// eye_spacing -0.2 to -0.6 mm. Without the corners: 0.1 to 1.5 pixels (0.7),
+// -0.04 to 0.4 mm.
+TEST(FaceTracker, AcquisitionDoesNotPullTheEyesTogether) {
+  double apart = 0, spacing = 0;
+  const int seeds = 5;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    SynthOptions o = Small(1);
+    o.seed = static_cast<unsigned>(seed);
+    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
+    const Sequence run = TrackSynthetic(o);
+    ASSERT_TRUE(run.tracked[0].tracking) << "seed " << seed;
+    ASSERT_NEAR(run.truth[0].Param("eye_spacing"), 2.0, 1e-9);
+    auto separation = [](const FrameRecord& r) {
+      return (*r.Landmark("left_eye_outer") - *r.Landmark("right_eye_outer")).norm();
+    };
+    apart += separation(run.tracked[0]) - separation(run.truth[0]);
+    spacing += run.tracked[0].Param("eye_spacing");
+  }
+  EXPECT_GT(apart / seeds, -1.0);
+  EXPECT_LT(apart / seeds, 1.0);
+  EXPECT_GT(spacing / seeds, 0.0);  // wider apart than the mask's, as they are
+}
+
 TEST(FaceTracker, FollowsTheJawOpening) {
   const Sequence run = TrackSynthetic(Small(60));
   // The jaw opens and closes twice in 60 frames (up to 0.64): the track must
