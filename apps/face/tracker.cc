@@ -62,6 +62,20 @@ constexpr double kEyeCornerTurnDeg = 60.0;
 // The weight of a nostril's residual (per pixel; chosen on tools/face-bench's
 // synthetic sequence, 2 and 4 tried: 1.03 and 0.97 px).
 constexpr double kNostrilWeight = 4.0;
+// Every frame, where the mouth's opening across a rim node is narrower than
+// this (pixels, the reach of a frame's edge search), its rim has no edge of
+// its own to find: closed, it is the line where the lips meet (face-synth
+// draws none there) and the edges in reach are the lips' outer borders;
+// nearly closed, the search crosses the opening to the far lip, and the
+// opening's centre no longer tells which way is in. (1.5, 2.5, 3, 3.5 and 4.5
+// tried on tools/face-bench's seeds 1-5 at 25c7ab6: 3 and 3.5 best.)
+constexpr double kClosedMouth = 3.0;
+// Every frame, the mouth rim's edge is the innermost step into darker of at
+// least this part of the strongest along the normal: the opening's border,
+// not the lips' outer border outside it (skin to lip, often the stronger).
+// Not at the acquisition: there, with the search's wider band, both rules
+// made the nose and the eyes' spacing worse (the tests of both failed).
+constexpr double kMouthEdgeFraction = 0.5;
 
 // Adds the time of its scope to *total, less what *exclude grew by meanwhile
 // (the model's evaluations inside a solve count as model time only).
@@ -1036,6 +1050,24 @@ void FaceTracker::FindRims() {
   for (Rim& rim : rims_) {
     if (std::find(rim.nodes.begin(), rim.nodes.end(), mouth) != rim.nodes.end()) rim.polarity = -1;
   }
+  // Across the mouth: per node, the nearest node on the loop's far half
+  // at the default parameters (the lips together).
+  const std::vector<double> neutral = Positions(model_.DefaultParams());
+  auto at = [&](int n) { return Eigen::Vector3d(neutral[3 * n], neutral[3 * n + 1], neutral[3 * n + 2]); };
+  for (Rim& rim : rims_) {
+    if (rim.polarity != -1) continue;
+    const int k = static_cast<int>(rim.nodes.size());
+    for (int i = 0; i < k; ++i) {
+      int nearest = (i + k / 2) % k;
+      double d_min = HUGE_VAL;
+      for (int step = k / 4; step <= k - k / 4; ++step) {
+        const int j = (i + step) % k;
+        const double d = (at(rim.nodes[j]) - at(rim.nodes[i])).norm();
+        if (d < d_min) d_min = d, nearest = j;
+      }
+      rim.across.push_back(nearest);
+    }
+  }
 }
 
 std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smooth,
@@ -1085,6 +1117,9 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
           continue;
         }
       }
+      const bool mouth = rim.polarity == -1 && !skin_border;  // see kMouthEdgeFraction
+      // Where the mouth is (nearly) closed, no edge (see kClosedMouth).
+      if (mouth && ok[rim.across[i]] && (pixel[rim.across[i]] - pixel[i]).norm() < kClosedMouth) continue;
       if (considered) ++*considered;
       Eigen::Vector2d normal = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
       if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop
@@ -1112,9 +1147,13 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
       if (rim.polarity == 0 && skin_border) {
         for (double v : g) floor = std::max(floor, kEyeEdgeFraction * v);
       }
+      if (mouth) {
+        for (double v : g) floor = std::max(floor, kMouthEdgeFraction * v);
+      }
       for (int k = -steps; k <= steps; ++k) {
         const double v = g[k + steps];
-        if (!(v > best) || v < floor) continue;
+        // The mouth's: the innermost edge above the floor, not the strongest.
+        if (!(v > (mouth ? options_.edge_min_gradient : best)) || v < floor) continue;
         if (rim.polarity == 0 && std::isfinite(best_s)) break;
         // A local maximum only (the edge, not its shoulder).
         if (k > -steps && !(v >= g[k + steps - 1])) continue;

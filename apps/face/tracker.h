@@ -138,6 +138,10 @@ class FaceTracker {
     // (the face inside the outline), -1 darker (the mouth), 0 either (the
     // eyes: white or iris).
     int polarity = 0;
+    // The mouth's only: per node, the node across the opening from it (the
+    // nearest on the loop's far half at the default parameters), whose
+    // distance in the image says how far open the mouth is there.
+    std::vector<int> across;
   };
   struct EdgeTarget {
     int node;
