@@ -60,7 +60,7 @@ constexpr double kEyeEdgeFraction = 0.5;
 // 120-130; every other node of an eye's rim turns by less than 20).
 constexpr double kEyeCornerTurnDeg = 60.0;
 // The weight of a nostril's residual (per pixel; chosen on tools/face-bench's
-// synthetic sequence, 2 and 4 tried: 1.03 and 0.97 px).
+// synthetic sequence at 36f15ea, 2 and 4 tried: 1.03 and 0.97 px then).
 constexpr double kNostrilWeight = 4.0;
 // Every frame, where the mouth's opening across a rim node is narrower than
 // this (pixels, the reach of a frame's edge search), its rim has no edge of
@@ -1077,7 +1077,6 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
   std::vector<EdgeTarget> edges;
   if (considered) *considered = 0;
   const std::vector<double> positions = Positions(q);
-  const Eigen::Vector3d eye = camera_.Center();
   for (const Rim& rim : rims_) {
     const int m = static_cast<int>(rim.nodes.size());
     std::vector<Eigen::Vector2d> pixel(m);
@@ -1123,11 +1122,10 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
       if (considered) ++*considered;
       Eigen::Vector2d normal = Eigen::Vector2d(-tangent.y(), tangent.x()).normalized();
       if (normal.dot(centre - pixel[i]) < 0) normal = -normal;  // into the loop
-      (void)eye;
       const int steps = static_cast<int>(std::ceil(radius));
       const bool use_chroma = skin_border && chroma_valid_ && rim.outline;
       double best = options_.edge_min_gradient, best_s = NAN;
-      double g_prev = NAN, g_best_prev = NAN, g_best_next = NAN;
+      double g_best_prev = NAN, g_best_next = NAN;
       std::vector<double> g(2 * steps + 1, NAN);
       for (int k = -steps; k <= steps; ++k) {
         const Eigen::Vector2d f = pixel[i] + (k + 0.5) * normal, h = pixel[i] + (k - 0.5) * normal;
@@ -1139,7 +1137,6 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
           if (!(g[k + steps] >= colour_change)) g[k + steps] = colour_change;
         }
       }
-      (void)g_prev;
       // The eyes, when acquiring: the outermost edge of at least half the
       // strongest's change (the skin's border; inside it the iris and pupil
       // make stronger ones).
