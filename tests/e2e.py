@@ -1,6 +1,7 @@
 """Shared by the end-to-end scripts of tests/ (run as programs by ctest): ok/FAIL lines
 and the verdict, and a virtual X display (Xvfb) with window dumps (xwd) for the apps'
 windows. Not a pytest module."""
+import contextlib
 import os
 import shutil
 import struct
@@ -89,6 +90,20 @@ class Display:
         self.proc.terminate()
         self.proc.wait(timeout=10)
         return False
+
+    @contextlib.contextmanager
+    def app(self, *cmd):
+        """Runs `cmd` on this display, its output captured as text, as a context that
+        yields the process: one still running when the context ends (a check that
+        raised, a key that did not close it) is killed."""
+        proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            yield proc
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
 
     def run(self, *cmd):
         return subprocess.run(cmd, env=self.env, capture_output=True, text=True,

@@ -75,11 +75,8 @@ def main():
                     "--size", "640x480", "--seed", "4"], check=True, timeout=600)
     check = Checks()
     with Display(args.work) as x:
-        tracker = subprocess.Popen([os.path.join(args.bin, "face-tracker"), "--input", clip,
-                                    "--output", track, "--plot", plot],
-                                   env=x.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   text=True)
-        try:
+        with x.app(os.path.join(args.bin, "face-tracker"), "--input", clip, "--output", track,
+                   "--plot", plot) as tracker:
             window = x.window("face-tracker")
             # Keys reach the window once it shows a frame (it is mapped and can
             # take the focus); one that came before is pressed again.
@@ -110,10 +107,6 @@ def main():
             time.sleep(0.5)
             x.run("xdotool", "key", "Escape")
             out, err = tracker.communicate(timeout=60)
-        finally:
-            if tracker.poll() is None:
-                tracker.kill()
-                tracker.communicate()
     print(out + err)
     check(tracker.returncode == 0, f"Esc stops face-tracker with exit status 0 (got {tracker.returncode})")
     lines = []

@@ -12,7 +12,6 @@ Usage: window_e2e.py --bin DIR --calibration CALIB.json --work DIR
 """
 import json
 import os
-import subprocess
 import sys
 import time
 
@@ -55,11 +54,8 @@ def main():
     check = Checks()
     with Display(args.work) as x, GloveSim(args.bin, link, args.calibration, seed=5) as sim:
         sim.pose("fist")
-        view = subprocess.Popen([os.path.join(args.bin, "glove-view"), "--port", link,
-                                 "--calibration", args.calibration, "--save", saved],
-                                env=x.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
-        try:
+        with x.app(os.path.join(args.bin, "glove-view"), "--port", link,
+                   "--calibration", args.calibration, "--save", saved) as view:
             hand = x.window("glove-view")
             panel = x.window("glove-view calibration")
             # side by side: the bars' window below the hand's (both open at 0, 0)
@@ -85,10 +81,6 @@ def main():
             time.sleep(0.5)
             x.run("xdotool", "key", "q")
             out, err = view.communicate(timeout=30)
-        finally:
-            if view.poll() is None:
-                view.kill()
-                view.communicate()
     print(out + err)
     check(view.returncode == 0, f"q closes glove-view with exit status 0 "
                                 f"(got {view.returncode})")
