@@ -160,29 +160,28 @@ class EdgeResidual : public ceres::CostFunction {
   Eigen::Vector2d normal_;
 };
 
-double Sample(const cv::Mat& image, double x, double y) {
+// The bilinear interpolation of a CV_32FC(C) image at (x, y); NAN (every
+// channel) outside.
+template <int C>
+cv::Vec<double, C> Bilinear(const cv::Mat& image, double x, double y) {
+  using Pixel = cv::Vec<float, C>;
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows) return NAN;
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows) return cv::Vec<double, C>::all(NAN);
   const double fx = x - x0, fy = y - y0;
-  const float* r0 = image.ptr<float>(y0);
-  const float* r1 = image.ptr<float>(y0 + 1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
-}
-
-// Sample() of both channels of a CV_32FC2 image (NAN outside).
-cv::Vec2d SampleChroma(const cv::Mat& image, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.cols || y0 + 1 >= image.rows) return cv::Vec2d(NAN, NAN);
-  const double fx = x - x0, fy = y - y0;
-  const cv::Vec2f* r0 = image.ptr<cv::Vec2f>(y0);
-  const cv::Vec2f* r1 = image.ptr<cv::Vec2f>(y0 + 1);
-  cv::Vec2d v;
-  for (int c = 0; c < 2; ++c) {
-    v[c] = (1 - fy) * ((1 - fx) * r0[x0][c] + fx * r0[x0 + 1][c]) +
-           fy * ((1 - fx) * r1[x0][c] + fx * r1[x0 + 1][c]);
+  const Pixel* r0 = image.ptr<Pixel>(y0);
+  const Pixel* r1 = image.ptr<Pixel>(y0 + 1);
+  cv::Vec<double, C> v;
+  for (int c = 0; c < C; ++c) {
+    v[c] = (1 - fy) * ((1 - fx) * r0[x0][c] + fx * r0[x0 + 1][c]) + fy * ((1 - fx) * r1[x0][c] + fx * r1[x0 + 1][c]);
   }
   return v;
 }
+
+// A grey CV_32F image's value (the smoothed picture).
+double Sample(const cv::Mat& image, double x, double y) { return Bilinear<1>(image, x, y)[0]; }
+
+// Both channels of a CV_32FC2 image (the smoothed chroma).
+cv::Vec2d SampleChroma(const cv::Mat& image, double x, double y) { return Bilinear<2>(image, x, y); }
 
 }  // namespace
 
