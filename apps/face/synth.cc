@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <stdexcept>
 
 #include "dag/render.h"
@@ -170,8 +171,7 @@ bool Inside(int frame, std::pair<int, int> range) {
 FaceSynth::FaceSynth(const Model& model, SynthOptions options)
     : model_(model),
       options_(std::move(options)),
-      camera_(VideoCamera(options_.width, options_.height, options_.fov_deg)),
-      noise_rng_(options_.seed * 7919u + 17u) {
+      camera_(VideoCamera(options_.width, options_.height, options_.fov_deg)) {
   if (options_.frames < 1) throw std::invalid_argument("face-synth: no frames");
   const std::vector<double> neutral = model_.EvaluateAt(model_.DefaultParams(), false).positions;
   for (int n = 0; n < model_.num_nodes(); ++n) {

@@ -7,7 +7,6 @@
 #define DAG_APPS_FACE_SYNTH_H_
 
 #include <opencv2/core.hpp>
-#include <random>
 #include <utility>
 #include <vector>
 
@@ -62,7 +61,6 @@ class FaceSynth {
   std::vector<Eigen::Vector2d> uvs_;
   cv::Mat textures_[2];
   cv::Mat background_;
-  std::mt19937 noise_rng_;
 };
 
 }  // namespace dag::face

@@ -107,8 +107,12 @@ TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
     const double truth = run.truth[0].Param("nose_length");
     EXPECT_NEAR(std::fabs(truth), 2.0, 1e-9);
     // Without the nostrils the fit left it at the mask's 0. With them it has
-    // the right sign and about the right size, though it overshoots (by 0.8
-    // to 1.6 mm here, depending on the noise).
+    // the right sign and about the right size, depending on the noise: over
+    // the draws of cv::setRNGSeed(1..8) the first person's -2 came out -2.3
+    // to -2.9 and the second's +2 came out 0.65 to 1.56 (1.56 with this one).
+    // The second is found with the jaw closed where it is open by 0.08: the
+    // fit lengthens the lower face instead (face_height 1.08 for 1.05), which
+    // lowers the nostrils, and the nose comes out short for them.
     const double found =
         run.tracked[0].Param("nose_length") * (truth > 0 ? 1 : -1);
     EXPECT_GT(found, 1.0) << "cut " << cut;
