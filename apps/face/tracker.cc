@@ -70,12 +70,31 @@ constexpr double kNostrilWeight = 4.0;
 // opening's centre no longer tells which way is in. (1.5, 2.5, 3, 3.5 and 4.5
 // tried on tools/face-bench's seeds 1-5 at 25c7ab6: 3 and 3.5 best.)
 constexpr double kClosedMouth = 3.0;
-// Every frame, the mouth rim's edge is the innermost step into darker of at
-// least this part of the strongest along the normal: the opening's border,
-// not the lips' outer border outside it (skin to lip, often the stronger).
-// Not at the acquisition: there, with the search's wider band, both rules
-// made the nose and the eyes' spacing worse (the tests of both failed).
+// The mouth rim's edge is the innermost step into darker of at least this
+// part of the strongest along the normal: the opening's border, not the lips'
+// outer border outside it (skin to lip, often the stronger). Every frame and
+// at the acquisition alike: acquired on the strongest step instead, the
+// mouth's rim sat on the lips' outer borders, and its misfit pulled the depth
+// and the smiles (face-synth's seeds 1-10, 640x480: 1.01 pixels on the mean
+// that way, 0.80 this way).
 constexpr double kMouthEdgeFraction = 0.5;
+// The prior of the acquisition's fit on the eyes' spacing (the distance of the
+// eye centres less the mask's), mm: the spread of adults' interpupillary
+// distance (standard deviation 3.8 mm, Dodgson 2004, "Variation and extrema of
+// human interpupillary distance"). The other static parameters' prior is 0.2
+// of their declared range (for eye_spacing that would be 2 mm, which held the
+// eyes of face-synth's person, 2 mm further apart than the mask's, at -0.1 to
+// 1.1 mm over its seeds 1-10; with 3.8 mm, 0.6 to 2.0).
+constexpr double kEyeSpacingSigma = 3.8;
+// What the acquisition holds at a start value (a new person's jaw) is free in
+// its last round, with a prior this part of its declared range wide around
+// the start: held to the end, face-synth's second person, whose jaw is open by
+// 0.08, was acquired with it closed and the lower face long instead
+// (face_height 1.08 for 1.05), which put the nostrils low and the nose 0.5 to
+// 1.3 mm short. Free without the prior, the jaw opened by a tenth where it is
+// closed (see FitToDetection). (0.02, 0.03 and 0.05 tried on face-synth's
+// seeds 1-10: all alike.)
+constexpr double kHeldRefineSigma = 0.03;
 
 // Adds the time of its scope to *total, less what *exclude grew by meanwhile
 // (the model's evaluations inside a solve count as model time only).
@@ -499,10 +518,11 @@ void FaceTracker::AddCommonTerms(ModelEvaluationCache* cache, ceres::Problem* pr
 }
 
 std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
-                                           const std::vector<int>& hold_first, const std::vector<int>& hold_all) {
+                                           const std::vector<int>& hold_first, const std::vector<int>& hold_until_last) {
   // Round 0: the detector's box alone, the expressions and `hold_first` held
   // at their start; then the rims' edges, searched in ever narrower bands (an
-  // ICP), with the box as a weak anchor, `hold_all` still held.
+  // ICP), with the box as a weak anchor, `hold_until_last` still held but in
+  // the last round (see kHeldRefineSigma).
   const double radii[] = {0.0, 0.07 * t.face.w, 0.035 * t.face.w, 0.018 * t.face.w};
   for (double radius : radii) {
     if (radius > 0 && options_.edge_weight <= 0) break;
@@ -514,9 +534,12 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     problem_options.evaluation_callback = &cache;
     ceres::Problem problem(problem_options);
     cache.AddParameterBlocks(&problem);
+    // `hold_until_last` in the last round: free, near where they were held.
+    const bool last = radius == radii[std::size(radii) - 1];
+    std::vector<int> held, near;
+    (last ? near : held) = hold_until_last;
     // The expressions once the edges are in: a face may be found smiling or
     // with the mouth open.
-    std::vector<int> held = hold_all;
     if (radius == 0 || options_.acquire_expression_sigma <= 0) {
       held.insert(held.end(), local_params_.begin(), local_params_.end());
     } else {
@@ -530,6 +553,14 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     std::sort(held.begin(), held.end());
     held.erase(std::unique(held.begin(), held.end()), held.end());
     if (!held.empty()) cache.HoldParamsConstant(&problem, held);
+    if (!near.empty()) {
+      std::vector<double> at, sigmas;
+      for (int p : near) {
+        at.push_back(q[p]);
+        sigmas.push_back(kHeldRefineSigma * (model_.param(p).upper - model_.param(p).lower));
+      }
+      problem.AddResidualBlock(new ParameterPrior(cache, near, at, sigmas), nullptr, cache.blocks());
+    }
     // Once the edges are in, the box only keeps the fit from wandering: its
     // layout is the generic mask's, not this person's.
     const double anchor = radius > 0 ? 0.1 : 1.0;
@@ -554,7 +585,7 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
             new ceres::CauchyLoss(1.0), cache.blocks());
       }
     }
-    if (fit_static) AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2);
+    if (fit_static) AddStaticPrior(cache, &problem);
     // Roughly frontal: the box says little about the turn of the head.
     std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
     problem.AddResidualBlock(new ParameterPrior(cache, turn, {0, 0, 0}, {0.15, 0.15, 0.15}), nullptr,
@@ -573,6 +604,21 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     q = cache.Params();
   }
   return q;
+}
+
+void FaceTracker::AddStaticPrior(const ModelEvaluationCache& cache, ceres::Problem* problem) const {
+  const int spacing = model_.FindParam("eye_spacing");
+  std::vector<int> params;
+  std::vector<double> means, sigmas;
+  for (int p : static_params_) {
+    const ParamInfo& info = model_.param(p);
+    if (!info.has_lower() || !info.has_upper() || !(info.upper > info.lower)) continue;
+    params.push_back(p);
+    means.push_back(info.default_value);
+    sigmas.push_back(p == spacing ? kEyeSpacingSigma : 0.2 * (info.upper - info.lower));
+  }
+  if (params.empty()) return;
+  problem->AddResidualBlock(new ParameterPrior(cache, params, means, sigmas), nullptr, cache.blocks());
 }
 
 double FaceTracker::EdgeMisfit(const std::vector<double>& q) const {
@@ -652,7 +698,8 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
   // faces of Megamind.avi are a third shorter below the eyes than the mask),
   // each with the jaw closed and half open, held: in one picture an open jaw
   // and a long lower face both lower the chin, and a fit free in both finds
-  // the jaw open by some tenth, which then stays all the track.
+  // the jaw open by some tenth, which then stays all the track. (In the last
+  // round the jaw may move a few hundredths from its start: kHeldRefineSigma.)
   const int height = model_.FindParam("face_height");
   const int jaw = model_.FindParam("jaw");
   auto usable = [&](int p) {
@@ -668,7 +715,7 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
   };
   struct Start {
     std::vector<std::pair<int, double>> values;
-    std::vector<int> hold_first, hold_all;
+    std::vector<int> hold_first, hold_until_last;
   };
   std::vector<Start> starts;
   if (options_.edge_weight > 0 && options_.acquisition_starts > 0 && usable(height) && usable(jaw)) {
@@ -691,7 +738,7 @@ void FaceTracker::FitToDetection(const cv::Mat& gray, const Box& face,
     for (const Start& start : starts) {
       std::vector<double> from = q;
       for (const auto& [p, v] : start.values) from[p] = v;
-      std::vector<double> fitted = FitRounds(t, from, fit_static, start.hold_first, start.hold_all);
+      std::vector<double> fitted = FitRounds(t, from, fit_static, start.hold_first, start.hold_until_last);
       const double misfit = EdgeMisfit(fitted);
       if (misfit < best) {
         best = misfit;
@@ -1115,7 +1162,7 @@ std::vector<FaceTracker::EdgeTarget> FaceTracker::FindEdges(const cv::Mat& smoot
           continue;
         }
       }
-      const bool mouth = rim.polarity == -1 && !skin_border;  // see kMouthEdgeFraction
+      const bool mouth = rim.polarity == -1;  // see kMouthEdgeFraction
       // Where the mouth is (nearly) closed, no edge (see kClosedMouth).
       if (mouth && ok[rim.across[i]] && (pixel[rim.across[i]] - pixel[i]).norm() < kClosedMouth) continue;
       if (considered) ++*considered;

@@ -49,7 +49,11 @@ struct TrackerOptions {
   int min_inliers = 12;
   double min_flow_survival = 0.35;  // of the features, per frame (occlusion)
   int max_iterations = 10;          // Ceres, per frame
-  double expression_sigma = 0.15;   // prior towards the last frame's locals
+  // The prior towards the last frame's expressions, per frame. (0.5 is 0.02
+  // px better on face-synth's seeds 1-10, but the smiles on Megamind.avi
+  // then swing between their bounds from frame to frame and its NME is 0.089
+  // for 0.086.)
+  double expression_sigma = 0.15;
   // Image edges on the mask's rims (eye and mouth openings, the outline): the
   // acquisition fits them (refining the detector's box), and every frame they
   // hold the track against drift with this weight (0: flow only).
@@ -63,8 +67,10 @@ struct TrackerOptions {
   int acquisition_starts = 3;
   // The expressions in the acquisition's fit, once the edges are in: free
   // with the model's prior of this width relative to their ranges (0: held
-  // neutral); a new person's jaw is held at its starts.
-  double acquire_expression_sigma = 0.5;
+  // neutral); a new person's jaw is held at its starts. (0.2, 0.3, 0.4 and
+  // 0.5 compared on face-synth's seeds 1-10; 0.2 and 0.3 alike on the mean,
+  // 0.3 kept for its worst seed.)
+  double acquire_expression_sigma = 0.3;
   // A face found within this many frames of losing the track, at the size
   // the lost one had (and, when a cut lost it, where it was and looking like
   // it: the normalised correlation of the middles of the boxes above
@@ -175,14 +181,17 @@ class FaceTracker {
   void Verify(const cv::Mat& gray);
   // Along the image normal of every rim node, within +-radius pixels, the
   // strongest edge of `smooth` (a blurred grey image); *considered (when
-  // given): how many rim nodes were searched. With skin_border (the
-  // acquisition), an eye rim's edge is the outermost of at least half the
-  // strongest change instead (every frame, that would take a frame of
-  // glasses for it), and its corners are not searched (along a corner's
-  // normal the opening narrows to nothing: the edge found is inside it). With skin_border and chroma_valid_, the outline's edge
-  // is the stronger of the change of brightness (of its polarity) and the
-  // change of colour (either way): against a background as bright as the
-  // shaded skin beside it, a face's border shows in its colour only.
+  // given): how many rim nodes were searched. The mouth's edge is the
+  // innermost strong step into darker (the opening's border), none where the
+  // mouth is nearly closed. With skin_border (the acquisition), an eye rim's
+  // edge is the outermost of at least half the strongest change instead
+  // (every frame, that would take a frame of glasses for it), and its corners
+  // are not searched (along a corner's normal the opening narrows to nothing:
+  // the edge found is inside it). With skin_border and chroma_valid_, the
+  // outline's edge is the stronger of the change of brightness (of its
+  // polarity) and the change of colour (either way): against a background as
+  // bright as the shaded skin beside it, a face's border shows in its colour
+  // only.
   std::vector<EdgeTarget> FindEdges(const cv::Mat& smooth, const std::vector<double>& q,
                                     double radius, int* considered = nullptr,
                                     bool skin_border = false) const;
@@ -197,13 +206,17 @@ class FaceTracker {
   };
   // The acquisition's fit from q: the box, then the rims' edges in narrowing
   // bands (smooth_ around the box); `hold_first` held at q in the box's
-  // round, `hold_all` in every round.
+  // round, `hold_until_last` in every round but the last, where they are free
+  // with a narrow prior around q.
   std::vector<double> FitRounds(const AcquisitionTargets& t, std::vector<double> q, bool fit_static,
-                                const std::vector<int>& hold_first, const std::vector<int>& hold_all);
+                                const std::vector<int>& hold_first, const std::vector<int>& hold_until_last);
   // How far the rims at q are from the image's edges of their polarity: the
   // mean over the rim nodes of the squared distance (pixels) to the edge,
   // those without one within 3 pixels counted at 3.
   double EdgeMisfit(const std::vector<double>& q) const;
+  // The acquisition's prior on the static shape: at the model's defaults, 0.2
+  // of each declared range wide, the eyes' spacing by kEyeSpacingSigma.
+  void AddStaticPrior(const ModelEvaluationCache& cache, ceres::Problem* problem) const;
   // The mask's nostrils in `smooth` near where q puts them (within +-radius
   // pixels): both (true) or none.
   bool FindNostrils(const cv::Mat& smooth, const std::vector<double>& q,

@@ -72,6 +72,14 @@ SynthOptions Small(int frames) {
   return o;
 }
 
+// The acquisition alone: the first frame of `options`' sequence, with
+// face-synth's noise drawn from seed 1 whatever ran before.
+Sequence FirstFrame(SynthOptions options) {
+  options.frames = 1;
+  cv::setRNGSeed(1);
+  return TrackSynthetic(options);
+}
+
 TEST(FaceTracker, FollowsASyntheticFaceWithinTwoPixels) {
   int acquisitions = 0, preparations = 0, cache_preparations = 0;
   const Sequence run = TrackSynthetic(Small(60), &acquisitions, &preparations, &cache_preparations);
@@ -99,20 +107,17 @@ TEST(FaceTracker, FollowsASyntheticFaceWithinTwoPixels) {
 TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
   for (const int cut : {-1, 0}) {
     SynthOptions o;  // 640x480: the nostrils are a few pixels across
-    o.frames = 1;
     o.cut = cut;
-    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
-    const Sequence run = TrackSynthetic(o);
+    const Sequence run = FirstFrame(o);
     ASSERT_TRUE(run.tracked[0].tracking) << "cut " << cut;
     const double truth = run.truth[0].Param("nose_length");
     EXPECT_NEAR(std::fabs(truth), 2.0, 1e-9);
     // Without the nostrils the fit left it at the mask's 0. With them it has
-    // the right sign and about the right size, depending on the noise: over
-    // the draws of cv::setRNGSeed(1..8) the first person's -2 came out -2.3
-    // to -2.9 and the second's +2 came out 0.65 to 1.56 (1.56 with this one).
-    // The second is found with the jaw closed where it is open by 0.08: the
-    // fit lengthens the lower face instead (face_height 1.08 for 1.05), which
-    // lowers the nostrils, and the nose comes out short for them.
+    // the right sign and about the right size: over the noise draws of
+    // cv::setRNGSeed(1..8) the first person's -2 comes out -2.2 to -2.6 and
+    // the second's +2 1.6 to 1.7. (With the second's jaw, open by 0.08,
+    // acquired closed, the lower face came out long instead, the nostrils low
+    // and the nose 0.65 to 1.56: see AcquisitionFindsTheJawSlightlyOpen.)
     const double found =
         run.tracked[0].Param("nose_length") * (truth > 0 ? 1 : -1);
     EXPECT_GT(found, 1.0) << "cut " << cut;
@@ -128,10 +133,8 @@ TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
 TEST(FaceTracker, AcquisitionFindsTheChinAgainstABackgroundAsDark) {
   for (const unsigned seed : {3u, 4u}) {
     SynthOptions o;
-    o.frames = 1;
     o.seed = seed;
-    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
-    const Sequence run = TrackSynthetic(o);
+    const Sequence run = FirstFrame(o);
     ASSERT_TRUE(run.tracked[0].tracking) << "seed " << seed;
     const Eigen::Vector2d* truth = run.truth[0].Landmark("chin");
     const Eigen::Vector2d* found = run.tracked[0].Landmark("chin");
@@ -156,8 +159,7 @@ TEST(FaceTracker, AcquisitionDoesNotPullTheEyesTogether) {
   for (int seed = 1; seed <= seeds; ++seed) {
     SynthOptions o = Small(1);
     o.seed = static_cast<unsigned>(seed);
-    cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
-    const Sequence run = TrackSynthetic(o);
+    const Sequence run = FirstFrame(o);
     ASSERT_TRUE(run.tracked[0].tracking) << "seed " << seed;
     ASSERT_NEAR(run.truth[0].Param("eye_spacing"), 2.0, 1e-9);
     auto separation = [](const FrameRecord& r) {
@@ -169,6 +171,45 @@ TEST(FaceTracker, AcquisitionDoesNotPullTheEyesTogether) {
   EXPECT_GT(apart / seeds, -1.0);
   EXPECT_LT(apart / seeds, 1.0);
   EXPECT_GT(spacing / seeds, 0.0);  // wider apart than the mask's, as they are
+}
+
+// The jaw at the acquisition: a new person's is held at each start (closed,
+// half open) while the lower face's height is fitted, and only then free near
+// it. Held to the end, face-synth's second person, whose jaw is open by 0.08,
+// was acquired with it closed and the lower face 0.03 long; now 0.06 open. The
+// first person's, closed, must stay closed.
+TEST(FaceTracker, AcquisitionFindsTheJawSlightlyOpen) {
+  for (const int cut : {-1, 0}) {
+    SynthOptions o;
+    o.cut = cut;
+    const Sequence run = FirstFrame(o);
+    ASSERT_TRUE(run.tracked[0].tracking) << "cut " << cut;
+    EXPECT_NEAR(run.truth[0].Param("jaw"), cut < 0 ? 0.0 : 0.08, 0.005) << "cut " << cut;
+    EXPECT_NEAR(run.tracked[0].Param("jaw"), run.truth[0].Param("jaw"), 0.04) << "cut " << cut;
+  }
+}
+
+// The smiles at 640x480 over 120 frames (they rise to 0.5 and fall back, each
+// at its own pace). Acquired on the mouth rim's strongest step (the lips'
+// outer borders), the smiles were 0.26 and 0.16 off on the mean, the
+// landmarks 1.17 pixels: the flow keeps what the acquisition got wrong. With
+// the opening's border at the acquisition too (and the jaw free near its
+// start at its end), 0.12 and 0.05, and 0.69 pixels.
+TEST(FaceTracker, FollowsTheSmiles) {
+  SynthOptions o;
+  o.frames = 120;
+  cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
+  const Sequence run = TrackSynthetic(o);
+  double left = 0, right = 0, landmarks = 0;
+  for (int f = 0; f < o.frames; ++f) {
+    ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
+    left += std::fabs(run.tracked[f].Param("smile_left") - run.truth[f].Param("smile_left"));
+    right += std::fabs(run.tracked[f].Param("smile_right") - run.truth[f].Param("smile_right"));
+    landmarks += LandmarkError(run.truth[f], run.tracked[f]);
+  }
+  EXPECT_LT(left / o.frames, 0.15);
+  EXPECT_LT(right / o.frames, 0.15);
+  EXPECT_LT(landmarks / o.frames, 0.9);
 }
 
 TEST(FaceTracker, FollowsTheJawOpening) {
