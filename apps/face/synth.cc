@@ -171,7 +171,8 @@ bool Inside(int frame, std::pair<int, int> range) {
 FaceSynth::FaceSynth(const Model& model, SynthOptions options)
     : model_(model),
       options_(std::move(options)),
-      camera_(VideoCamera(options_.width, options_.height, options_.fov_deg)) {
+      camera_(VideoCamera(options_.width, options_.height, options_.fov_deg)),
+      noise_rng_(options_.noise_seed) {
   if (options_.frames < 1) throw std::invalid_argument("face-synth: no frames");
   const std::vector<double> neutral = model_.EvaluateAt(model_.DefaultParams(), false).positions;
   for (int n = 0; n < model_.num_nodes(); ++n) {
@@ -307,7 +308,7 @@ cv::Mat FaceSynth::Render(int frame, FrameRecord* truth) {
 
   if (options_.noise_sigma > 0) {
     cv::Mat noise(image.size(), CV_16SC3);
-    cv::randn(noise, 0, options_.noise_sigma);
+    noise_rng_.fill(noise, cv::RNG::NORMAL, 0, options_.noise_sigma);
     cv::Mat wide;
     image.convertTo(wide, CV_16SC3);
     wide += noise;

@@ -6,6 +6,7 @@
 #ifndef DAG_APPS_FACE_SYNTH_H_
 #define DAG_APPS_FACE_SYNTH_H_
 
+#include <cstdint>
 #include <opencv2/core.hpp>
 #include <utility>
 #include <vector>
@@ -27,6 +28,9 @@ struct SynthOptions {
   double motion = 1.0;       // scales the trajectory's amplitudes
   double noise_sigma = 2.0;  // grey levels, per pixel and frame
   unsigned seed = 1;
+  // The noise's own stream, drawn frame after frame in the order rendered; 0 is
+  // OpenCV's default state (what face-synth draws).
+  uint64_t noise_seed = 0;
   // Frame ranges [first, last) in which something covers the face, or in which
   // the face moves out of the picture and back.
   std::vector<std::pair<int, int>> occlusions;
@@ -61,6 +65,7 @@ class FaceSynth {
   std::vector<Eigen::Vector2d> uvs_;
   cv::Mat textures_[2];
   cv::Mat background_;
+  cv::RNG noise_rng_;
 };
 
 }  // namespace dag::face

@@ -73,10 +73,10 @@ SynthOptions Small(int frames) {
 }
 
 // The acquisition alone: the first frame of `options`' sequence, with
-// face-synth's noise drawn from seed 1 whatever ran before.
+// face-synth's noise drawn from seed 1.
 Sequence FirstFrame(SynthOptions options) {
   options.frames = 1;
-  cv::setRNGSeed(1);
+  options.noise_seed = 1;
   return TrackSynthetic(options);
 }
 
@@ -113,11 +113,11 @@ TEST(FaceTracker, AcquisitionMeasuresTheNoseFromTheNostrils) {
     const double truth = run.truth[0].Param("nose_length");
     EXPECT_NEAR(std::fabs(truth), 2.0, 1e-9);
     // Without the nostrils the fit left it at the mask's 0. With them it has
-    // the right sign and about the right size: over the noise draws of
-    // cv::setRNGSeed(1..8) the first person's -2 comes out -2.2 to -2.6 and
-    // the second's +2 1.6 to 1.7. (With the second's jaw, open by 0.08,
-    // acquired closed, the lower face came out long instead, the nostrils low
-    // and the nose 0.65 to 1.56: see AcquisitionFindsTheJawSlightlyOpen.)
+    // the right sign and about the right size: over noise seeds 1..8 the
+    // first person's -2 comes out -2.2 to -2.6 and the second's +2 1.6 to
+    // 1.7. (With the second's jaw, open by 0.08, acquired closed, the lower
+    // face came out long instead, the nostrils low and the nose 0.65 to 1.56:
+    // see AcquisitionFindsTheJawSlightlyOpen.)
     const double found =
         run.tracked[0].Param("nose_length") * (truth > 0 ? 1 : -1);
     EXPECT_GT(found, 1.0) << "cut " << cut;
@@ -198,7 +198,7 @@ TEST(FaceTracker, AcquisitionFindsTheJawSlightlyOpen) {
 TEST(FaceTracker, FollowsTheSmiles) {
   SynthOptions o;
   o.frames = 120;
-  cv::setRNGSeed(1);  // face-synth's noise, whatever ran before
+  o.noise_seed = 1;
   const Sequence run = TrackSynthetic(o);
   double left = 0, right = 0, landmarks = 0;
   for (int f = 0; f < o.frames; ++f) {
@@ -275,6 +275,22 @@ TEST(FaceTracker, LostAtACutAndReacquiresTheNewFace) {
     ASSERT_TRUE(run.tracked[f].tracking) << "frame " << f;
     EXPECT_LT(LandmarkError(run.truth[f], run.tracked[f]), 4.0) << "frame " << f;
   }
+}
+
+// face-synth's noise is its own stream: a frame is the same whatever else drew
+// from OpenCV's global generator before it (it drew from that one, so a test's
+// noise depended on which tests ran before it in the process).
+TEST(FaceSynth, NoiseIsItsOwnStream) {
+  SynthOptions o = Small(1);
+  o.noise_seed = 7;
+  const cv::Mat first = FaceSynth(FaceModel(), o).Render(0, nullptr);
+  cv::Mat other(64, 64, CV_8UC3);
+  cv::randu(other, 0, 255);
+  const cv::Mat again = FaceSynth(FaceModel(), o).Render(0, nullptr);
+  EXPECT_EQ(cv::norm(first, again, cv::NORM_INF), 0.0);
+  o.noise_seed = 8;
+  const cv::Mat reseeded = FaceSynth(FaceModel(), o).Render(0, nullptr);
+  EXPECT_GT(cv::norm(first, reseeded, cv::NORM_INF), 0.0);  // the noise is drawn
 }
 
 TEST(FrameRecord, JsonLineRoundTrip) {
