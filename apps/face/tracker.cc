@@ -62,13 +62,20 @@ constexpr double kEyeCornerTurnDeg = 60.0;
 // The weight of a nostril's residual (per pixel; chosen on tools/face-bench's
 // synthetic sequence at 36f15ea, 2 and 4 tried: 1.03 and 0.97 px then).
 constexpr double kNostrilWeight = 4.0;
+// How far a frame's search for a rim's edge reaches along its normal, pixels
+// either side. (2, 3, 4 and 5 compared at 25a59eb: Megamind.avi's NME 0.085,
+// 0.084, 0.082 and 0.082; face-synth's seeds 1-5 0.85, 0.78, 0.78 and 0.80 px
+// on the mean, seeds 6-10 0.84 at both 3 and 4.)
+constexpr double kTrackEdgeRadius = 4.0;
 // Every frame, where the mouth's opening across a rim node is narrower than
-// this (pixels, the reach of a frame's edge search), its rim has no edge of
+// this (pixels, about the reach of a frame's edge search), its rim has no edge of
 // its own to find: closed, it is the line where the lips meet (face-synth
 // draws none there) and the edges in reach are the lips' outer borders;
 // nearly closed, the search crosses the opening to the far lip, and the
 // opening's centre no longer tells which way is in. (1.5, 2.5, 3, 3.5 and 4.5
-// tried on tools/face-bench's seeds 1-5 at 25c7ab6: 3 and 3.5 best.)
+// tried on tools/face-bench's seeds 1-5 at 25c7ab6: 3 and 3.5 best. With the
+// reach at 4, 4 tried at 25a59eb: seeds 1-10 alike, Megamind.avi's NME 0.083
+// for 0.082.)
 constexpr double kClosedMouth = 3.0;
 // The mouth rim's edge is the innermost step into darker of at least this
 // part of the strongest along the normal: the opening's border, not the lips'
@@ -901,7 +908,7 @@ void FaceTracker::Solve(std::vector<double>* q, int* iterations) {
     Smooth(gray_, cv::Rect(static_cast<int>(box.x - 0.4 * box.w), static_cast<int>(box.y - 0.5 * box.h),
                            static_cast<int>(1.8 * box.w), static_cast<int>(2.0 * box.h)));
     Stopwatch w(&times_.flow, &times_.model);
-    edges = FindEdges(smooth_, *q, 3.0);
+    edges = FindEdges(smooth_, *q, kTrackEdgeRadius);
   }
   std::vector<int> nodes;
   for (const EdgeTarget& e : edges) nodes.push_back(e.node);
