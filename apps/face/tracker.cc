@@ -592,7 +592,12 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
             new ceres::CauchyLoss(1.0), cache.blocks());
       }
     }
-    if (fit_static) AddStaticPrior(cache, &problem);
+    // The static shape's prior: 0.2 of each declared range wide, the eyes'
+    // spacing by kEyeSpacingSigma.
+    if (fit_static) {
+      AddPriorFromModel(&problem, &cache, ParamKind::kStatic, 0.2,
+                        {{model_.FindParam("eye_spacing"), kEyeSpacingSigma}});
+    }
     // Roughly frontal: the box says little about the turn of the head.
     std::vector<int> turn(rot_params_.begin() + 1, rot_params_.end());
     problem.AddResidualBlock(new ParameterPrior(cache, turn, {0, 0, 0}, {0.15, 0.15, 0.15}), nullptr,
@@ -611,21 +616,6 @@ std::vector<double> FaceTracker::FitRounds(const AcquisitionTargets& t, std::vec
     q = cache.Params();
   }
   return q;
-}
-
-void FaceTracker::AddStaticPrior(const ModelEvaluationCache& cache, ceres::Problem* problem) const {
-  const int spacing = model_.FindParam("eye_spacing");
-  std::vector<int> params;
-  std::vector<double> means, sigmas;
-  for (int p : static_params_) {
-    const ParamInfo& info = model_.param(p);
-    if (!info.has_lower() || !info.has_upper() || !(info.upper > info.lower)) continue;
-    params.push_back(p);
-    means.push_back(info.default_value);
-    sigmas.push_back(p == spacing ? kEyeSpacingSigma : 0.2 * (info.upper - info.lower));
-  }
-  if (params.empty()) return;
-  problem->AddResidualBlock(new ParameterPrior(cache, params, means, sigmas), nullptr, cache.blocks());
 }
 
 double FaceTracker::EdgeMisfit(const std::vector<double>& q) const {

@@ -214,9 +214,6 @@ class FaceTracker {
   // mean over the rim nodes of the squared distance (pixels) to the edge,
   // those without one within 3 pixels counted at 3.
   double EdgeMisfit(const std::vector<double>& q) const;
-  // The acquisition's prior on the static shape: at the model's defaults, 0.2
-  // of each declared range wide, the eyes' spacing by kEyeSpacingSigma.
-  void AddStaticPrior(const ModelEvaluationCache& cache, ceres::Problem* problem) const;
   // The mask's nostrils in `smooth` near where q puts them (within +-radius
   // pixels): both (true) or none.
   bool FindNostrils(const cv::Mat& smooth, const std::vector<double>& q,

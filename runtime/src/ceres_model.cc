@@ -558,7 +558,8 @@ bool ParameterPrior::Evaluate(double const* const* parameters,
 ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem,
                                          ModelEvaluationCache* cache,
                                          ParamKind kind,
-                                         double relative_sigma) {
+                                         double relative_sigma,
+                                         const std::map<int, double>& absolute_sigmas) {
   std::vector<int> params;
   std::vector<double> means, sigmas;
   for (int j : cache->model().ParamsOfKind(kind)) {
@@ -566,7 +567,9 @@ ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem,
     if (!p.has_lower() || !p.has_upper() || !(p.upper > p.lower)) continue;
     params.push_back(j);
     means.push_back(p.default_value);
-    sigmas.push_back(relative_sigma * (p.upper - p.lower));
+    const auto absolute = absolute_sigmas.find(j);
+    sigmas.push_back(absolute != absolute_sigmas.end() ? absolute->second
+                                                       : relative_sigma * (p.upper - p.lower));
   }
   if (params.empty()) return nullptr;
   return problem->AddResidualBlock(

@@ -319,6 +319,26 @@ TEST(CeresModelTest, BoundsAndPriorsComeFromTheDeclarations) {
   EXPECT_NEAR(cache.Params()[9], model->param(9).default_value, 1e-8);
 }
 
+// A parameter's sigma given outright replaces the relative one for it alone.
+TEST(CeresModelTest, PriorFromModelTakesAbsoluteSigmas) {
+  const auto model = AllKinds();
+  std::vector<double> q = model->DefaultParams();
+  q[8] += 0.3;
+  q[9] += 0.2;
+  dag::ModelEvaluationCache cache(*model, q);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &cache;
+  ceres::Problem problem(problem_options);
+  cache.AddParameterBlocks(&problem);
+  const ceres::ResidualBlockId prior =
+      dag::AddPriorFromModel(&problem, &cache, dag::ParamKind::kLocal, 0.1, {{8, 0.15}});
+  ASSERT_NE(prior, nullptr);
+  double residuals[2];
+  ASSERT_TRUE(problem.EvaluateResidualBlock(prior, false, nullptr, residuals, nullptr));
+  EXPECT_NEAR(residuals[0], 0.3 / 0.15, 1e-12);
+  EXPECT_NEAR(residuals[1], 0.2 / (0.1 * (model->param(9).upper - model->param(9).lower)), 1e-12);
+}
+
 TEST(CeresModelTest, AnEmptyNodeSubsetIsValid) {
   const auto model = AllKinds();
   dag::ModelEvaluationCache cache(*model, model->DefaultParams(), {});

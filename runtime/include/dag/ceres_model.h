@@ -32,6 +32,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -283,10 +284,13 @@ class ParameterPrior : public ceres::CostFunction {
 
 // A prior from the model's declarations: for every parameter of `kind` with
 // both bounds declared, mean = its default, sigma = relative_sigma * (upper -
-// lower). Returns the residual block, or nullptr when no parameter qualifies.
+// lower), or the sigma `absolute_sigmas` gives for it (by parameter index; it
+// changes only a parameter that qualifies). Returns the residual block, or
+// nullptr when no parameter qualifies.
 ceres::ResidualBlockId AddPriorFromModel(ceres::Problem* problem,
                                          ModelEvaluationCache* cache,
-                                         ParamKind kind, double relative_sigma);
+                                         ParamKind kind, double relative_sigma,
+                                         const std::map<int, double>& absolute_sigmas = {});
 
 // The model's declared bounds as Ceres bounds on the cache's blocks (parameters
 // without bounds stay unbounded). The blocks must be in the problem.
