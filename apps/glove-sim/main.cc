@@ -1,7 +1,7 @@
 // glove-sim: a simulated CyberGlove on a pseudo-terminal (design/interfaces.md).
 //   glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] [--rate HZ]
 //             [--poses POSES.json] [--seed N] [--drop-bytes P] [--garbage P]
-//             [--unplug EVERY:FOR] [--disconnect EVERY:FOR]
+//             [--unplug EVERY:FOR] [--disconnect EVERY:FOR] [--speed K]
 // Reads "pose NAME" and "quit" lines on stdin.
 #include <unistd.h>
 
@@ -31,8 +31,11 @@ constexpr char kUsage[] =
     "[--rate HZ]\n"
     "                 [--poses POSES.json] [--seed N] [--drop-bytes P] "
     "[--garbage P]\n"
-    "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR]\n"
-    "commands on stdin: pose NAME, quit\n";
+    "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR] "
+    "[--speed K]\n"
+    "commands on stdin: pose NAME, quit\n"
+    "--speed K: the unit's clock runs K times as fast as real time (rate, faults\n"
+    "and the wearer's motion in the unit's seconds; for tests)\n";
 
 }  // namespace
 
@@ -56,6 +59,8 @@ int main(int argc, char** argv) {
                options.rate_hz = hz;
                return true;
              });
+  cli.Number("--speed", "wants a factor, 0.01..1000", 0.01, 1000.0,
+             &options.speed);
   cli.Whole("--seed", "wants a whole number", 0, UINT32_MAX, &seed);
   cli.Number("--drop-bytes", "wants a probability, 0..1", 0.0, 1.0,
              &options.faults.drop_bytes);
@@ -103,7 +108,9 @@ int main(int argc, char** argv) {
     std::signal(SIGPIPE, SIG_IGN);
     std::cout << "glove-sim: " << sensors << "-sensor CyberGlove on "
               << options.link << " (" << simulator.slave_path() << ") at "
-              << options.rate_hz << " Hz" << std::endl;
+              << options.rate_hz << " Hz";
+    if (options.speed != 1.0) std::cout << ", " << options.speed << "x real time";
+    std::cout << std::endl;
     simulator.Run(STDIN_FILENO, std::cout, std::cerr);
     running = nullptr;
   } catch (const std::exception& e) {

@@ -25,7 +25,9 @@ gtest_discover_tests(dag_glove_model_tests TEST_PREFIX "glove." DISCOVERY_TIMEOU
 # End to end over a pseudo-terminal: glove-sim with a true calibration that is not
 # the model's default, glove-calibrate against it driven by a scripted wearer
 # (tools/glove-wearer --check), the recovered calibration checked against the truth; clean,
-# for the 18-sensor glove, and with each of glove-sim's faults.
+# for the 18-sensor glove, and with each of glove-sim's faults. The unit's clock runs 20x
+# real time (glove-sim --speed): the same protocol, records, faults and wearer, in a
+# twentieth of the wall time.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 set(glove_e2e_runs
   "clean|22|"
@@ -48,7 +50,8 @@ foreach(run IN LISTS glove_e2e_runs)
     COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/glove-wearer --check
       --bin $<TARGET_FILE_DIR:glove-sim>
       --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_${sensors}.json
-      --sensors ${sensors} --work ${CMAKE_CURRENT_BINARY_DIR}/e2e_${name} ${faults})
+      --sensors ${sensors} --speed 20 --work ${CMAKE_CURRENT_BINARY_DIR}/e2e_${name}
+      ${faults})
   set_tests_properties(glove.e2e.${name} PROPERTIES TIMEOUT 600)
 endforeach()
 

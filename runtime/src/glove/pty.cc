@@ -101,9 +101,16 @@ size_t PseudoTerminal::Write(const uint8_t* data, size_t n) {
   return done;
 }
 
-int PseudoTerminal::Wait(int timeout_ms, int other_fd) const {
+int PseudoTerminal::Wait(double timeout_seconds, int other_fd) const {
   pollfd fds[2] = {{master_, POLLIN, 0}, {other_fd, POLLIN, 0}};
-  const int n = ::poll(fds, other_fd >= 0 ? 2 : 1, timeout_ms);
+  timespec timeout{};
+  if (timeout_seconds > 0.0) {
+    const auto us = static_cast<long long>(timeout_seconds * 1e6);
+    timeout.tv_sec = static_cast<time_t>(us / 1000000);
+    timeout.tv_nsec = static_cast<long>(us % 1000000) * 1000;
+  }
+  const int n = ::ppoll(fds, other_fd >= 0 ? 2 : 1,
+                        timeout_seconds < 0.0 ? nullptr : &timeout, nullptr);
   if (n <= 0) return 0;
   int mask = 0;
   if (fds[0].revents & POLLIN) mask |= 1;

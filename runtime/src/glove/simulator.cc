@@ -12,7 +12,7 @@ Simulator::Simulator(const Model& hand, std::vector<Pose> poses,
     : wearer_(hand, std::move(poses), truth, options.wearer),
       unit_({truth.sensors, options.rate_hz, kDefaultBaud, true},
             [this](double t, std::vector<uint8_t>* raw) { wearer_.Raw(t, raw); }),
-      server_(&unit_, options.link, options.faults) {}
+      server_(&unit_, options.link, options.faults, options.speed) {}
 
 bool Simulator::Command(const std::string& line, std::ostream& out,
                         std::ostream& err) {

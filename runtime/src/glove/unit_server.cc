@@ -48,15 +48,21 @@ void ParsePeriodicFault(const std::string& option, const std::string& text,
   }
 }
 
-UnitServer::UnitServer(SimulatedUnit* unit, std::string link, Faults faults)
+UnitServer::UnitServer(SimulatedUnit* unit, std::string link, Faults faults,
+                       double speed)
     : unit_(unit),
       link_(std::move(link)),
       faults_(faults),
-      pty_(std::make_unique<PseudoTerminal>(link_)),
       start_(HostSeconds()),
-      rng_(faults.seed) {}
+      speed_(speed),
+      rng_(faults.seed) {
+  if (!(speed > 0.0) || !std::isfinite(speed)) {
+    throw std::invalid_argument("the unit's speed must be positive and finite");
+  }
+  pty_ = std::make_unique<PseudoTerminal>(link_);
+}
 
-double UnitServer::Now() const { return HostSeconds() - start_; }
+double UnitServer::Now() const { return (HostSeconds() - start_) * speed_; }
 
 std::string UnitServer::slave_path() const {
   return pty_ ? pty_->slave_path() : std::string();
@@ -115,13 +121,15 @@ bool UnitServer::Serve(double until, int other_fd) {
       Output(out);
       next = std::min(next, unit_->NextEventTime());
     }
-    const int ms = std::clamp(
-        static_cast<int>(std::ceil((next - Now()) * 1000.0)), 0, 100);
+    // The wait in the host's seconds, to the microsecond: at a speed above 1 a
+    // record is due every fraction of a millisecond.
+    const double wait = std::clamp((next - Now()) / speed_, 0.0, 0.1);
     int mask = 0;
     if (pty_) {
-      mask = pty_->Wait(ms, other_fd);
+      mask = pty_->Wait(wait, other_fd);
     } else {
       pollfd fd{other_fd, POLLIN, 0};
+      const int ms = static_cast<int>(std::ceil(wait * 1000.0));
       if (::poll(&fd, other_fd >= 0 ? 1 : 0, ms) > 0 &&
           (fd.revents & (POLLIN | POLLHUP))) {
         mask = 2;

@@ -32,9 +32,10 @@ class PseudoTerminal {
   size_t Read(uint8_t* data, size_t n);
   // Writes as much as the terminal takes without blocking; returns the count.
   size_t Write(const uint8_t* data, size_t n);
-  // Waits up to timeout_ms (negative: forever) until the master is readable
-  // or `other_fd` (if >= 0) is; returns a bit mask: 1 master, 2 other.
-  int Wait(int timeout_ms, int other_fd = -1) const;
+  // Waits up to timeout_seconds (to the microsecond; negative: forever) until
+  // the master is readable or `other_fd` (if >= 0) is; returns a bit mask: 1
+  // master, 2 other.
+  int Wait(double timeout_seconds, int other_fd = -1) const;
 
  private:
   int master_ = -1;

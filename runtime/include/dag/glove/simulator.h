@@ -23,6 +23,8 @@ namespace glove {
 struct SimulatorOptions {
   std::string link;  // the pseudo-terminal's slave is linked here
   double rate_hz = 100.0;
+  // The unit's clock against the host's (UnitServer): 1 is real time.
+  double speed = 1.0;
   Faults faults;
   Wearer::Options wearer;
 };

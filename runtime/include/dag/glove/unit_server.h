@@ -39,12 +39,17 @@ void ParsePeriodicFault(const std::string& option, const std::string& text,
 class UnitServer {
  public:
   // Opens the pseudo-terminal (linked at `link` when not empty). The unit must
-  // outlive the server. Throws std::runtime_error when the terminal cannot be
-  // made.
-  UnitServer(SimulatedUnit* unit, std::string link, Faults faults);
+  // outlive the server. `speed` > 0: the unit's clock runs that many times as
+  // fast as the host's (1: real time; the tests run the protocol faster, with
+  // every period, the faults' schedules and the wearer's motion in the unit's
+  // seconds). Throws std::runtime_error when the terminal cannot be made,
+  // std::invalid_argument for a speed that is not positive.
+  UnitServer(SimulatedUnit* unit, std::string link, Faults faults,
+             double speed = 1.0);
 
-  // Seconds since the server started: the unit's clock.
+  // Seconds since the server started on the unit's clock.
   double Now() const;
+  double speed() const { return speed_; }
   // Serves until the unit's clock reaches `until`, Stop() is called, or
   // `other_fd` (when >= 0, e.g. stdin) has input; returns true in the last
   // case.
@@ -66,6 +71,7 @@ class UnitServer {
   Faults faults_;
   std::unique_ptr<PseudoTerminal> pty_;
   double start_;
+  double speed_;
   std::mt19937 rng_;
   std::atomic<bool> stop_{false};
   int64_t bytes_dropped_ = 0;
