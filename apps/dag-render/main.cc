@@ -157,19 +157,21 @@ int main(int argc, char** argv) {
                           /*depth_test=*/true);
     }
     if (o.landmarks) {
+      // Every marker first, then the labels placed around all of them.
+      std::vector<cv::Point> anchors;
+      std::vector<std::string> names;
       for (const dag::Landmark& l : model->landmarks()) {
         const Eigen::Vector3d& p = mesh.vertices[l.node];
         renderer.DrawPoints({p}, cv::Vec3b(40, 40, 230), 2 * marker,
                             /*depth_test=*/false);
         Eigen::Vector2d pixel;
         if (camera.Project(p, &pixel) && camera.InImage(pixel)) {
-          cv::putText(renderer.mutable_image(), l.name,
-                      cv::Point(static_cast<int>(pixel.x()) + 3 * marker,
-                                static_cast<int>(pixel.y()) - 2 * marker),
-                      cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(230, 230, 230),
-                      1, cv::LINE_AA);
+          anchors.emplace_back(static_cast<int>(std::lround(pixel.x())),
+                               static_cast<int>(std::lround(pixel.y())));
+          names.push_back(l.name);
         }
       }
+      dag::DrawLabels(&renderer.mutable_image(), anchors, names, 2 * marker);
     }
     if (!cv::imwrite(o.output, renderer.image())) {
       std::cerr << "dag-render: cannot write " << o.output << "\n";

@@ -293,4 +293,104 @@ void Renderer::DrawPoints(const std::vector<Eigen::Vector3d>& points,
   }
 }
 
+namespace {
+
+// Overlap of a box with a disc (the area of their bounding boxes' overlap).
+int DiscOverlap(const cv::Rect& box, cv::Point centre, int radius) {
+  const cv::Rect disc(centre.x - radius, centre.y - radius, 2 * radius + 1,
+                      2 * radius + 1);
+  return (box & disc).area();
+}
+
+}  // namespace
+
+std::vector<cv::Rect> PlaceLabels(const std::vector<cv::Point>& anchors,
+                                  const std::vector<cv::Size>& sizes,
+                                  cv::Size image, int marker_radius) {
+  if (anchors.size() != sizes.size()) {
+    throw std::invalid_argument("PlaceLabels: one size per anchor");
+  }
+  const size_t n = anchors.size();
+  std::vector<cv::Rect> boxes(n);
+  if (n == 0) return boxes;
+  double cx = 0.0;
+  for (const cv::Point& a : anchors) cx += a.x;
+  cx /= static_cast<double>(n);
+  // Top to bottom, then left to right: neighbours are placed one after another.
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return anchors[a].y != anchors[b].y ? anchors[a].y < anchors[b].y
+                                        : anchors[a].x < anchors[b].x;
+  });
+  const cv::Rect frame(0, 0, image.width, image.height);
+  std::vector<cv::Rect> placed;
+  for (size_t i : order) {
+    const cv::Point a = anchors[i];
+    const cv::Size s = sizes[i];
+    const bool right_first = a.x >= cx;
+    const int step = std::max(2, s.height / 3);
+    const int reach = std::max(image.width, image.height) / 2;
+    cv::Rect best;
+    double best_cost = -1.0;
+    // Every box on a grid around the anchor. The cost: overlaps first (with the
+    // frame's edge, the boxes placed so far, every marker), then the gap between
+    // the box and its anchor, and a little for the side towards the anchors'
+    // centre.
+    for (int dy = -reach; dy <= reach; dy += step) {
+      for (int dx = -reach - s.width; dx <= reach; dx += step) {
+        const cv::Rect box(a.x + dx, a.y - s.height / 2 + dy, s.width, s.height);
+        double cost = 0.0;
+        if ((box & frame) != box) cost += 1e12;
+        for (const cv::Rect& p : placed) cost += 1e6 * (box & p).area();
+        for (const cv::Point& m : anchors) {
+          cost += 1e6 * DiscOverlap(box, m, marker_radius);
+        }
+        const int gx = std::max({box.x - a.x, a.x - (box.x + box.width), 0});
+        const int gy = std::max({box.y - a.y, a.y - (box.y + box.height), 0});
+        cost += std::hypot(gx, 2 * gy);  // beside the anchor rather than over it
+        const bool right = box.x + box.width / 2 >= a.x;
+        if (right != right_first) cost += 8.0;
+        if (best_cost < 0.0 || cost < best_cost) {
+          best_cost = cost;
+          best = box;
+        }
+      }
+    }
+    boxes[i] = best;
+    placed.push_back(best);
+  }
+  return boxes;
+}
+
+void DrawLabels(cv::Mat* image, const std::vector<cv::Point>& anchors,
+                const std::vector<std::string>& texts, int marker_radius,
+                double scale) {
+  std::vector<cv::Size> sizes;
+  std::vector<int> baselines;
+  for (const std::string& t : texts) {
+    int baseline = 0;
+    sizes.push_back(cv::getTextSize(t, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline));
+    sizes.back().height += baseline;
+    baselines.push_back(baseline);
+  }
+  const std::vector<cv::Rect> boxes =
+      PlaceLabels(anchors, sizes, image->size(), marker_radius);
+  for (size_t i = 0; i < texts.size(); ++i) {
+    const cv::Rect& b = boxes[i];
+    const cv::Point a = anchors[i];
+    // A leader line when the box is not right beside its anchor.
+    const int dx = std::max({b.x - a.x, a.x - (b.x + b.width), 0});
+    const int dy = std::max({b.y - a.y, a.y - (b.y + b.height), 0});
+    if (dx > marker_radius + 4 || dy > 0) {
+      const cv::Point end(std::clamp(a.x, b.x, b.x + b.width),
+                          std::clamp(a.y, b.y, b.y + b.height));
+      cv::line(*image, a, end, cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
+    }
+    cv::putText(*image, texts[i], cv::Point(b.x, b.y + b.height - baselines[i]),
+                cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(230, 230, 230), 1,
+                cv::LINE_AA);
+  }
+}
+
 }  // namespace dag

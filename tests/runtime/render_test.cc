@@ -162,3 +162,53 @@ TEST(RenderTest, RemembersWhichTriangleIsSeen) {
 }
 
 }  // namespace
+
+// Landmark labels (dag-render --landmarks): crowded anchors, such as the face's
+// eye corners and mouth or the hand's fingertips, get boxes that overlap
+// neither each other nor any marker, inside the picture.
+TEST(RenderTest, LabelsOfCrowdedAnchorsDoNotOverlap) {
+  std::vector<cv::Point> anchors;
+  std::vector<cv::Size> sizes;
+  for (int i = 0; i < 14; ++i) {  // a 3 x 5 cluster, 12 px apart
+    anchors.emplace_back(90 + 12 * (i % 3), 110 + 12 * (i / 3));
+    sizes.emplace_back(60 + 3 * i, 11);
+  }
+  const cv::Size image(240, 280);
+  const int radius = 3;
+  const std::vector<cv::Rect> boxes = dag::PlaceLabels(anchors, sizes, image, radius);
+  ASSERT_EQ(boxes.size(), anchors.size());
+  for (size_t i = 0; i < boxes.size(); ++i) {
+    EXPECT_EQ(boxes[i].size(), sizes[i]);
+    EXPECT_EQ(boxes[i] & cv::Rect(0, 0, image.width, image.height), boxes[i]) << i;
+    for (size_t j = 0; j < boxes.size(); ++j) {
+      if (j != i) EXPECT_EQ((boxes[i] & boxes[j]).area(), 0) << i << " " << j;
+    }
+    for (const cv::Point& a : anchors) {
+      const cv::Rect disc(a.x - radius, a.y - radius, 2 * radius + 1, 2 * radius + 1);
+      EXPECT_EQ((boxes[i] & disc).area(), 0) << i;
+    }
+  }
+  EXPECT_EQ(dag::PlaceLabels(anchors, sizes, image, radius), boxes);
+}
+
+TEST(RenderTest, ALoneLabelSitsBesideItsAnchorAwayFromTheOthers) {
+  // two anchors far apart: each label right beside its own, on the outer side
+  const std::vector<cv::Point> anchors = {{60, 100}, {180, 100}};
+  const std::vector<cv::Size> sizes = {{40, 10}, {40, 10}};
+  const std::vector<cv::Rect> boxes =
+      dag::PlaceLabels(anchors, sizes, cv::Size(240, 200), 3);
+  EXPECT_LE(boxes[0].x + boxes[0].width, 60);  // left of the left anchor
+  EXPECT_GE(boxes[1].x, 180);                  // right of the right one
+  for (int i = 0; i < 2; ++i) {
+    const int gx = std::max({boxes[i].x - anchors[i].x,
+                             anchors[i].x - (boxes[i].x + boxes[i].width), 0});
+    EXPECT_LE(gx, 8) << i;
+    EXPECT_LE(boxes[i].y, anchors[i].y);
+    EXPECT_GE(boxes[i].y + boxes[i].height, anchors[i].y);
+  }
+}
+
+TEST(RenderTest, PlaceLabelsWantsASizePerAnchor) {
+  EXPECT_THROW(dag::PlaceLabels({{1, 1}}, {}, cv::Size(10, 10), 1),
+               std::invalid_argument);
+}

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "dag/camera.h"
@@ -83,6 +84,22 @@ class Renderer {
   cv::Mat depth_;      // CV_64FC1
   cv::Mat triangles_;  // CV_32SC1, -1 where nothing was drawn
 };
+
+// Labels beside points (landmarks): for each anchor a box of the given size,
+// inside `image`, overlapping no other box and no anchor's marker (a disc of
+// `marker_radius`). Each box is put as near its anchor as that allows, on the
+// side away from the anchors' centre if it can. A label that cannot be placed
+// without overlap (too many for the picture) gets the candidate that overlaps
+// least. Deterministic: the same input gives the same boxes.
+std::vector<cv::Rect> PlaceLabels(const std::vector<cv::Point>& anchors,
+                                  const std::vector<cv::Size>& sizes,
+                                  cv::Size image, int marker_radius);
+
+// Draws the texts at the boxes of PlaceLabels (font: FONT_HERSHEY_SIMPLEX at
+// `scale`), with a thin line from the anchor to a box that is not beside it.
+void DrawLabels(cv::Mat* image, const std::vector<cv::Point>& anchors,
+                const std::vector<std::string>& texts, int marker_radius,
+                double scale = 0.4);
 
 }  // namespace dag
 
