@@ -23,6 +23,32 @@ function(dag_add_missing_acceptance_test name what)
            -P ${PROJECT_SOURCE_DIR}/tests/fail.cmake)
 endfunction()
 
+# dag_test_paths(<target> NAME PATH [NAME PATH ...]): NAME, in the target's sources,
+# is PATH as a std::string (tests/test_paths.h), written on the compile command relative
+# to the programs' directory (build/bin) rather than as the absolute path of this
+# checkout, so that ccache serves another clone of the same sources from its cache.
+# A PATH may be a generator expression such as $<TARGET_FILE:prog>.
+function(dag_test_paths target)
+  set(args ${ARGN})
+  list(LENGTH args n)
+  math(EXPR odd "${n} % 2")
+  if(n EQUAL 0 OR odd)
+    message(FATAL_ERROR "dag_test_paths(${target} NAME PATH ...): pairs wanted")
+  endif()
+  set(definitions)
+  while(args)
+    list(POP_FRONT args name path)
+    if(path MATCHES "^\\$<TARGET_FILE:(.*)>$")
+      set(relative "$<TARGET_FILE_NAME:${CMAKE_MATCH_1}>")  # every program is in bin/
+    else()
+      file(RELATIVE_PATH relative ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${path})
+    endif()
+    list(APPEND definitions "${name}=::dag_test::FromProgramDir(\"${relative}\")")
+  endwhile()
+  target_compile_definitions(${target} PRIVATE ${definitions})
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+endfunction()
+
 # googletest's TempDir() is /tmp unless TEST_TMPDIR says otherwise; tests that write
 # files under fixed names there (tests/face, tests/runtime) would overwrite each other's
 # when two build trees run at once (build/ and build-asan/, two checkouts). Each tree

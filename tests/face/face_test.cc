@@ -1,6 +1,7 @@
 // The face tracker on face-synth's sequences (the truth is known), the schema
 // of its output, and face-tracker's handling of bad input.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 #include <sys/stat.h>
 #include <sys/wait.h>
 

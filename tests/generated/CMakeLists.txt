@@ -69,12 +69,16 @@ foreach(model_file IN LISTS dag_models)
 
   get_target_property(struct ${lib} DAGC_MODEL_STRUCT)  # as dagc names it
   set(DAG_MODEL ${model})
-  set(DAG_MODEL_FILE ${model_file})
+  # No absolute path of the checkout in the test's source (ccache serves other clones):
+  # the model by its file's name, the reference relative to the programs' directory
+  # (tests/test_paths.h), the header relative to the test's source.
+  get_filename_component(DAG_MODEL_FILE ${model_file} NAME)
   set(DAG_STRUCT ${struct})
-  set(DAG_REFERENCE ${ref})
+  file(RELATIVE_PATH DAG_REFERENCE ${CMAKE_RUNTIME_OUTPUT_DIRECTORY} ${ref})
   # Both builds' directories are on the include path: name each header by its path.
   foreach(target IN LISTS variants)
-    get_target_property(DAG_HEADER ${target} DAGC_MODEL_HEADER)
+    get_target_property(header ${target} DAGC_MODEL_HEADER)
+    file(RELATIVE_PATH DAG_HEADER ${CMAKE_CURRENT_BINARY_DIR} ${header})
     get_target_property(DAG_NAMESPACE ${target} DAGC_MODEL_NAMESPACE)
     if(target STREQUAL "${lib}")
       set(DAG_SUITE Generated_${struct})
@@ -97,7 +101,8 @@ if(has_simple GREATER -1 AND has_ghost GREATER -1)
 endif()
 add_executable(dagc_generated_tests ${test_sources})
 add_dependencies(dagc_generated_tests dagc_generated_references)
-target_include_directories(dagc_generated_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(dagc_generated_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(dagc_generated_tests PRIVATE
   ${test_libs} GTest::gtest GTest::gtest_main dag_warnings)
 foreach(lib IN LISTS test_libs)  # the generated code is warning-free too

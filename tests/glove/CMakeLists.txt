@@ -17,9 +17,9 @@ gtest_discover_tests(dag_glove_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
 add_executable(dag_glove_model_tests calibrate_test.cc view_test.cc)
 target_link_libraries(dag_glove_model_tests PRIVATE
   dag_glove dag_project_models GTest::gtest GTest::gtest_main dag_warnings)
-target_compile_definitions(dag_glove_model_tests PRIVATE
-  DAG_GLOVE_POSES="${PROJECT_SOURCE_DIR}/models/hand/calibration_poses.json"
-  DAG_GLOVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+dag_test_paths(dag_glove_model_tests
+  DAG_GLOVE_POSES ${PROJECT_SOURCE_DIR}/models/hand/calibration_poses.json
+  DAG_GLOVE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 gtest_discover_tests(dag_glove_model_tests TEST_PREFIX "glove." DISCOVERY_TIMEOUT 60)
 
 # End to end over a pseudo-terminal: glove-sim with a true calibration that is not

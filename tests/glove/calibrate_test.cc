@@ -2,6 +2,7 @@
 // a serial line: the conversion formula against the model, the wearer's
 // contacts, and a calibration from simulated samples against the truth.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 
 #include <cmath>
 #include <cstdlib>

@@ -2,6 +2,7 @@
 // joint angles it shows are the calibration's, and the hand it draws moves with
 // the record and the calibration.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 
 #include <cmath>
 #include <memory>

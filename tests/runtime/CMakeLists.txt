@@ -19,8 +19,7 @@ target_link_libraries(dag_runtime_tests PRIVATE
   dag_runtime GTest::gtest GTest::gtest_main dag_warnings)
 # evaluation_order_test.cc tests the interpreted DAG's evaluator (runtime/src/ir_dag.h)
 target_include_directories(dag_runtime_tests PRIVATE ${PROJECT_SOURCE_DIR}/runtime/src)
-target_compile_definitions(dag_runtime_tests PRIVATE
-  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
+dag_test_paths(dag_runtime_tests DAG_TEST_DATA_DIR ${DAG_RUNTIME_TEST_DATA})
 gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "${DAG_TEST_ENVIRONMENT}")
 
@@ -28,8 +27,7 @@ gtest_discover_tests(dag_runtime_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 
 add_executable(dag_runtime_alloc_tests ceres_alloc_test.cc)
 target_link_libraries(dag_runtime_alloc_tests PRIVATE
   dag_ceres GTest::gtest GTest::gtest_main dag_warnings)
-target_compile_definitions(dag_runtime_alloc_tests PRIVATE
-  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}")
+dag_test_paths(dag_runtime_alloc_tests DAG_TEST_DATA_DIR ${DAG_RUNTIME_TEST_DATA})
 gtest_discover_tests(dag_runtime_alloc_tests TEST_PREFIX "runtime." DISCOVERY_TIMEOUT 60)
 
 # The IR of every acceptance model and every model of the project, written by
@@ -59,11 +57,11 @@ if(DAG_HAVE_ACCEPTANCE)
   add_executable(dag_acceptance_tests acceptance_test.cc)
   target_link_libraries(dag_acceptance_tests PRIVATE
     dag_core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main dag_warnings)
-  target_compile_definitions(dag_acceptance_tests PRIVATE
-    DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
-    DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
-    DAG_ACCEPTANCE_IR_DIR="${DAG_ACCEPTANCE_IR_DIR}"
-    DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>")
+  dag_test_paths(dag_acceptance_tests
+    DAG_TEST_DATA_DIR ${DAG_RUNTIME_TEST_DATA}
+    DAG_ACCEPTANCE_DIR ${DAG_ACCEPTANCE_DIR}
+    DAG_ACCEPTANCE_IR_DIR ${DAG_ACCEPTANCE_IR_DIR}
+    DAG_EVAL_BINARY $<TARGET_FILE:dag-eval>)
   add_dependencies(dag_acceptance_tests dag-eval)
   gtest_discover_tests(dag_acceptance_tests TEST_PREFIX "runtime.acceptance."
     DISCOVERY_TIMEOUT 60
@@ -92,10 +90,10 @@ add_executable(dag_generated_tests generated_test.cc)
 target_link_libraries(dag_generated_tests PRIVATE ${generated_tests_models}
   dag_project_models dag_core nlohmann_json::nlohmann_json
   GTest::gtest GTest::gtest_main dag_warnings)
-target_compile_definitions(dag_generated_tests PRIVATE
-  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
-  DAG_ACCEPTANCE_DIR="${DAG_ACCEPTANCE_DIR}"
-  DAG_ACCEPTANCE_IR_DIR="${DAG_ACCEPTANCE_IR_DIR}")
+dag_test_paths(dag_generated_tests
+  DAG_TEST_DATA_DIR ${DAG_RUNTIME_TEST_DATA}
+  DAG_ACCEPTANCE_DIR ${DAG_ACCEPTANCE_DIR}
+  DAG_ACCEPTANCE_IR_DIR ${DAG_ACCEPTANCE_IR_DIR})
 gtest_discover_tests(dag_generated_tests TEST_PREFIX "runtime.generated."
   DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED runtime_acceptance_ir)
@@ -104,10 +102,10 @@ gtest_discover_tests(dag_generated_tests TEST_PREFIX "runtime.generated."
 add_executable(dag_apps_tests apps_test.cc)
 target_link_libraries(dag_apps_tests PRIVATE
   dag_core opencv_imgcodecs GTest::gtest GTest::gtest_main dag_warnings)
-target_compile_definitions(dag_apps_tests PRIVATE
-  DAG_TEST_DATA_DIR="${DAG_RUNTIME_TEST_DATA}"
-  DAG_EVAL_BINARY="$<TARGET_FILE:dag-eval>"
-  DAG_RENDER_BINARY="$<TARGET_FILE:dag-render>")
+dag_test_paths(dag_apps_tests
+  DAG_TEST_DATA_DIR ${DAG_RUNTIME_TEST_DATA}
+  DAG_EVAL_BINARY $<TARGET_FILE:dag-eval>
+  DAG_RENDER_BINARY $<TARGET_FILE:dag-render>)
 add_dependencies(dag_apps_tests dag-eval dag-render)
 gtest_discover_tests(dag_apps_tests TEST_PREFIX "runtime.apps." DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "${DAG_TEST_ENVIRONMENT}")

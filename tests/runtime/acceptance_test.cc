@@ -4,6 +4,7 @@
 // Jacobian to 1e-9, the Jacobian must match central differences, and dag-eval
 // must print the same.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 
 #include <array>
 #include <cstdio>

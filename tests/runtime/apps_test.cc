@@ -1,5 +1,6 @@
 // dag-eval and dag-render as programs: exit codes, messages, outputs.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 #include <sys/wait.h>
 
 #include <array>

@@ -2,6 +2,7 @@
 // DAG_REGISTER_MODEL in the build's acceptance_models.cc) against the expected
 // JSON of the acceptance cases and against the interpreted DAG of its IR.
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 
 #include <cmath>
 #include <fstream>

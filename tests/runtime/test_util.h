@@ -3,6 +3,7 @@
 #define DAG_TESTS_RUNTIME_TEST_UTIL_H_
 
 #include <gtest/gtest.h>
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 
 #include <algorithm>
 #include <cmath>
