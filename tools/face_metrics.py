@@ -64,13 +64,16 @@ def pearson(xs, ys):
     return sxy / math.sqrt(sxx * syy)
 
 
-def compare(track, reference):
+def compare(track, reference, reference_keys=None):
     """Tracker records against reference records (both lists of JSON-lines dicts, by frame).
 
     Frames counted: those where the reference finds a face. Tracked fraction: of those,
     the frames the tracker reports "tracking". NME and offsets over the frames both have.
     The jaw's correlation is with the reference's inner-lip gap over the eye distance.
+    `reference_keys` maps a landmark to another point of the reference to compare it with
+    (e.g. {"nose_tip": "nose_mesh_1"}).
     """
+    swap = reference_keys or {}
     by_frame = {d["frame"]: d for d in track}
     nmes, jaws, gaps = [], [], []
     offsets = {k: [] for k in NAMES}
@@ -82,7 +85,8 @@ def compare(track, reference):
         t = by_frame.get(ref["frame"])
         if not t or t.get("status") != "tracking":
             continue
-        nme, offs = frame_errors(t["landmarks"], ref["landmarks"])
+        ref_lm = dict(ref["landmarks"], **{k: ref["landmarks"][v] for k, v in swap.items()})
+        nme, offs = frame_errors(t["landmarks"], ref_lm)
         nmes.append(nme)
         for k in NAMES:
             offsets[k].append(offs[k])

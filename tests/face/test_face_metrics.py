@@ -61,3 +61,15 @@ def test_percentile_and_pearson():
     assert fm.percentile([3, 1, 2, 4, 5, 6, 7, 8, 9, 10], 90) == 9.1
     assert math.isclose(fm.pearson([1, 2, 3], [3, 2, 1]), -1.0)
     assert fm.pearson([1, 1, 1], [1, 2, 3]) is None
+
+
+def test_compare_with_another_reference_point():
+    # The reference's nose_mesh_1 sits 4 px under its nose_tip: against it the tracker's
+    # nose tip (on the reference's nose_tip) is 0.1 eye distances up the face.
+    lm = dict(face(), nose_mesh_1=[120, 134])
+    ref = [{"frame": 0, "status": "face", "landmarks": lm, "lip_gap": 1.0}]
+    trk = [{"frame": 0, "status": "tracking", "landmarks": face(), "params": {}}]
+    assert fm.compare(trk, ref)["nme_mean"] == 0.0
+    r = fm.compare(trk, ref, {"nose_tip": "nose_mesh_1"})
+    assert math.isclose(r["nme_mean"], 4 / 6 / 40)
+    assert r["offset"]["nose_tip"] == [0.0, -0.1]
