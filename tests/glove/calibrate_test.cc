@@ -160,7 +160,7 @@ void CalibrateAndCheck(int sensors, uint32_t seed) {
   EXPECT_TRUE(result.converged) << result.solver_report;
   std::set<std::string> held;
   for (int p : result.held) held.insert(hand->param(p).name);
-  std::set<std::string> expected = {"gain[20]", "gain[21]", "dip_coupling"};
+  std::set<std::string> expected = {"dip_coupling"};
   if (sensors == 18) {
     for (int k : {6, 9, 13, 17}) {
       expected.insert("gain[" + std::to_string(k) + "]");
@@ -172,9 +172,7 @@ void CalibrateAndCheck(int sensors, uint32_t seed) {
   for (int k = 0; k < kSensors; ++k) {
     if (sensors == 18 && IsDip(k)) continue;
     const double gain_error = (got.gain[k] - truth.gain[k]) / truth.gain[k];
-    if (k != 20 && k != 21) {
-      EXPECT_LT(std::abs(gain_error), 0.02) << SensorNames()[k] << " seed " << seed;
-    }
+    EXPECT_LT(std::abs(gain_error), 0.02) << SensorNames()[k] << " seed " << seed;
     EXPECT_LT(std::abs(got.offset[k] - truth.offset[k]), 1.5)
         << SensorNames()[k] << " seed " << seed;
     std::printf("  %-24s  gain %+6.2f %%  offset %+5.2f\n", SensorNames()[k],

@@ -17,8 +17,9 @@
 // a gain needs known angles of its sensor at two values (10 degrees apart or
 // more) or a contact pose whose landmarks it moves; an offset one known angle
 // or such a contact; a cross term its abduction sensor fitted and a known
-// neighbouring flex that is not 0, or such a contact; dip_coupling is the
-// glove's and always held.
+// neighbouring flex that is not 0, or such a contact; dip_coupling is always
+// held (spec/glove.md: a 22-sensor glove reads its DIPs, an 18-sensor glove
+// cannot see the coupling).
 #ifndef DAG_GLOVE_CALIBRATE_H_
 #define DAG_GLOVE_CALIBRATE_H_
 
