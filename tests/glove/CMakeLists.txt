@@ -25,9 +25,9 @@ gtest_discover_tests(dag_glove_model_tests TEST_PREFIX "glove." DISCOVERY_TIMEOU
 # End to end over a pseudo-terminal: glove-sim with a true calibration that is not
 # the model's default, glove-calibrate against it driven by a scripted wearer
 # (tools/glove-wearer --check), the recovered calibration checked against the truth; clean,
-# for the 18-sensor glove, and with each of glove-sim's faults. The unit's clock runs 20x
-# real time (glove-sim --speed): the same protocol, records, faults and wearer, in a
-# twentieth of the wall time.
+# for the 18-sensor glove, with each of glove-sim's faults, and with all of them at once
+# (22 and 18 sensors). The unit's clock runs 20x real time (glove-sim --speed): the same
+# protocol, records, faults and wearer, in a twentieth of the wall time.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 set(glove_e2e_runs
   "clean|22|"
@@ -35,7 +35,9 @@ set(glove_e2e_runs
   "drop_bytes|22|--drop-bytes 0.002"
   "garbage|22|--garbage 0.02"
   "unplug|22|--unplug 4:1"
-  "disconnect|22|--disconnect 9:1.5")
+  "disconnect|22|--disconnect 9:1.5"
+  "all_faults|22|--drop-bytes 0.002 --garbage 0.02 --unplug 4:1 --disconnect 9:1.5"
+  "sensors18_faults|18|--drop-bytes 0.002 --garbage 0.02 --unplug 4:1 --disconnect 9:1.5")
 foreach(run IN LISTS glove_e2e_runs)
   string(REPLACE "|" ";" parts "${run}")
   list(GET parts 0 name)
