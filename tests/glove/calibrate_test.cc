@@ -172,8 +172,8 @@ void CalibrateAndCheck(int sensors, uint32_t seed) {
   for (int k = 0; k < kSensors; ++k) {
     if (sensors == 18 && IsDip(k)) continue;
     const double gain_error = (got.gain[k] - truth.gain[k]) / truth.gain[k];
-    EXPECT_LT(std::abs(gain_error), 0.02) << SensorNames()[k] << " seed " << seed;
-    EXPECT_LT(std::abs(got.offset[k] - truth.offset[k]), 1.5)
+    EXPECT_LT(std::abs(gain_error), 0.015) << SensorNames()[k] << " seed " << seed;
+    EXPECT_LT(std::abs(got.offset[k] - truth.offset[k]), 0.5)
         << SensorNames()[k] << " seed " << seed;
     std::printf("  %-24s  gain %+6.2f %%  offset %+5.2f\n", SensorNames()[k],
                 100 * gain_error, got.offset[k] - truth.offset[k]);
@@ -182,7 +182,7 @@ void CalibrateAndCheck(int sensors, uint32_t seed) {
       for (double degrees = 0.0; degrees <= 90.0; degrees += 5.0) {
         const double raw = truth.offset[k] + degrees * kDegree / truth.gain[k];
         const double angle = got.gain[k] * (raw - got.offset[k]);
-        EXPECT_NEAR(angle / kDegree, degrees, 3.0) << SensorNames()[k];
+        EXPECT_NEAR(angle / kDegree, degrees, 1.5) << SensorNames()[k];
       }
     }
   }
