@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
                 << std::setw(14) << std::setprecision(2) << fit.rms_before << " "
                 << unit << std::setw(8) << fit.rms_after << " " << unit << "\n";
     }
-    std::cout << "held (not constrained by the protocol):";
+    std::cout << "held (not fitted):";
     for (int p : result.held) std::cout << " " << hand->param(p).name;
     std::cout << "\n";
     dag::glove::WriteCalibration(result.calibration, output);
