@@ -87,6 +87,15 @@ TEST(Poses, ProtocolFileAndErrors) {
   const std::vector<Pose> poses = Protocol();
   ASSERT_NE(FindPose(poses, "flat"), nullptr);
   EXPECT_EQ(FindPose(poses, "flat")->angles.size(), 22u);
+  // A fist around the bar wraps the thumb over the fingers: it cannot lie
+  // straight along an index finger that is bent 90 degrees, so the fist leaves
+  // the thumb free (the wearer holds it wrapped, hold_deg).
+  const Pose* fist = FindPose(poses, "fist");
+  ASSERT_NE(fist, nullptr);
+  for (const char* thumb : {"thumb_roll", "thumb_mcp", "thumb_ip", "thumb_abduction"}) {
+    EXPECT_EQ(fist->angles.count(FindSensor(thumb)), 0u) << thumb;
+    EXPECT_GT(fist->hold.at(FindSensor(thumb)), 5 * kDegree) << thumb;
+  }
   ASSERT_NE(FindPose(poses, "pinch_index"), nullptr);
   EXPECT_TRUE(FindPose(poses, "pinch_index")->is_contact());
   try {
