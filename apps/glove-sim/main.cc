@@ -2,6 +2,7 @@
 //   glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] [--rate HZ]
 //             [--poses POSES.json] [--seed N] [--drop-bytes P] [--garbage P]
 //             [--unplug EVERY:FOR] [--disconnect EVERY:FOR] [--speed K]
+//             [--extra-bytes N] [--sent SENT.log]
 // Reads "pose NAME" and "quit" lines on stdin.
 #include <unistd.h>
 
@@ -33,7 +34,10 @@ constexpr char kUsage[] =
     "[--garbage P]\n"
     "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR] "
     "[--speed K]\n"
+    "                 [--extra-bytes N] [--sent SENT.log]\n"
     "commands on stdin: pose NAME, quit\n"
+    "--extra-bytes N: N bytes after the status byte, as some units send (0..4)\n"
+    "--sent SENT.log: every record the unit sends, one line each\n"
     "--speed K: the unit's clock runs K times as fast as real time (rate, faults\n"
     "and the wearer's motion in the unit's seconds; for tests)\n";
 
@@ -61,6 +65,9 @@ int main(int argc, char** argv) {
              });
   cli.Number("--speed", "wants a factor, 0.01..1000", 0.01, 1000.0,
              &options.speed);
+  cli.Whole("--extra-bytes", "wants a whole number of bytes, 0..4", 0,
+            dag::glove::kMaxExtraBytes, &options.extra_bytes);
+  cli.Text("--sent", &options.sent_log);
   cli.Whole("--seed", "wants a whole number", 0, UINT32_MAX, &seed);
   cli.Number("--drop-bytes", "wants a probability, 0..1", 0.0, 1.0,
              &options.faults.drop_bytes);

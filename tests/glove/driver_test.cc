@@ -77,9 +77,10 @@ TEST(Driver, PollWithTimestampAndStatus) {
   glove.SetFilter(true);
   s = glove.Poll();
   EXPECT_EQ(s.raw, Expected(18));
-  EXPECT_EQ(s.status, kStatusPluggedIn);
+  EXPECT_EQ(s.status, 0x80 | kStatusLight | kStatusPluggedIn);
   const Sample later = glove.Poll();
-  EXPECT_GE(later.timestamp, s.timestamp);
+  EXPECT_GT(later.ticks, s.ticks);
+  EXPECT_DOUBLE_EQ(later.timestamp, later.ticks * 8.68048e-6);
   glove.Close();
 }
 
@@ -111,14 +112,23 @@ TEST(Driver, ErrorRepliesAreReportedByKind) {
   Served served(22, link);
   CyberGlove glove;
   glove.Open(link);
-  // 'es': one tick is shorter than a record takes on the line.
-  try {
-    glove.SetSamplePeriod(1, 1);
-    FAIL() << "no error";
-  } catch (const GloveError& e) {
-    EXPECT_EQ(e.kind(), GloveError::Kind::kErrorReply);
-    EXPECT_NE(std::string(e.what()).find("sampling too fast"), std::string::npos);
+  // 'es' in the records: one tick is shorter than a record takes on the line.
+  glove.SetSamplePeriod(1, 1);
+  glove.StartStreaming();
+  {
+    Sample s;
+    uint8_t error = 0;
+    ASSERT_EQ(glove.ReadStreamed(&s, &error, 2000), CyberGlove::Read::kError);
+    EXPECT_EQ(error, kErrorSamplingTooFast);
+    EXPECT_EQ(s.raw, Expected(22));  // the record is complete
   }
+  glove.StopStreaming();
+  try {
+    glove.SetSamplePeriod(70000, 1);
+    FAIL() << "no error";
+  } catch (const std::invalid_argument&) {
+  }
+  glove.SetSampleRate(100.0);
   served.unit().set_plugged_in(false);
   try {
     glove.Poll();
@@ -332,7 +342,7 @@ TEST(Stream, SurvivesUnplugAndReconnect) {
     EXPECT_EQ(SampleLines(ReadFile(log_path)), n);
     stream.Stop();
   }
-  EXPECT_TRUE(has("not plugged into the interface unit"));
+  EXPECT_TRUE(has("glove not plugged in"));
   EXPECT_TRUE(has("reconnected to"));
   const std::string text = ReadFile(log_path);
   EXPECT_NE(text.find("# "), std::string::npos);

@@ -50,12 +50,23 @@ TEST(Protocol, EncodeRecordBytes) {
             (std::vector<uint8_t>{'S', 'e', 'g', 0}));
 }
 
-TEST(Protocol, TimestampRoundTripsWithoutZeroBytes) {
-  for (uint64_t ms : {0ull, 1ull, 127ull, 128ull, 123456789ull, (1ull << 35) - 1}) {
-    uint8_t b[kTimestampBytes];
-    EncodeTimestamp(ms, b);
+TEST(Protocol, TimestampAsTheManualSendsIt) {
+  // A flags byte (bit i: byte i of the count was 0, sent as 1), then the
+  // 32-bit count least significant byte first (cyberglove.md).
+  uint8_t b[kTimestampBytes];
+  EncodeTimestamp(0x00012300u, b);
+  EXPECT_EQ(std::vector<uint8_t>(b, b + 5),
+            (std::vector<uint8_t>{0x80 | 0x01 | 0x08, 0x01, 0x23, 0x01, 0x01}));
+  EncodeTimestamp(0x04030201u, b);
+  EXPECT_EQ(std::vector<uint8_t>(b, b + 5),
+            (std::vector<uint8_t>{0x80, 0x01, 0x02, 0x03, 0x04}));
+  // A unit whose flags byte has only the flag bits decodes the same.
+  const uint8_t unit[kTimestampBytes] = {0x05, 0x01, 0x7f, 0x01, 0xaa};
+  EXPECT_EQ(DecodeTimestamp(unit), 0xaa007f00u);
+  for (uint32_t ticks : {0u, 1u, 255u, 256u, 65536u, 123456789u, 0xffffffffu}) {
+    EncodeTimestamp(ticks, b);
     for (uint8_t v : b) EXPECT_NE(v, 0);
-    EXPECT_EQ(DecodeTimestamp(b), ms);
+    EXPECT_EQ(DecodeTimestamp(b), ticks);
   }
 }
 
@@ -80,10 +91,10 @@ TEST(Protocol, ParsesRecordsWithExtras) {
   const std::vector<Record> got = ParseAll(&parser, bytes);
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(got[0].raw, Values(22, 1));
-  EXPECT_EQ(got[0].timestamp, 4242u);
-  EXPECT_EQ(got[0].status, 3);
+  EXPECT_EQ(got[0].ticks, 4242u);
+  EXPECT_EQ(got[0].status, 0x80 | 3);  // bit 7 always set
   EXPECT_EQ(got[1].raw, Values(22, 100));
-  EXPECT_EQ(got[1].timestamp, 4252u);
+  EXPECT_EQ(got[1].ticks, 4252u);
   EXPECT_EQ(parser.bad_records(), 0);
 }
 
@@ -132,11 +143,56 @@ TEST(Protocol, LostTerminatorKeepsTheSecondRecord) {
 TEST(Protocol, ErrorRecordsArePassedOn) {
   const RecordFormat f{22, false, false};
   RecordParser parser('S', f);
-  const std::vector<Record> got =
+  std::vector<Record> got =
       ParseAll(&parser, EncodeErrorRecord('S', kErrorGloveUnplugged));
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0].error, kErrorGloveUnplugged);
   EXPECT_TRUE(got[0].raw.empty());
+}
+
+TEST(Protocol, ErrorsAfterTheSensorBytes) {
+  // 'S' + sensor bytes + 'e' + code + 0x00 (cyberglove.md): the record is
+  // complete, whatever the format says follows the sensors.
+  for (const RecordFormat f : {RecordFormat{22, false, false}, RecordFormat{22, true, true},
+                               RecordFormat{22, false, true, 2}}) {
+    RecordParser parser('S', f);
+    std::vector<uint8_t> bytes = {'S'};
+    for (uint8_t v : Values(22, 40)) bytes.push_back(v);
+    bytes.insert(bytes.end(), {'e', 's', 0, 'S'});
+    for (uint8_t v : Values(22, 40)) bytes.push_back(v);
+    bytes.insert(bytes.end(), {'e', 'g', 0});
+    const std::vector<Record> got = ParseAll(&parser, bytes);
+    ASSERT_EQ(got.size(), 2u);
+    EXPECT_EQ(got[0].error, kErrorSamplingTooFast);
+    EXPECT_EQ(got[0].raw, Values(22, 40));
+    EXPECT_EQ(got[1].error, kErrorGloveUnplugged);
+    EXPECT_EQ(parser.bad_records(), 0);
+  }
+  EXPECT_EQ(EncodeErrorRecord('S', 'g', Values(18, 1)).size(), 18u + 4);
+}
+
+TEST(Protocol, FollowsAUnitThatAddsBytes) {
+  // Two bytes after the status byte: once they keep coming the parser takes
+  // them, and the sensor bytes and the status are where they were.
+  const RecordFormat sent{22, false, true, 2};
+  RecordParser parser('S', RecordFormat{22, false, true});
+  std::vector<Record> got;
+  for (int i = 0; i < 10; ++i) {
+    const std::vector<uint8_t> r =
+        EncodeRecord('S', sent, Values(22, 10 + i), 0, kStatusPluggedIn);
+    for (const Record& x : ParseAll(&parser, r)) got.push_back(x);
+  }
+  ASSERT_EQ(got.size(), 10u - RecordParser::kAdoptLength + 1);
+  EXPECT_EQ(got[0].raw, Values(22, 10 + RecordParser::kAdoptLength - 1));
+  EXPECT_EQ(got[0].status, 0x81);
+  EXPECT_EQ(parser.format().extra, 2);
+  EXPECT_EQ(parser.bad_records(), RecordParser::kAdoptLength - 1);
+  // A record of the old length now and then (a dropped byte) is not followed.
+  std::vector<uint8_t> shorter = EncodeRecord('S', sent, Values(22, 90), 0, 1);
+  shorter.erase(shorter.begin() + 3);
+  ParseAll(&parser, shorter);
+  EXPECT_EQ(ParseAll(&parser, EncodeRecord('S', sent, Values(22, 91), 0, 1)).size(), 1u);
+  EXPECT_EQ(parser.format().extra, 2);
 }
 
 TEST(Protocol, LeadByteAsSensorValue) {

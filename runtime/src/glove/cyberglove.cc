@@ -128,8 +128,7 @@ void CyberGlove::Open(const std::string& path, const Options& options) {
   // A unit left streaming by an earlier session: stop it, drop the rest.
   Send({kCtrlC});
   Drain(50);
-  format_ = RecordFormat{QuerySensors(), false, false};
-  parser_ = RecordParser('S', format_);
+  parser_ = RecordParser('S', RecordFormat{QuerySensors(), false, false});
 }
 
 void CyberGlove::SendBytes(const std::vector<uint8_t>& bytes) {
@@ -181,7 +180,8 @@ void CyberGlove::Drain(int quiet_ms) {
 
 std::vector<uint8_t> CyberGlove::ReadReply(const std::string& command,
                                            const std::vector<uint8_t>& echo,
-                                           int value_bytes) {
+                                           int value_bytes,
+                                           const std::vector<uint8_t>& args) {
   const double deadline = HostSeconds() + options_.timeout_ms / 1000.0;
   std::vector<uint8_t> got;
   uint8_t byte = 0;
@@ -204,9 +204,18 @@ std::vector<uint8_t> CyberGlove::ReadReply(const std::string& command,
   }
   // What follows: value_bytes bytes and the terminator, or an error 'e' code
   // 0x00 instead (told apart by the 0x00 at its third byte, which no value
-  // reply of another length has there; sensor bytes are never 0).
+  // reply of another length has there).
+  static const std::vector<uint8_t> kCrLf = {'\r', '\n'};
+  auto ends_as = [](const std::vector<uint8_t>& tail,
+                    const std::vector<uint8_t>& head) {
+    if (tail.size() != head.size() && tail.size() != head.size() + 2) return false;
+    if (!std::equal(head.begin(), head.end(), tail.begin())) return false;
+    return tail.size() == head.size() ||
+           std::equal(kCrLf.begin(), kCrLf.end(), tail.begin() + head.size());
+  };
   std::vector<uint8_t> body;
-  const size_t want = value_bytes < 0 ? 0 : static_cast<size_t>(value_bytes) + 1;
+  const size_t value = value_bytes < 0 ? 0 : static_cast<size_t>(value_bytes);
+  const size_t longest = value + args.size() + kCrLf.size() + 1;
   while (true) {
     if (!ReadByte(&byte, deadline)) throw timeout();
     got.push_back(byte);
@@ -217,21 +226,27 @@ std::vector<uint8_t> CyberGlove::ReadReply(const std::string& command,
                                         : GloveError::Kind::kErrorReply;
       throw GloveError(kind, "'" + command + "': " + DescribeError(body[1]));
     }
-    if (value_bytes < 0) {
-      if (byte == kTerminator) {
-        body.pop_back();
-        return body;
-      }
+    if (byte != kTerminator) {
+      if (value_bytes >= 0 && body.size() >= longest) break;
       continue;
     }
-    if (body.size() == want) {
-      if (byte == kTerminator) {
-        body.pop_back();
-        return body;
-      }
-      if (!(body[0] == kErrorLead && body.size() < 3)) break;
+    if (value_bytes < 0) {
+      body.pop_back();
+      return body;
     }
-    if (body.size() > std::max<size_t>(want, 3)) break;
+    if (body.size() <= value) continue;  // a value byte of 0
+    const std::vector<uint8_t> tail(body.begin() + value, body.end() - 1);
+    if (ends_as(tail, {}) || (!args.empty() && ends_as(tail, args))) {
+      body.resize(value);
+      return body;
+    }
+    // The argument bytes echoed may hold a 0 themselves: read on while what
+    // came is the start of their echo.
+    if (tail.size() < args.size() &&
+        std::equal(tail.begin(), tail.end(), args.begin())) {
+      continue;
+    }
+    break;
   }
   throw GloveError(GloveError::Kind::kProtocol, "garbled reply to '" +
                                                     command + "': '" +
@@ -261,8 +276,12 @@ bool CyberGlove::QueryRightHanded() {
 
 std::string CyberGlove::QueryInfo() {
   Send({'?', 'i'});
-  const std::vector<uint8_t> text = ReadReply("?i", {'?', 'i'}, -1);
-  return std::string(text.begin(), text.end());
+  std::string text;
+  for (uint8_t c : ReadReply("?i", {'?', 'i'}, -1)) text += static_cast<char>(c);
+  while (!text.empty() && (text.back() == '\r' || text.back() == '\n')) {
+    text.pop_back();
+  }
+  return text;
 }
 
 void CyberGlove::SetSampleRate(double hz) {
@@ -272,72 +291,100 @@ void CyberGlove::SetSampleRate(double hz) {
 }
 
 void CyberGlove::SetSamplePeriod(int w1, int w2) {
-  if (w1 < 1 || w1 > 65535 || w2 < 1 || w2 > 65535) {
-    throw std::invalid_argument("sample period words must be 1..65535");
+  if (w1 < 0 || w1 > 65535 || w2 < 0 || w2 > 65535) {
+    throw std::invalid_argument("sample period words must be 0..65535");
   }
-  Send({'T', static_cast<uint8_t>(w1 >> 8), static_cast<uint8_t>(w1 & 0xff),
-        static_cast<uint8_t>(w2 >> 8), static_cast<uint8_t>(w2 & 0xff)});
-  ReadReply("T", {'T'}, 0);
+  const std::vector<uint8_t> args = {
+      static_cast<uint8_t>(w1 >> 8), static_cast<uint8_t>(w1 & 0xff),
+      static_cast<uint8_t>(w2 >> 8), static_cast<uint8_t>(w2 & 0xff)};
+  std::vector<uint8_t> command = {'T'};
+  command.insert(command.end(), args.begin(), args.end());
+  SendBytes(command);
+  ReadReply("T", {'T'}, 0, args);
 }
 
 void CyberGlove::SetFlag(uint8_t command, bool on) {
-  Send({command, static_cast<uint8_t>(on ? 1 : 0)});
-  ReadReply(std::string(1, static_cast<char>(command)), {command}, 0);
+  const uint8_t v = on ? 1 : 0;
+  Send({command, v});
+  ReadReply(std::string(1, static_cast<char>(command)), {command}, 0, {v});
 }
 
 void CyberGlove::SetFilter(bool on) { SetFlag('F', on); }
 
 void CyberGlove::SetStatusByte(bool on) {
   SetFlag('U', on);
-  format_.status = on;
-  parser_.set_format(format_);
+  RecordFormat f = parser_.format();
+  f.status = on;
+  parser_.set_format(f);
 }
 
 void CyberGlove::SetTimestamp(bool on) {
   SetFlag('D', on);
-  format_.timestamp = on;
-  parser_.set_format(format_);
+  RecordFormat f = parser_.format();
+  f.timestamp = on;
+  parser_.set_format(f);
 }
 
 void CyberGlove::Restart() {
   Send({kCtrlR});
+  streaming_ = false;
   const int saved = options_.timeout_ms;
   options_.timeout_ms = saved + static_cast<int>(kRestartSeconds * 1000.0);
   try {
-    ReadReply("^R", {kCtrlR}, 0);
+    // The echo, then (when the unit is ready) "\r\n" and 0x00.
+    ReadReply("^R", {kCtrlR}, -1);
   } catch (...) {
     options_.timeout_ms = saved;
     throw;
   }
   options_.timeout_ms = saved;
-  streaming_ = false;
-  format_.timestamp = false;
-  format_.status = false;
-  parser_ = RecordParser('S', format_);
+  RecordFormat f = parser_.format();
+  f.timestamp = false;
+  f.status = false;
+  parser_ = RecordParser('S', f);
+}
+
+Sample CyberGlove::ToSample(const Record& record) {
+  if (record.error != 0) {
+    const GloveError::Kind kind = record.error == kErrorGloveUnplugged
+                                      ? GloveError::Kind::kUnplugged
+                                      : GloveError::Kind::kErrorReply;
+    throw GloveError(kind, "'" + std::string(1, static_cast<char>(record.lead)) +
+                               "': " + DescribeError(record.error));
+  }
+  Sample s;
+  s.raw = record.raw;
+  s.ticks = record.ticks;
+  s.timestamp = record.ticks * kTickSeconds;
+  s.status = record.status;
+  s.host_time = HostSeconds();
+  return s;
 }
 
 Sample CyberGlove::Poll() {
   if (streaming_) StopStreaming();
   Send({'G'});
-  const int extra = format_.size() - 2 - format_.sensors;
-  const std::vector<uint8_t> body =
-      ReadReply("G", {'G'}, format_.sensors + extra);
-  Sample s;
-  s.host_time = HostSeconds();
-  s.raw.assign(body.begin(), body.begin() + format_.sensors);
-  for (uint8_t v : s.raw) {
-    if (v == 0) {
-      throw GloveError(GloveError::Kind::kProtocol,
-                       "garbled reply to 'G': a sensor byte of 0");
-    }
+  // The record after the echo, up to its terminator: no byte of a record is 0.
+  std::vector<uint8_t> bytes = {'G'};
+  const std::vector<uint8_t> body = ReadReply("G", {'G'}, -1);
+  bytes.insert(bytes.end(), body.begin(), body.end());
+  RecordFormat f = parser_.format();
+  Record record;
+  RecordKind kind = DecodeRecord(bytes.data(), bytes.size(), f, &record);
+  const int extra = static_cast<int>(bytes.size()) + 1 - f.base_size();
+  if (kind == RecordKind::kWrongLength && extra >= 0 && extra <= kMaxExtraBytes) {
+    // A unit that adds bytes after the status byte (or no longer does).
+    f.extra = extra;
+    kind = DecodeRecord(bytes.data(), bytes.size(), f, &record);
+    parser_.set_extra(extra);
   }
-  size_t at = format_.sensors;
-  if (format_.timestamp) {
-    s.timestamp = DecodeTimestamp(body.data() + at);
-    at += kTimestampBytes;
+  if (kind == RecordKind::kWrongLength) {
+    throw GloveError(GloveError::Kind::kProtocol,
+                     "garbled reply to 'G': " + std::to_string(bytes.size() + 1) +
+                         " bytes where a record has " + std::to_string(f.size()) +
+                         " ('" + Printable(bytes) + "')");
   }
-  if (format_.status) s.status = body[at];
-  return s;
+  return ToSample(record);
 }
 
 void CyberGlove::StartStreaming() {
@@ -376,12 +423,11 @@ CyberGlove::Read CyberGlove::ReadStreamed(Sample* sample, uint8_t* error,
   }
   if (record.error != 0) {
     *error = record.error;
+    sample->raw = std::move(record.raw);
+    sample->host_time = HostSeconds();
     return Read::kError;
   }
-  sample->raw = std::move(record.raw);
-  sample->timestamp = record.timestamp;
-  sample->status = record.status;
-  sample->host_time = HostSeconds();
+  *sample = ToSample(record);
   return Read::kSample;
 }
 

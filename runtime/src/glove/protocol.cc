@@ -29,22 +29,43 @@ std::string DescribeError(uint8_t code) {
   }
 }
 
-void EncodeTimestamp(uint64_t milliseconds, uint8_t* out) {
-  for (int i = kTimestampBytes - 1; i >= 0; --i) {
-    out[i] = static_cast<uint8_t>(0x80 | (milliseconds & 0x7f));
-    milliseconds >>= 7;
+bool IsErrorCode(uint8_t code) {
+  return code == kErrorUnknownCommand || code == kErrorGloveUnplugged ||
+         code == kErrorBadNumber || code == kErrorSamplingTooFast;
+}
+
+void EncodeTimestamp(uint32_t ticks, uint8_t* out) {
+  uint8_t flags = 0x80;
+  for (int i = 0; i < 4; ++i) {
+    const uint8_t b = static_cast<uint8_t>(ticks >> (8 * i));
+    if (b == 0) flags |= static_cast<uint8_t>(1 << i);
+    out[1 + i] = b == 0 ? 1 : b;
+  }
+  out[0] = flags;
+}
+
+uint32_t DecodeTimestamp(const uint8_t* bytes) {
+  uint32_t ticks = 0;
+  for (int i = 0; i < 4; ++i) {
+    const uint32_t b = (bytes[0] & (1 << i)) ? 0 : bytes[1 + i];
+    ticks |= b << (8 * i);
+  }
+  return ticks;
+}
+
+namespace {
+
+void AppendSensors(const std::vector<uint8_t>& raw, std::vector<uint8_t>* out) {
+  for (uint8_t v : raw) {
+    out->push_back(static_cast<uint8_t>(std::clamp<int>(v, kMinRaw, kMaxRaw)));
   }
 }
 
-uint64_t DecodeTimestamp(const uint8_t* bytes) {
-  uint64_t ms = 0;
-  for (int i = 0; i < kTimestampBytes; ++i) ms = (ms << 7) | (bytes[i] & 0x7f);
-  return ms;
-}
+}  // namespace
 
 std::vector<uint8_t> EncodeRecord(uint8_t lead, const RecordFormat& format,
                                   const std::vector<uint8_t>& raw,
-                                  uint64_t timestamp_ms, uint8_t status) {
+                                  uint32_t ticks, uint8_t status) {
   if (static_cast<int>(raw.size()) != format.sensors) {
     throw std::invalid_argument("EncodeRecord: " + std::to_string(raw.size()) +
                                 " values for " +
@@ -53,21 +74,54 @@ std::vector<uint8_t> EncodeRecord(uint8_t lead, const RecordFormat& format,
   std::vector<uint8_t> out;
   out.reserve(format.size());
   out.push_back(lead);
-  for (uint8_t v : raw) {
-    out.push_back(static_cast<uint8_t>(std::clamp<int>(v, kMinRaw, kMaxRaw)));
-  }
+  AppendSensors(raw, &out);
   if (format.timestamp) {
     uint8_t ts[kTimestampBytes];
-    EncodeTimestamp(timestamp_ms, ts);
+    EncodeTimestamp(ticks, ts);
     out.insert(out.end(), ts, ts + kTimestampBytes);
   }
-  if (format.status) out.push_back(status == 0 ? kStatusPluggedIn : status);
+  if (format.status) out.push_back(static_cast<uint8_t>(status | kStatusAlways));
+  out.insert(out.end(), static_cast<size_t>(format.extra), 0x81);
   out.push_back(kTerminator);
   return out;
 }
 
-std::vector<uint8_t> EncodeErrorRecord(uint8_t lead, uint8_t code) {
-  return {lead, kErrorLead, code, kTerminator};
+std::vector<uint8_t> EncodeErrorRecord(uint8_t lead, uint8_t code,
+                                       const std::vector<uint8_t>& raw) {
+  std::vector<uint8_t> out{lead};
+  AppendSensors(raw, &out);
+  out.insert(out.end(), {kErrorLead, code, kTerminator});
+  return out;
+}
+
+RecordKind DecodeRecord(const uint8_t* p, size_t n, const RecordFormat& format,
+                        Record* record) {
+  const size_t sensors = static_cast<size_t>(format.sensors);
+  // An error follows the sensor bytes (or, from some units, the lead alone).
+  // Where the format has a timestamp or a status byte there, that byte has bit
+  // 7 set and is never 'e'.
+  const size_t at = n == 3 ? 1 : 1 + sensors;
+  if ((n == 3 || n == sensors + 3) && p[at] == kErrorLead &&
+      IsErrorCode(p[at + 1])) {
+    record->lead = p[0];
+    record->error = p[at + 1];
+    record->raw.assign(p + 1, p + at);
+    record->ticks = 0;
+    record->status = 0;
+    return RecordKind::kError;
+  }
+  if (n + 1 != static_cast<size_t>(format.size())) return RecordKind::kWrongLength;
+  record->lead = p[0];
+  record->error = 0;
+  record->raw.assign(p + 1, p + 1 + sensors);
+  size_t i = 1 + sensors;
+  record->ticks = 0;
+  if (format.timestamp) {
+    record->ticks = DecodeTimestamp(p + i);
+    i += kTimestampBytes;
+  }
+  record->status = format.status ? p[i] : 0;
+  return RecordKind::kData;
 }
 
 void PeriodWords(double hz, int* w1, int* w2) {
@@ -121,42 +175,44 @@ void RecordParser::Feed(const uint8_t* data, size_t n) {
 
 void RecordParser::Finish() {
   in_record_ = false;
-  const size_t want = static_cast<size_t>(format_.size()) - 1;  // no terminator
-  if (current_.size() == 3 && current_[1] == kErrorLead) {
-    Record r;
-    r.lead = current_[0];
-    r.error = current_[2];
-    ready_.push_back(std::move(r));
-    ++records_;
-    current_.clear();
-    return;
-  }
-  size_t start = 0;
-  if (current_.size() != want) {
-    // A lost terminator merges a record into the one before: keep the tail
-    // when it is a whole record of its own.
-    if (current_.size() > want && current_[current_.size() - want] == lead_) {
-      start = current_.size() - want;
-      skipped_bytes_ += static_cast<int64_t>(start);
+  Record r;
+  const size_t n = current_.size();
+  RecordKind kind = DecodeRecord(current_.data(), n, format_, &r);
+  if (kind == RecordKind::kWrongLength) {
+    // A unit that adds bytes after the status byte (or stopped adding them):
+    // follow it once its records keep that length.
+    const size_t base = static_cast<size_t>(format_.base_size()) - 1;
+    if (n >= base && n <= base + kMaxExtraBytes) {
+      if (n == candidate_length_) {
+        ++candidate_count_;
+      } else {
+        candidate_length_ = n;
+        candidate_count_ = 1;
+      }
+      if (candidate_count_ >= kAdoptLength) {
+        format_.extra = static_cast<int>(n - base);
+        kind = DecodeRecord(current_.data(), n, format_, &r);
+      }
     } else {
-      ++bad_records_;
-      skipped_bytes_ += static_cast<int64_t>(current_.size()) + 1;
-      current_.clear();
-      return;
+      // A lost terminator merges a record into the one before: keep the tail
+      // when it is a whole record of its own.
+      const size_t want = static_cast<size_t>(format_.size()) - 1;
+      if (n > want && current_[n - want] == lead_ &&
+          DecodeRecord(current_.data() + (n - want), want, format_, &r) ==
+              RecordKind::kData) {
+        skipped_bytes_ += static_cast<int64_t>(n - want);
+        kind = RecordKind::kData;
+      }
     }
   }
-  const uint8_t* p = current_.data() + start;
-  Record r;
-  r.lead = p[0];
-  r.raw.assign(p + 1, p + 1 + format_.sensors);
-  size_t at = 1 + format_.sensors;
-  if (format_.timestamp) {
-    r.timestamp = DecodeTimestamp(p + at);
-    at += kTimestampBytes;
+  if (kind != RecordKind::kWrongLength) candidate_count_ = 0;
+  if (kind == RecordKind::kWrongLength) {
+    ++bad_records_;
+    skipped_bytes_ += static_cast<int64_t>(n) + 1;
+  } else {
+    ready_.push_back(std::move(r));
+    ++records_;
   }
-  if (format_.status) r.status = p[at];
-  ready_.push_back(std::move(r));
-  ++records_;
   current_.clear();
 }
 

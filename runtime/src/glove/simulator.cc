@@ -2,7 +2,10 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <sstream>
+#include <stdexcept>
 
 namespace dag {
 namespace glove {
@@ -10,9 +13,29 @@ namespace glove {
 Simulator::Simulator(const Model& hand, std::vector<Pose> poses,
                      Calibration truth, SimulatorOptions options)
     : wearer_(hand, std::move(poses), truth, options.wearer),
-      unit_({truth.sensors, options.rate_hz, kDefaultBaud, true},
+      unit_({truth.sensors, options.rate_hz, kDefaultBaud, true,
+             options.extra_bytes},
             [this](double t, std::vector<uint8_t>* raw) { wearer_.Raw(t, raw); }),
-      server_(&unit_, options.link, options.faults, options.speed) {}
+      server_(&unit_, options.link, options.faults, options.speed) {
+  if (options.sent_log.empty()) return;
+  sent_log_ = std::fopen(options.sent_log.c_str(), "w");
+  if (sent_log_ == nullptr) {
+    throw std::runtime_error("cannot write " + options.sent_log + ": " +
+                             std::strerror(errno));
+  }
+  unit_.set_record_observer([this](double t, const Record& r) {
+    std::fprintf(sent_log_, "%.6f %c %c %u %u", t, r.lead,
+                 r.error != 0 ? r.error : '-', r.ticks, r.status);
+    for (uint8_t v : r.raw) std::fprintf(sent_log_, " %u", v);
+    std::fputc('\n', sent_log_);
+    std::fflush(sent_log_);
+  });
+}
+
+Simulator::~Simulator() {
+  unit_.set_record_observer(nullptr);
+  if (sent_log_ != nullptr) std::fclose(sent_log_);
+}
 
 bool Simulator::Command(const std::string& line, std::ostream& out,
                         std::ostream& err) {

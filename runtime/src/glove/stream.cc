@@ -142,11 +142,26 @@ bool GloveStream::Next(Sample* out) {
             ++unplugged_records_;
             if (!unplugged_) {
               unplugged_ = true;
-              Event("glove not plugged into the interface unit; waiting for it");
+              Event("glove not plugged in (the unit's records end in 'eg'); "
+                    "waiting for it");
             }
-          } else {
-            Event("the unit sent an error record: " + DescribeError(error));
+            break;
           }
+          if (error == kErrorSamplingTooFast && !sample.raw.empty()) {
+            // A complete record, marked: the unit samples as fast as the line
+            // carries records, slower than asked. The sensor bytes are good.
+            if (too_fast_records_++ == 0) {
+              Event("sampling too fast (the unit's records end in 'es'): the "
+                    "rate is more than the line carries; reading on");
+            }
+            quiet_in_a_row_ = 0;
+            unplugged_ = false;
+            ++samples_;
+            if (log_ != nullptr) log_->WriteSample(sample);
+            *out = std::move(sample);
+            return true;
+          }
+          Event("the unit sent an error record: " + DescribeError(error));
           break;
         case CyberGlove::Read::kTimeout:
           // A line that stays quiet through a restart of the stream is dead

@@ -43,8 +43,9 @@ class GloveError : public std::runtime_error {
 // One sample: the sensor bytes and what came with them.
 struct Sample {
   std::vector<uint8_t> raw;  // one per sensor, 1..254
-  uint64_t timestamp = 0;    // the unit's milliseconds, when 'D 1'
-  uint8_t status = 0;        // the status byte, when 'U 1'
+  uint32_t ticks = 0;        // the unit's timestamp when 'D 1', 8.68048 us ticks
+  double timestamp = 0.0;    // ... in seconds (ticks * kTickSeconds)
+  uint8_t status = 0;        // the status byte, when 'U 1' (bit 7 set)
   double host_time = 0.0;    // seconds of the host's steady clock at arrival
 };
 
@@ -75,8 +76,9 @@ class CyberGlove {
   const Options& options() const { return options_; }
 
   // What '?S' said at Open.
-  int sensors() const { return format_.sensors; }
-  const RecordFormat& format() const { return format_; }
+  int sensors() const { return parser_.format().sensors; }
+  // The records' shape, with the bytes the unit adds once they were seen.
+  const RecordFormat& format() const { return parser_.format(); }
 
   int QuerySensors();      // '?S': 18 or 22
   int QueryGloveStatus();  // '?G': kGloveInitialised | kGloveConnected
@@ -90,19 +92,20 @@ class CyberGlove {
   void SetStatusByte(bool on); // 'U': records carry the status byte
   void SetTimestamp(bool on);  // 'D': records carry a 5-byte timestamp
   // Ctrl-R: restarts the unit (its settings go back to the defaults) and
-  // waits for the 0x00 that ends the restart.
+  // waits for the reply that ends the restart ("\r\n" and 0x00, or 0x00).
   void Restart();
 
-  // 'G': one sample.
+  // 'G': one sample. An error in the record is thrown (kUnplugged for 'eg',
+  // kErrorReply otherwise).
   Sample Poll();
 
   // 'S': the unit streams records until StopStreaming.
   void StartStreaming();
   enum class Read { kSample, kError, kTimeout };
-  // The next streamed record within timeout_ms: a sample, an error record
-  // (*error gets its code, e.g. kErrorGloveUnplugged) or nothing in time.
-  // Garbled records are skipped (parser() counts them). Throws GloveError
-  // kPort when the port is lost.
+  // The next streamed record within timeout_ms: a sample, a record with an
+  // error (*error gets its code, e.g. kErrorGloveUnplugged, and *sample the
+  // record's sensor bytes) or nothing in time. Garbled records are skipped
+  // (parser() counts them). Throws GloveError kPort when the port is lost.
   Read ReadStreamed(Sample* sample, uint8_t* error, int timeout_ms);
   // Ctrl-C, then drops the records still on the way.
   void StopStreaming();
@@ -117,11 +120,17 @@ class CyberGlove {
   bool ReadByte(uint8_t* byte, double deadline);
   // Reads a reply that starts with `echo`; returns what follows the echo up to
   // (without) the terminator. value_bytes >= 0: exactly that many bytes follow
-  // (values may be 0); -1: up to the first 0x00. Throws GloveError on an error
-  // reply, a timeout or a garbled reply.
+  // (values may be 0); -1: up to the first 0x00, as it came. Either framing
+  // a unit uses is accepted for value_bytes >= 0: the value alone, or (for a
+  // setting) after the echo of its argument bytes `args`, and either of them
+  // followed by "\r\n". Throws GloveError on
+  // an error reply, a timeout or a garbled reply.
   std::vector<uint8_t> ReadReply(const std::string& command,
                                  const std::vector<uint8_t>& echo,
-                                 int value_bytes);
+                                 int value_bytes,
+                                 const std::vector<uint8_t>& args = {});
+  // Fills a sample from a record; throws GloveError for an error in it.
+  static Sample ToSample(const Record& record);
   void SetFlag(uint8_t command, bool on);
   // Drops input until the line is quiet for quiet_ms.
   void Drain(int quiet_ms);
@@ -130,7 +139,6 @@ class CyberGlove {
   std::unique_ptr<LibSerial::SerialPort> port_;
   std::string path_;
   Options options_;
-  RecordFormat format_;
   RecordParser parser_;
   bool streaming_ = false;
 };

@@ -6,6 +6,7 @@
 #ifndef DAG_GLOVE_SIMULATOR_H_
 #define DAG_GLOVE_SIMULATOR_H_
 
+#include <cstdio>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -27,6 +28,12 @@ struct SimulatorOptions {
   double speed = 1.0;
   Faults faults;
   Wearer::Options wearer;
+  // Bytes the unit adds after the status byte (SimulatedUnit::Options).
+  int extra_bytes = 0;
+  // When not empty, every record the unit sends is written here, one line
+  // each, as it is sent (before the line's faults):
+  //   <unit seconds> <lead> <error code or -> <ticks> <status> <raw...>
+  std::string sent_log;
 };
 
 class Simulator {
@@ -35,6 +42,9 @@ class Simulator {
   // throw (std::runtime_error when the pseudo-terminal cannot be made).
   Simulator(const Model& hand, std::vector<Pose> poses, Calibration truth,
             SimulatorOptions options);
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
 
   // The slave the link points to.
   std::string slave_path() const { return server_.slave_path(); }
@@ -55,6 +65,7 @@ class Simulator {
 
  private:
   Wearer wearer_;
+  std::FILE* sent_log_ = nullptr;
   SimulatedUnit unit_;
   UnitServer server_;
 };

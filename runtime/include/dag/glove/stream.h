@@ -85,6 +85,8 @@ class GloveStream {
   CyberGlove& glove() { return glove_; }
   int64_t samples() const { return samples_; }
   int64_t unplugged_records() const { return unplugged_records_; }
+  // Records marked 'es' (their samples are handed out).
+  int64_t too_fast_records() const { return too_fast_records_; }
   int64_t restarts() const { return restarts_; }
   int64_t reconnects() const { return reconnects_; }
   // Records dropped by the parser's resync (wrong length) so far.
@@ -108,6 +110,7 @@ class GloveStream {
   int quiet_in_a_row_ = 0;
   int64_t samples_ = 0;
   int64_t unplugged_records_ = 0;
+  int64_t too_fast_records_ = 0;
   int64_t restarts_ = 0;
   int64_t reconnects_ = 0;
   int64_t bad_records_before_ = 0;  // of earlier connections
