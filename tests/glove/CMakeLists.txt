@@ -6,6 +6,7 @@ add_executable(dag_glove_tests
   protocol_test.cc
   simulated_unit_test.cc
   driver_test.cc
+  facts_unit_test.cc
   command_line_test.cc
   trackbars_test.cc
 )
