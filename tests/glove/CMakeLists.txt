@@ -90,3 +90,14 @@ add_test(NAME glove.installed
     --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
     --work ${CMAKE_CURRENT_BINARY_DIR}/installed)
 set_tests_properties(glove.installed PROPERTIES TIMEOUT 300)
+
+# A second client written from cyberglove.md alone (ASCII and binary set-up,
+# fixed-length reads, the light bit) against glove-sim in every mode, every record
+# checked against what glove-sim says it sent (--sent).
+add_test(NAME glove.facts_client
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/facts_client.py
+    --bin $<TARGET_FILE_DIR:glove-sim>
+    --truth ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_22.json
+    --truth18 ${CMAKE_CURRENT_SOURCE_DIR}/data/truth_18.json
+    --work ${CMAKE_CURRENT_BINARY_DIR}/facts_client)
+set_tests_properties(glove.facts_client PROPERTIES TIMEOUT 300)

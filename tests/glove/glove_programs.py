@@ -47,13 +47,13 @@ def _lines_of(stream, q, tag):
 
 
 class GloveSim:
-    """glove-sim --link LINK --truth CALIB --seed N as a context: started and ready on
-    entry (else SystemExit), `pose(name)` returns once the simulator has taken the
-    pose, and on exit it is told to quit (killed if it does not)."""
+    """glove-sim --link LINK --truth CALIB --seed N [EXTRA...] as a context: started
+    and ready on entry (else SystemExit), `pose(name)` returns once the simulator has
+    taken the pose, and on exit it is told to quit (killed if it does not)."""
 
-    def __init__(self, bin_dir, link, truth, seed):
+    def __init__(self, bin_dir, link, truth, seed, extra=()):
         self.cmd = [os.path.join(bin_dir, "glove-sim"), "--link", link, "--truth", truth,
-                    "--seed", str(seed)]
+                    "--seed", str(seed)] + list(extra)
         self.proc = None
         self.events = queue.Queue()
 
