@@ -36,9 +36,10 @@ std::string TempLink(const char* name) {
 // The unit on a pseudo-terminal, served until the fixture ends.
 class Served {
  public:
-  Served(int sensors, const std::string& link, Faults faults = Faults())
+  Served(int sensors, const std::string& link, Faults faults = Faults(),
+         double speed = 1.0)
       : unit_({sensors, 100.0, kDefaultBaud, true}, Source),
-        server_(&unit_, link, faults),
+        server_(&unit_, link, faults, speed),
         thread_([this] { server_.Serve(1e9); }) {}
   ~Served() {
     server_.Stop();
@@ -154,7 +155,8 @@ TEST(Driver, ErrorRepliesAreReportedByKind) {
 
 TEST(Driver, RestartWaitsForItsTerminator) {
   const std::string link = TempLink("glove-restart");
-  Served served(22, link);
+  // The unit's clock at 20x: its 1.75 s restart in a twentieth of that.
+  Served served(22, link, Faults(), 20.0);
   CyberGlove glove;
   glove.Open(link);
   glove.SetTimestamp(true);

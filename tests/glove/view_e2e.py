@@ -60,6 +60,15 @@ def main():
                             "--save", adjusted], capture_output=True, text=True,
                            timeout=120, env=env)
         print(a.stdout + a.stderr)
+    # The glove unplugged from the unit for 0.5 s of every 2 (the unit's clock at 20x):
+    # glove-view says so, waits, and draws on when it is back.
+    unplug_png = os.path.join(args.work, "unplugged.png")
+    with GloveSim(args.bin, link, args.calibration, seed=4,
+                  extra=["--unplug", "2:0.5", "--speed", "20"]):
+        u = subprocess.run([view, "--port", link, "--calibration", args.calibration,
+                            "--snapshot", unplug_png, "--samples", "400"],
+                           capture_output=True, text=True, timeout=120, env=env)
+        print(u.stdout + u.stderr)
     png = b""
     if os.path.exists(out):
         with open(out, "rb") as f:
@@ -95,6 +104,14 @@ def main():
          "middle_mcp's x0.8 and +10, and no other change"),
         (got.get("cross") == loaded.get("cross"), "the cross terms as loaded"),
         (untouched, "the --calibration file is untouched"),
+        (u.returncode == 0 and "400 samples in" in u.stdout,
+         f"glove-view with the glove unplugged now and then draws 400 samples "
+         f"(exit {u.returncode})"),
+        ("glove-view: glove not plugged in" in u.stderr
+         and "glove-view: glove plugged in again" in u.stderr
+         and "restarting" not in u.stderr and "reconnect" not in u.stderr,
+         "glove-view says 'glove not plugged in' and goes on when it is back, "
+         "without restarting or reconnecting"),
         ("adjusted middle_mcp  gain 80 %" in a.stdout,
          "the caption of the sensor the bars show last (middle_mcp) is printed"),
     ]:
