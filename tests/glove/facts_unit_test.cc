@@ -222,6 +222,11 @@ TEST(FactsUnit, AnUnpluggedGloveIsReportedNotRestarted) {
   ASSERT_EQ(events.size(), 2u);
   EXPECT_NE(events[0].find("glove not plugged in"), std::string::npos) << events[0];
   EXPECT_NE(events[1].find("plugged in again"), std::string::npos) << events[1];
+  // The session sets the records' shape itself: no timestamp, no status byte
+  // (a unit another program left with them on would send other records).
+  const std::string heard = unit.heard();
+  EXPECT_NE(heard.find(std::string("D\0", 2)), std::string::npos);
+  EXPECT_NE(heard.find(std::string("U\0", 2)), std::string::npos);
   stream.Stop();
 }
 

@@ -69,6 +69,10 @@ bool GloveStream::OpenAndStream(double deadline, std::string* last) {
       glove_.Open(path_, options_.glove);
       if (sensors_ == 0 || glove_.sensors() == sensors_) {
         sensors_ = glove_.sensors();
+        // A unit left with its timestamp or status byte on by another program
+        // would send records of another shape.
+        glove_.SetTimestamp(false);
+        glove_.SetStatusByte(false);
         glove_.SetSampleRate(options_.rate_hz);
         glove_.StartStreaming();
         return true;
