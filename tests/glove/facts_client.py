@@ -19,7 +19,7 @@ from glove_programs import GloveSim, arguments
 from e2e import Checks
 
 TICK = 8.68048e-6
-SPEED = 20.0  # glove-sim --speed: the unit's clock 20x real time
+SPEED = 10.0  # glove-sim --speed: the unit's clock 10x real time (room for a slow build)
 
 
 class Port:

@@ -41,8 +41,8 @@ Bytes Cat(std::initializer_list<Bytes> parts) {
 class FactsUnit {
  public:
   struct Script {
-    Bytes poll;                 // the reply to 'G'
-    std::vector<Bytes> stream;  // the records after 'S'
+    Bytes poll;                   // the reply to 'G'
+    std::vector<Bytes> stream;    // the records after 'S'
     bool echo_arguments = false;  // "T w1 w2 0x00" rather than "T 0x00"
   };
 
@@ -69,7 +69,8 @@ class FactsUnit {
       used = 1 + args;
       Bytes reply = {c};
       if (script_.echo_arguments) {
-        reply.insert(reply.end(), pending_.begin() + 1, pending_.begin() + 1 + args);
+        reply.insert(reply.end(), pending_.begin() + 1,
+                     pending_.begin() + 1 + args);
       }
       reply.push_back(0);
       Send(reply);
@@ -83,8 +84,10 @@ class FactsUnit {
       case '?':
         if (pending_.size() < 2) return false;
         used = 2;
-        if (pending_[1] == 'S') Send({'?', 'S', 22, 0});
-        else Send({'?', pending_[1], 'e', '?', 0});
+        if (pending_[1] == 'S')
+          Send({'?', 'S', 22, 0});
+        else
+          Send({'?', pending_[1], 'e', '?', 0});
         break;
       case 'T':
         if (!setting(4)) return false;
@@ -160,8 +163,14 @@ TEST(FactsUnit, ErrorsInsideCompleteRecords) {
   // then samples again.
   const Bytes eg = Cat({{'S'}, Sensors(0), {'e', 'g', 0}});
   const Bytes es = Cat({{'S'}, Sensors(5), {'e', 's', 0}});
-  script.stream = {Cat({{'S'}, Sensors(1), kEnd}), Cat({{'S'}, Sensors(2), kEnd}),
-                   eg, eg, eg, es, es, Cat({{'S'}, Sensors(3), kEnd})};
+  script.stream = {Cat({{'S'}, Sensors(1), kEnd}),
+                   Cat({{'S'}, Sensors(2), kEnd}),
+                   eg,
+                   eg,
+                   eg,
+                   es,
+                   es,
+                   Cat({{'S'}, Sensors(3), kEnd})};
   script.poll = Cat({{'G'}, Sensors(0), {'e', 'g', 0}});
   const std::string link = Link("facts-errors");
   FactsUnit unit(link, script);
@@ -172,7 +181,8 @@ TEST(FactsUnit, ErrorsInsideCompleteRecords) {
     FAIL() << "no error";
   } catch (const GloveError& e) {
     EXPECT_EQ(e.kind(), GloveError::Kind::kUnplugged);
-    EXPECT_NE(std::string(e.what()).find("glove not plugged in"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("glove not plugged in"),
+              std::string::npos);
   }
   glove.StartStreaming();
   Sample s;
@@ -201,15 +211,17 @@ TEST(FactsUnit, AnUnpluggedGloveIsReportedNotRestarted) {
   // the samples after it, never restarting the stream or reconnecting.
   FactsUnit::Script script;
   script.stream.push_back(Cat({{'S'}, Sensors(1), kEnd}));
-  for (int i = 0; i < 300; ++i) script.stream.push_back(Cat({{'S'}, Sensors(0), {'e', 'g', 0}}));
+  for (int i = 0; i < 300; ++i)
+    script.stream.push_back(Cat({{'S'}, Sensors(0), {'e', 'g', 0}}));
   script.stream.push_back(Cat({{'S'}, Sensors(2), kEnd}));
   const std::string link = Link("facts-unplugged");
   FactsUnit unit(link, script);
   std::vector<std::string> events;
   GloveStream::Options options;
   options.quiet_ms = 100;
-  GloveStream stream(link, options, [&](const std::string& e) { events.push_back(e); },
-                     nullptr);
+  GloveStream stream(
+      link, options, [&](const std::string& e) { events.push_back(e); },
+      nullptr);
   stream.Start();
   Sample s;
   ASSERT_TRUE(stream.Next(&s));
@@ -220,7 +232,8 @@ TEST(FactsUnit, AnUnpluggedGloveIsReportedNotRestarted) {
   EXPECT_EQ(stream.restarts(), 0);
   EXPECT_EQ(stream.reconnects(), 0);
   ASSERT_EQ(events.size(), 2u);
-  EXPECT_NE(events[0].find("glove not plugged in"), std::string::npos) << events[0];
+  EXPECT_NE(events[0].find("glove not plugged in"), std::string::npos)
+      << events[0];
   EXPECT_NE(events[1].find("plugged in again"), std::string::npos) << events[1];
   // The session sets the records' shape itself: no timestamp, no status byte
   // (a unit another program left with them on would send other records).
@@ -250,7 +263,8 @@ TEST(FactsUnit, TwoBytesAfterTheStatusByte) {
   for (int i = 0; i < 19; ++i) {
     Sample s;
     uint8_t error = 0;
-    ASSERT_EQ(glove.ReadStreamed(&s, &error, 1000), CyberGlove::Read::kSample) << i;
+    ASSERT_EQ(glove.ReadStreamed(&s, &error, 1000), CyberGlove::Read::kSample)
+        << i;
     EXPECT_EQ(s.raw, Sensors(i));
     EXPECT_EQ(s.status, 0x85);
   }
@@ -288,8 +302,10 @@ TEST(FactsUnit, TheManualsTimestamp) {
   // least significant byte first: 0x00, 0x23, 0x01, 0x00 = 0x00012300 = 74496
   // ticks of 8.68048 us = 0.646662... s. Then 0x04030201 = 67305985 ticks.
   FactsUnit::Script script;
-  script.poll = Cat({{'G'}, Sensors(0), {0x09, 0x01, 0x23, 0x01, 0x01, 0x85, 0}});
-  script.stream = {Cat({{'S'}, Sensors(1), {0x00 | 0x80, 0x01, 0x02, 0x03, 0x04, 0x85, 0}})};
+  script.poll =
+      Cat({{'G'}, Sensors(0), {0x09, 0x01, 0x23, 0x01, 0x01, 0x85, 0}});
+  script.stream = {
+      Cat({{'S'}, Sensors(1), {0x00 | 0x80, 0x01, 0x02, 0x03, 0x04, 0x85, 0}})};
   const std::string link = Link("facts-timestamp");
   FactsUnit unit(link, script);
   CyberGlove glove;

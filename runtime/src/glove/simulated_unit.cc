@@ -1,5 +1,6 @@
 #include "dag/glove/simulated_unit.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <limits>
@@ -116,14 +117,15 @@ void SimulatedUnit::Sample(uint8_t lead, double t, std::vector<uint8_t>* out) {
   raw_.clear();
   for (int k = 0; k < options_.sensors; ++k) {
     if ((mask_ >> k) & 1) {
-      raw_.push_back(static_cast<uint8_t>(std::clamp<int>(all_[k], kMinRaw, kMaxRaw)));
+      raw_.push_back(
+          static_cast<uint8_t>(std::clamp<int>(all_[k], kMinRaw, kMaxRaw)));
     }
   }
   Record r;
   r.lead = lead;
   // The timestamp's 32-bit count wraps, as the unit's does (after 10.4 h).
-  r.ticks = static_cast<uint32_t>(static_cast<uint64_t>(
-      std::max(0.0, (t - clock_start_) / kTickSeconds)));
+  r.ticks = static_cast<uint32_t>(
+      static_cast<uint64_t>(std::max(0.0, (t - clock_start_) / kTickSeconds)));
   r.status = StatusByte();
   if (!plugged_in_) {
     // No glove to read: the lowest value for every sensor.
@@ -256,13 +258,14 @@ void SimulatedUnit::Query(uint8_t letter, std::vector<uint8_t>* out) {
       break;
     }
     case 'K':  // the sensor mask, sensors 0..7 in the first byte
-      Append(out, {static_cast<uint8_t>(mask_), static_cast<uint8_t>(mask_ >> 8),
-                   static_cast<uint8_t>(mask_ >> 16)});
+      Append(out,
+             {static_cast<uint8_t>(mask_), static_cast<uint8_t>(mask_ >> 8),
+              static_cast<uint8_t>(mask_ >> 16)});
       break;
     case 'P':  // the parameters: bit 0 filter, 1 status byte, 2 timestamp
-      out->push_back(static_cast<uint8_t>(
-          kStatusAlways | (filter_ ? 1 : 0) | (status_on_ ? 2 : 0) |
-          (timestamp_on_ ? 4 : 0)));
+      out->push_back(static_cast<uint8_t>(kStatusAlways | (filter_ ? 1 : 0) |
+                                          (status_on_ ? 2 : 0) |
+                                          (timestamp_on_ ? 4 : 0)));
       break;
     case 'N':
       out->push_back(static_cast<uint8_t>(format_.sensors));
@@ -345,7 +348,8 @@ bool SimulatedUnit::HandleCommand(double t, std::vector<uint8_t>* out) {
       break;
     case 'T':
       if (!need(5)) return false;
-      Set(c, {(pending_[1] << 8) | pending_[2], (pending_[3] << 8) | pending_[4]},
+      Set(c,
+          {(pending_[1] << 8) | pending_[2], (pending_[3] << 8) | pending_[4]},
           out);
       break;
     case 'F':
@@ -380,7 +384,8 @@ bool SimulatedUnit::HandleCommand(double t, std::vector<uint8_t>* out) {
           used = pending_.size();
           break;
         }
-        HandleAscii(std::string(pending_.begin(), pending_.begin() + end), t, out);
+        HandleAscii(std::string(pending_.begin(), pending_.begin() + end), t,
+                    out);
         used = end + 1;
         break;
       }

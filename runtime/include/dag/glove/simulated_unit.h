@@ -82,7 +82,8 @@ class SimulatedUnit {
   // false when more bytes are needed.
   bool HandleCommand(double t, std::vector<uint8_t>* out);
   // An ASCII command line, without its '\r'.
-  void HandleAscii(const std::string& line, double t, std::vector<uint8_t>* out);
+  void HandleAscii(const std::string& line, double t,
+                   std::vector<uint8_t>* out);
   // A setting, from either form: letter (as sent), its arguments. Appends the
   // reply.
   void Set(uint8_t letter, const std::vector<long>& args,
