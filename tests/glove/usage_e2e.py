@@ -3,12 +3,16 @@
 one-line error naming the program (then the usage), exit status 2 for a usage error, 1
 for a file that cannot be read, and nothing written; a number is read as `--set` reads
 it (dag/number.h: a finite decimal -- no hex, nan, inf or spaces); glove-calibrate whose
-input ends before the last pose writes nothing either.
+input ends before the last pose writes nothing either; with the glove unplugged from
+the unit now and then, glove-calibrate says "glove not plugged in", waits, and collects
+its pose's samples when the glove is back.
 
 Usage: usage_e2e.py --bin DIR --truth CALIB.json --work DIR
 """
 import json
 import os
+import re
+import subprocess
 
 from glove_programs import GloveSim, arguments, expect_error, nothing_written, verdict
 
@@ -78,6 +82,25 @@ def main():
         checks.append(expect_error([cal, "--port", link, "--output", out, "--samples", "10"],
                                    1, "glove-calibrate", "the input ends after two poses",
                                    "nothing written", stdin="\n\n"))
+    checks.append(nothing_written(out))
+    # Unplugged for 0.25 s of every 0.5 (the unit's clock at 20x): the first pose's 100
+    # samples span several unplugs; then the input ends.
+    with GloveSim(args.bin, link, args.truth, seed=2,
+                  extra=["--unplug", "0.5:0.25", "--speed", "20"]):
+        r = subprocess.run([cal, "--port", link, "--output", out, "--samples", "100",
+                            "--settle", "0"], capture_output=True, text=True,
+                           timeout=120, input="\n")
+    said = r.stderr.count("glove-calibrate: glove not plugged in")
+    back = r.stderr.count("glove-calibrate: glove plugged in again")
+    ok = (r.returncode == 1 and re.search(r"^  \S+: 100 samples$", r.stdout, re.M)
+          and said >= 2 and back >= 2 and "restarting" not in r.stderr
+          and "reconnect" not in r.stderr)
+    print(f"{'ok' if ok else 'FAIL'}: glove-calibrate through an unplugged glove: "
+          f"'glove not plugged in' {said}x, 'plugged in again' {back}x, a pose of 100 "
+          f"samples, exit {r.returncode}")
+    if not ok:
+        print(r.stdout + r.stderr)
+    checks.append(bool(ok))
     checks.append(nothing_written(out))
     verdict(checks)
 
