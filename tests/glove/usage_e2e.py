@@ -44,6 +44,8 @@ def main():
                      "--rate"),
         expect_error([sim, "--link", link, "--drop-bytes", "2"], 2, "glove-sim",
                      "--drop-bytes 2", "--drop-bytes"),
+        expect_error([sim, "--link", link, "--extra-bytes", "5"], 2, "glove-sim",
+                     "--extra-bytes 5", "--extra-bytes"),
         expect_error([sim, "--link", link, "--truth", os.path.join(args.work, "none.json")],
                      1, "glove-sim", "a --truth that does not exist", "none.json"),
         expect_error([cal, "--output", out], 2, "glove-calibrate", "no --port", "--port"),
