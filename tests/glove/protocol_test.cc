@@ -195,6 +195,26 @@ TEST(Protocol, FollowsAUnitThatAddsBytes) {
   EXPECT_EQ(parser.format().extra, 2);
 }
 
+TEST(Protocol, ResetDropsRecordsNotYetHandedOut) {
+  // Records parsed from one read but not taken before a stop belong to the
+  // stream that ended: none of them comes out after it.
+  const RecordFormat f{22, false, false};
+  RecordParser parser('S', f);
+  std::vector<uint8_t> bytes = EncodeRecord('S', f, Values(22, 1), 0, 0);
+  const std::vector<uint8_t> second = EncodeRecord('S', f, Values(22, 2), 0, 0);
+  bytes.insert(bytes.end(), second.begin(), second.end());
+  bytes.push_back('S');  // and a partial one
+  parser.Feed(bytes.data(), bytes.size());
+  Record r;
+  ASSERT_TRUE(parser.Next(&r));
+  parser.Reset();
+  EXPECT_FALSE(parser.Next(&r));
+  const std::vector<uint8_t> third = EncodeRecord('S', f, Values(22, 3), 0, 0);
+  const std::vector<Record> got = ParseAll(&parser, third);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].raw, Values(22, 3));
+}
+
 TEST(Protocol, LeadByteAsSensorValue) {
   // 'S' (83) and 'e' (101) are ordinary sensor values inside a record.
   const RecordFormat f{18, false, false};

@@ -146,6 +146,7 @@ RecordParser::RecordParser(uint8_t lead, RecordFormat format)
 void RecordParser::Reset() {
   in_record_ = false;
   current_.clear();
+  ready_.clear();
 }
 
 void RecordParser::Feed(const uint8_t* data, size_t n) {

@@ -149,7 +149,8 @@ class RecordParser {
   void Feed(const uint8_t* data, size_t n);
   // The next complete record, in order; false when none is ready.
   bool Next(Record* record);
-  // Forgets a partial record (after a stop or a reconnect).
+  // Forgets the records not yet handed out and a partial one (after a stop or
+  // a reconnect: what came before belongs to the stream that ended).
   void Reset();
 
   int64_t skipped_bytes() const { return skipped_bytes_; }  // outside records
