@@ -77,7 +77,7 @@ def read_sent(path):
     with open(path) as f:
         for line in f:
             w = line.split()
-            out.append({"lead": w[1], "error": w[2], "ticks": int(w[3]),
+            out.append({"t": float(w[0]), "lead": w[1], "error": w[2], "ticks": int(w[3]),
                         "status": int(w[4]), "raw": [int(v) for v in w[5:]]})
     return out
 
@@ -168,12 +168,16 @@ def session(check, args, name, sensors, set_up, timestamp, status, extra=0,
         # 100 Hz: 0.01 s / 8.68048 us = 1152.0 ticks; the zero period: a record of
         # `size` bytes, 10 bits each at 115200 baud.
         want = size * 10 / 115200 / TICK if period_zero else 0.01 / TICK
-        # A unit the host stalls samples late, never early: no step is shorter.
+        # A unit the host stalls samples late, never early: no step is shorter, and
+        # the ticks follow the unit's clock (the seconds glove-sim gives each record).
         near = sum(abs(s - want) <= 1.5 for s in steps)
-        median = sorted(steps)[len(steps) // 2] if steps else 0
-        check(steps and abs(median - want) <= 1.5 and min(steps) >= want - 1.5,
+        clock = [(w["t"] - sent_stream[0]["t"]) / TICK for w in sent_stream[:len(ticks)]]
+        drift = max((abs(t - ticks[0] - c) for t, c in zip(ticks, clock)), default=None)
+        check(steps and min(steps) >= want - 1.5 and near > 0
+              and drift is not None and drift <= 1.5,
               f"{name}: timestamps {want:.1f} ticks apart ({near} of {len(steps)} steps; "
-              f"median {median}, shortest {min(steps) if steps else None})")
+              f"shortest {min(steps) if steps else None}), on the unit's clock in "
+              f"8.68048 us ticks (off by {drift} at most)")
 
 
 def ascii_set_up(port, check, name):
