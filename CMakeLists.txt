@@ -22,6 +22,21 @@ if(CCACHE_PROGRAM)
       CCACHE_BASEDIR=${CMAKE_CURRENT_SOURCE_DIR} CCACHE_NOHASHDIR=1 ${CCACHE_PROGRAM})
 endif()
 
+# The project's warnings: every target of this project links dag_warnings
+# (PRIVATE), so the flags are written here only.
+add_library(dag_warnings INTERFACE)
+target_compile_options(dag_warnings INTERFACE -Wall -Wextra)
+
+# `pip install .` (scikit-build-core sets SKBUILD): the Python package's native part
+# only (python/), on the runtime's core; nothing else of the project is built.
+if(SKBUILD)
+  find_package(nlohmann_json 3.2 REQUIRED)
+  set(DAG_CORE_ONLY ON)
+  add_subdirectory(runtime)
+  add_subdirectory(python)
+  return()
+endif()
+
 enable_testing()
 include(GNUInstallDirs)
 
@@ -31,11 +46,6 @@ find_package(Ceres 2.1 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(nlohmann_json 3.2 REQUIRED)
 find_package(GTest REQUIRED)
-
-# The project's warnings: every target of this project links dag_warnings
-# (PRIVATE), so the flags are written here only.
-add_library(dag_warnings INTERFACE)
-target_compile_options(dag_warnings INTERFACE -Wall -Wextra)
 
 # DAG_SANITIZE: the second build tree of tools/test (build-asan) builds everything with
 # AddressSanitizer and UndefinedBehaviorSanitizer; any finding ends the program with an

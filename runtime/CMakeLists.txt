@@ -37,6 +37,10 @@ dag_add_runtime_library(dag_core
 )
 # Header-only and used by the .cc files alone: nothing for users to find.
 target_link_libraries(dag_core PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+# The Python package's build (python/) needs the core alone.
+if(DAG_CORE_ONLY)
+  return()
+endif()
 
 dag_add_runtime_library(dag_geometry
   src/camera.cc
