@@ -72,7 +72,7 @@ def _explain_out(what, obj, shape):
         raise ValueError(f"{what}: the array is read-only")
 
 
-_native.set_helpers(_as_params, _explain_out)
+_native.set_helpers(_as_params, _explain_out, np.empty)
 
 
 # --------------------------------------------------------------------------------------
@@ -235,20 +235,29 @@ def _file_sha(path: str) -> Optional[str]:
 _FINGERPRINT = None
 
 
+def dagc_files() -> list:
+    """dagc's files that can change a model's library: the sources and templates that
+    `dagc compile --depfile` lists (dagc.cli.dagc_sources: .py, .lark, .jinja; walked
+    here again, so that a cached load need not import the compiler) and the shim."""
+    root = os.path.dirname(os.path.abspath(__file__))
+    out = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+        out.extend(os.path.join(dirpath, f) for f in sorted(filenames)
+                   if f.endswith((".py", ".lark", ".jinja", ".h", ".cc")))
+    return out
+
+
 def _dagc_fingerprint() -> str:
-    """dagc's version and every file of it that can change the generated code or the
-    library: its sources and templates (as `dagc compile --depfile` lists them) and the
-    shim."""
+    """dagc's version, finer than its number: the content of dagc_files() and of the
+    native part. (importlib.metadata would cost a cached load 150 ms to import.)"""
     global _FINGERPRINT
     if _FINGERPRINT is None:
-        from .cli import dagc_sources, version
-        h = hashlib.sha256(version().encode())
-        files = sorted(set(dagc_sources()) | {os.path.join(NATIVE_DIR, f)
-                                              for f in os.listdir(NATIVE_DIR)})
-        for path in files:
-            h.update(os.path.relpath(path, os.path.dirname(NATIVE_DIR)).encode())
+        root = os.path.dirname(os.path.abspath(__file__))
+        h = hashlib.sha256(f"abi {_native.ABI_VERSION}\0".encode())
+        for path in dagc_files() + [_native.__file__]:
+            h.update(os.path.relpath(path, root).encode())
             h.update(b"\0" + (_file_sha(path) or "").encode() + b"\0")
-        h.update(str(_native.ABI_VERSION).encode())
         _FINGERPRINT = h.hexdigest()
     return _FINGERPRINT
 

@@ -147,30 +147,68 @@ const DagcModelAbi* OpenLibrary(const std::string& path) {
 // ---------------------------------------------------------------------------
 // Arguments.
 
-using InArray = nb::ndarray<const double, nb::c_contig, nb::device::cpu>;
-using OutArray = nb::ndarray<double, nb::c_contig, nb::device::cpu>;
-using NumpyArray = nb::ndarray<nb::numpy, double>;
+// An array argument through the buffer protocol: numpy's export costs about a
+// tenth of a DLPack import, and the call is made for every argument.
+class Buffer {
+ public:
+  Buffer() = default;
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  ~Buffer() { Release(); }
+
+  // A C-contiguous float64 array (writable when asked); false, with no Python
+  // error set, for anything else.
+  bool Get(nb::handle obj, bool writable) {
+    Release();
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(obj.ptr(), &view_, flags) != 0) {
+      PyErr_Clear();
+      return false;
+    }
+    held_ = true;
+    const char* f = view_.format;
+    if (f != nullptr && (*f == '<' || *f == '=' || *f == '@')) ++f;
+    if (f == nullptr || f[0] != 'd' || f[1] != '\0' || view_.itemsize != 8) {
+      Release();
+      return false;
+    }
+    return true;
+  }
+
+  size_t ndim() const { return static_cast<size_t>(view_.ndim); }
+  size_t shape(size_t i) const { return static_cast<size_t>(view_.shape[i]); }
+  double* data() const { return static_cast<double*>(view_.buf); }
+
+ private:
+  void Release() {
+    if (held_) PyBuffer_Release(&view_);
+    held_ = false;
+  }
+  Py_buffer view_{};
+  bool held_ = false;
+};
 
 // The Python side's helpers (dagc/pymodel.py): as_params(obj, what) converts
 // array-likes of real numbers or raises ValueError; explain_out(what, obj, shape)
-// raises the ValueError that says what is wrong with an output array. Set once
-// at import; kept for the life of the process.
+// raises the ValueError that says what is wrong with an output array; empty(shape)
+// is numpy.empty. Set once at import; kept for the life of the process.
 nb::handle g_as_params;
 nb::handle g_explain_out;
+nb::handle g_empty;
 
-void SetHelpers(nb::object as_params, nb::object explain_out) {
+void SetHelpers(nb::object as_params, nb::object explain_out, nb::object empty) {
   g_as_params = as_params.release();
   g_explain_out = explain_out.release();
+  g_empty = empty.release();
 }
 
 [[noreturn]] void Fail(const std::string& message) { throw nb::value_error(message.c_str()); }
 
-InArray Params(nb::handle obj, const char* what) {
-  InArray a;
-  if (nb::try_cast(obj, a, false)) return a;
-  nb::object converted = g_as_params(obj, what);
-  if (!nb::try_cast(converted, a, false)) Fail(std::string(what) + ": not an array");
-  return a;
+// q as a float64 buffer; `keep` holds a converted copy alive.
+void Params(nb::handle obj, const char* what, Buffer* buffer, nb::object* keep) {
+  if (buffer->Get(obj, false)) return;
+  *keep = g_as_params(obj, what);
+  if (!buffer->Get(*keep, false)) Fail(std::string(what) + ": not an array");
 }
 
 std::string ShapeText(const std::vector<size_t>& shape) {
@@ -183,27 +221,26 @@ std::string ShapeText(const std::vector<size_t>& shape) {
   return s + ")";
 }
 
-// An output array: the caller's, checked, or a new one.
+// An output array: the caller's, checked, or a new one (numpy.empty).
 double* Output(nb::handle given, const char* what, const std::vector<size_t>& shape,
-               nb::object* result) {
-  size_t n = 1;
-  for (size_t d : shape) n *= d;
+               nb::object* result, Buffer* buffer) {
   if (given.is_none()) {
-    double* data = new double[n > 0 ? n : 1];
-    nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<double*>(p); });
-    *result = NumpyArray(data, shape.size(), shape.data(), owner).cast();
-    return data;
+    PyObject* dims = PyTuple_New(static_cast<Py_ssize_t>(shape.size()));
+    for (size_t i = 0; i < shape.size(); ++i)
+      PyTuple_SET_ITEM(dims, i, PyLong_FromSize_t(shape[i]));
+    *result = g_empty(nb::steal(dims));
+    if (!buffer->Get(*result, true)) Fail(std::string(what) + ": numpy.empty gave no buffer");
+    return buffer->data();
   }
-  OutArray a;
-  bool ok = nb::try_cast(given, a, false) && a.ndim() == shape.size();
-  for (size_t i = 0; ok && i < shape.size(); ++i) ok = a.shape(i) == shape[i];
+  bool ok = buffer->Get(given, true) && buffer->ndim() == shape.size();
+  for (size_t i = 0; ok && i < shape.size(); ++i) ok = buffer->shape(i) == shape[i];
   if (!ok) {
     g_explain_out(what, given, nb::cast(shape));
     Fail(std::string(what) + ": expected a writable C-contiguous float64 array of shape " +
          ShapeText(shape));
   }
   *result = nb::borrow(given);
-  return a.data();
+  return buffer->data();
 }
 
 // ---------------------------------------------------------------------------
@@ -261,14 +298,14 @@ class PyModel {
 
   // q: (P,) or (B, P). The batch's size, 0 for a single vector.
   struct Batch {
-    InArray q;
+    Buffer q;
+    nb::object keep;  // a converted q
     size_t count = 1;
     bool batched = false;
   };
 
-  Batch CheckParams(nb::handle obj, const char* what) const {
-    Batch b;
-    b.q = Params(obj, what);
+  void CheckParams(nb::handle obj, const char* what, Batch& b) const {
+    Params(obj, what, &b.q, &b.keep);
     const size_t p = static_cast<size_t>(model_->num_params());
     if (b.q.ndim() == 1 && b.q.shape(0) == p) {
       b.count = 1;
@@ -294,7 +331,6 @@ class PyModel {
              (std::isnan(v[i]) ? "nan" : "infinite") + ": parameters must be finite");
       }
     }
-    return b;
   }
 
   // Shapes of positions and Jacobian for `rows` nodes, batched or not.
@@ -319,7 +355,8 @@ class PyModel {
   // `state`, the staged evaluation.
   nb::tuple Evaluate(nb::handle q, nb::handle out, bool jacobian, int lod, int threads,
                      const Prepared* state) const {
-    Batch b = CheckParams(q, "q");
+    Batch b;
+    CheckParams(q, "q", b);
     size_t rows = static_cast<size_t>(model_->num_nodes());
     if (lod >= 0) {
       if (lod >= static_cast<int>(model_->lods().size())) {
@@ -331,10 +368,11 @@ class PyModel {
     if (state != nullptr) CheckState(*state);
     auto [out_p, out_j] = OutPair(out);
     nb::object p_obj, j_obj = nb::none();
-    double* p = Output(out_p, "out[0] (positions)", Shape(b, rows, false), &p_obj);
+    Buffer p_buf, j_buf;
+    double* p = Output(out_p, "out[0] (positions)", Shape(b, rows, false), &p_obj, &p_buf);
     double* j = nullptr;
     if (jacobian) {
-      j = Output(out_j, "out[1] (jacobian)", Shape(b, rows, true), &j_obj);
+      j = Output(out_j, "out[1] (jacobian)", Shape(b, rows, true), &j_obj, &j_buf);
     } else if (!out_j.is_none()) {
       Fail("out[1]: no Jacobian is computed (jacobian=False); pass None");
     }
@@ -366,16 +404,18 @@ class PyModel {
 
   // Positions and the Jacobian's values in its CSR pattern.
   nb::tuple EvaluateSparse(nb::handle q, nb::handle out, int threads) const {
-    Batch b = CheckParams(q, "q");
+    Batch b;
+    CheckParams(q, "q", b);
     auto [out_p, out_v] = OutPair(out);
     const size_t rows = static_cast<size_t>(model_->num_nodes());
     const size_t nnz = static_cast<size_t>(model_->jacobian_pattern().nonzeros());
     nb::object p_obj, v_obj;
-    double* p = Output(out_p, "out[0] (positions)", Shape(b, rows, false), &p_obj);
+    Buffer p_buf, v_buf;
+    double* p = Output(out_p, "out[0] (positions)", Shape(b, rows, false), &p_obj, &p_buf);
     std::vector<size_t> vshape;
     if (b.batched) vshape.push_back(b.count);
     vshape.push_back(nnz);
-    double* v = Output(out_v, "out[1] (jacobian values)", vshape, &v_obj);
+    double* v = Output(out_v, "out[1] (jacobian values)", vshape, &v_obj, &v_buf);
     const size_t np = static_cast<size_t>(model_->num_params());
     const double* qv = b.q.data();
     const dag::Model& m = *model_;
@@ -389,7 +429,8 @@ class PyModel {
   }
 
   Prepared* Prepare(nb::handle q) const {
-    Batch b = CheckParams(q, "q");
+    Batch b;
+    CheckParams(q, "q", b);
     if (b.batched) Fail("prepare: q must be one parameter vector, shape (" +
                         std::to_string(model_->num_params()) + ",)");
     auto state = model_->NewPreparedState();
@@ -517,7 +558,8 @@ NB_MODULE(_native, m) {
           [](const PyModel& s, nb::handle q, int repeats) {
             // The C++ call alone, for measuring what the Python call adds: seconds
             // per Evaluate with the Jacobian into buffers of this function.
-            PyModel::Batch b = s.CheckParams(q, "q");
+            PyModel::Batch b;
+            s.CheckParams(q, "q", b);
             const dag::Model& m = s.model();
             std::vector<double> p(3 * m.num_nodes()), j(p.size() * m.num_params());
             nb::gil_scoped_release release;

@@ -284,3 +284,11 @@ def test_load_ir_is_the_interpreted_dag(pose_patch, pose_patch_dir, tmp_path):
     bad.write_text(json.dumps({"model": "x"}))
     with pytest.raises(ValueError, match="bad.json"):
         dagc.load_ir(bad)
+
+
+def test_the_cache_key_covers_every_source_of_the_generated_code():
+    from dagc.cli import dagc_sources
+    files = set(pymodel.dagc_files())
+    assert set(dagc_sources()) <= files
+    assert os.path.join(pymodel.NATIVE_DIR, "model_shim.cc") in files
+    assert os.path.join(pymodel.NATIVE_DIR, "model_abi.h") in files
