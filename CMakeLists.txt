@@ -113,3 +113,5 @@ install(FILES
   cmake/DagcModel.cmake
   runtime/cmake/DagRegisteredModels.cmake
   DESTINATION ${DAGC_INSTALL_CMAKEDIR})
+install(FILES dagc/native/model_shim.cc dagc/native/model_abi.h
+        DESTINATION ${DAGC_INSTALL_CMAKEDIR}/native)

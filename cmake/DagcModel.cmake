@@ -1,5 +1,5 @@
 # dagc_add_model(<target> MODEL <file.dag> [NAMESPACE <ns>] [OUTPUT_DIR <dir>]
-#                [OPTIONS <dagc compile option>...])
+#                [OPTIONS <dagc compile option>...] [PYTHON])
 #
 # Compiles a .dag model with `dagc compile` into <dir>/<model>.h and <dir>/<model>.cc
 # (<model> is the name on the file's `model` line; <dir> defaults to
@@ -10,6 +10,8 @@
 # The target's properties DAGC_MODEL_NAME, DAGC_MODEL_STRUCT, DAGC_MODEL_HEADER and
 # DAGC_MODEL_NAMESPACE say what was generated. The variable DAGC_MODEL_COMPILE_OPTIONS,
 # when set, adds compile options to every generated library (e.g. -march=native).
+# PYTHON also builds <target>_python, the shared library <dir>/lib<model>.so that
+# Python's dagc.load opens as it is (the C ABI shim of dagc/native, spec/python.md).
 #
 # dagc_model_files(<var> <file.dag>...)
 #
@@ -35,6 +37,13 @@
 if(NOT DAGC)
   find_program(DAGC dagc)
 endif()
+# The C ABI shim of dagc_add_model(... PYTHON): beside this file when installed, in
+# the Python package's sources in the repository.
+foreach(dir "${CMAKE_CURRENT_LIST_DIR}/native" "${CMAKE_CURRENT_LIST_DIR}/../dagc/native")
+  if(NOT DAGC_SHIM_DIR AND EXISTS "${dir}/model_shim.cc")
+    get_filename_component(DAGC_SHIM_DIR "${dir}" ABSOLUTE)
+  endif()
+endforeach()
 if(POLICY CMP0116)
   cmake_policy(SET CMP0116 NEW)  # depfile paths are absolute either way
 endif()
@@ -112,7 +121,7 @@ function(dagc_model_files var)
 endfunction()
 
 function(dagc_add_model target)
-  cmake_parse_arguments(PARSE_ARGV 1 ARG "" "MODEL;NAMESPACE;OUTPUT_DIR" "OPTIONS")
+  cmake_parse_arguments(PARSE_ARGV 1 ARG "PYTHON" "MODEL;NAMESPACE;OUTPUT_DIR" "OPTIONS")
   if(ARG_UNPARSED_ARGUMENTS)
     message(FATAL_ERROR "dagc_add_model: unknown arguments: ${ARG_UNPARSED_ARGUMENTS}")
   endif()
@@ -168,4 +177,19 @@ function(dagc_add_model target)
     DAGC_MODEL_STRUCT "${struct}"
     DAGC_MODEL_HEADER "${header}"
     DAGC_MODEL_NAMESPACE "${ARG_NAMESPACE}")
+  if(ARG_PYTHON)
+    if(NOT DAGC_SHIM_DIR)
+      message(FATAL_ERROR "dagc_add_model(${target} PYTHON): dagc's model_shim.cc not "
+                          "found (set DAGC_SHIM_DIR)")
+    endif()
+    add_library(${target}_python MODULE "${DAGC_SHIM_DIR}/model_shim.cc")
+    target_link_libraries(${target}_python PRIVATE ${target})
+    target_include_directories(${target}_python PRIVATE "${DAGC_SHIM_DIR}")
+    target_compile_definitions(${target}_python PRIVATE
+      "DAGC_MODEL_HEADER=\"${header_name}\"" "DAGC_MODEL_STRUCT=${ARG_NAMESPACE}::${struct}")
+    set_target_properties(${target}_python PROPERTIES
+      PREFIX "lib" OUTPUT_NAME "${model}" SUFFIX ".so"
+      LIBRARY_OUTPUT_DIRECTORY "${ARG_OUTPUT_DIR}"
+      CXX_VISIBILITY_PRESET hidden)
+  endif()
 endfunction()

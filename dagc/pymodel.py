@@ -344,13 +344,20 @@ def _build(model, path: str, out_dir: str, command: list, log) -> tuple:
 def load(path, *, cache: Optional[str] = None, cxx: Optional[str] = None,
          cxxflags: Optional[list] = None, verbose: bool = False) -> Model:
     """A .dag model, compiled: generated and built on first use, then taken from the
-    cache while the model, its data files and dagc are the same.
+    cache while the model, its data files and dagc are the same. (A `lib<model>.so`
+    built by CMake's dagc_add_model(... PYTHON) is opened as it is.)
 
     cache: the cache folder (default `cache_dir()`); cxx, cxxflags: the C++ compiler
     (default $CXX or g++) and its flags (default -O2 -march=native); verbose: say what
     is done on stderr. Raises CompileError with the compiler's diagnostics."""
     log = (lambda s: print(s, file=sys.stderr)) if verbose else (lambda s: None)
     path = os.fspath(path)
+    if path.endswith(".so"):
+        # A library of dagc_add_model(... PYTHON): opened as it is (the generated code
+        # carries no descriptions of the parameters).
+        if not os.path.isfile(path):
+            raise CompileError(f"{path}: error: no such library")
+        return Model(_native.load_library(os.path.abspath(path), []), path, compiled=True)
     main = os.path.abspath(path)
     main_sha = _file_sha(main)
     if main_sha is None:
