@@ -4,7 +4,11 @@ those), and the built package holds the native part and the shim."""
 
 import os
 import re
+import subprocess
+import sys
 import tomllib
+
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -40,3 +44,24 @@ def test_the_installed_package_has_its_native_part_and_the_shim():
     text = open(os.path.join(pymodel.NATIVE_DIR, "model_abi.h"), encoding="utf-8").read()
     assert f"#define DAGC_MODEL_ABI_VERSION {_native.ABI_VERSION}\n" in text
     assert callable(dagc.load) and callable(dagc.load_ir)
+
+
+@pytest.mark.skipif(os.environ.get("DAGC_TEST_PIP_INSTALL") != "1",
+                    reason="pip install . into a fresh venv takes 35 s of CPU (4 min on "
+                           "the shared machine): DAGC_TEST_PIP_INSTALL=1 runs it")
+def test_pip_install_into_a_fresh_venv_then_the_example(tmp_path):
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = str(venv / "bin" / "python")
+    r = subprocess.run([py, "-m", "pip", "install", "-q", "--disable-pip-version-check",
+                        ROOT, "scipy==1.17.1"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    env = dict(os.environ, DAGC_CACHE_DIR=str(tmp_path / "cache"))
+    r = subprocess.run([py, os.path.join(ROOT, "examples", "fit_face.py")], cwd=tmp_path,
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "reprojection RMS" in r.stdout
+    # The package is the installed one, not the checkout's.
+    r = subprocess.run([py, "-c", "import dagc.pymodel; print(dagc.pymodel.__file__)"],
+                       cwd=tmp_path, capture_output=True, text=True, check=True)
+    assert str(venv) in r.stdout
