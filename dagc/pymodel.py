@@ -14,7 +14,6 @@ the whole story.
 from __future__ import annotations
 
 import contextlib
-import gc
 import hashlib
 import io
 import json
@@ -25,7 +24,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from dataclasses import dataclass
 from typing import Optional
 
@@ -281,33 +279,24 @@ def _toolchain_key(command: list) -> str:
     return key
 
 
-@contextlib.contextmanager
-def _compiler_process_settings():
-    """The switches `dagc` (cli.main) sets for the front and back ends, for the call
-    only: deep recursion on long sums, no cyclic GC over millions of objects, no
-    library warnings."""
-    limit = sys.getrecursionlimit()
-    enabled = gc.isenabled()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        gc.disable()
-        sys.setrecursionlimit(max(limit, 20000))
-        try:
-            yield
-        finally:
-            sys.setrecursionlimit(limit)
-            if enabled:
-                gc.enable()
+def _recursion_error(path: str) -> CompileError:
+    # The dagc command raises the limit to 20,000 for the whole process; a library
+    # leaves the process's switches (the limit, the GC, warnings) to its caller
+    # (tests/dagc/test_cli.py holds every module but cli.py to that).
+    return CompileError(f"{path}: error: the model's expressions nest deeper than "
+                        f"Python's recursion limit ({sys.getrecursionlimit()}): raise it "
+                        "with sys.setrecursionlimit (the dagc command sets 20000)")
 
 
 def _front_end(path: str):
     from .diagnostics import DagError, SOURCES
     from .frontend import load_model
     try:
-        with _compiler_process_settings():
-            return load_model(path)
+        return load_model(path)
     except DagError as e:
         raise CompileError(e.render(SOURCES)) from None
+    except RecursionError:
+        raise _recursion_error(path) from None
 
 
 def _build(model, path: str, out_dir: str, command: list, log) -> tuple:
@@ -317,10 +306,11 @@ def _build(model, path: str, out_dir: str, command: list, log) -> tuple:
     from .backend.names import camel_case, generated_files
     t0 = time.perf_counter()
     try:
-        with _compiler_process_settings():
-            backend.compile_model(model, out_dir)
+        backend.compile_model(model, out_dir)
     except backend.EmitError as e:
         raise CompileError(f"{path}: error: {e}") from None
+    except RecursionError:
+        raise _recursion_error(path) from None
     t1 = time.perf_counter()
     header, source = generated_files(model.name)
     lib = f"lib{model.name}.so"
