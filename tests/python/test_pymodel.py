@@ -157,6 +157,20 @@ def test_jacobian_sparse_is_the_dense_jacobian_in_csr(pose_patch):
     assert S.nnz == len(indices) == indptr[-1]
 
 
+def test_sparse_values_batched_and_in_place(pose_patch):
+    Q = np.array([random_q(pose_patch, np.random.default_rng(s)) for s in range(3)])
+    indptr, indices = pose_patch.jacobian_pattern
+    n, k = pose_patch.num_nodes, pose_patch.num_params
+    V = np.full((3, len(indices)), np.nan)
+    P, values = pose_patch.evaluate_sparse_values(Q, out=(None, V))
+    assert values is V and P.shape == (3, n, 3)
+    rows = np.repeat(np.arange(3 * n), np.diff(indptr))
+    for i, q in enumerate(Q):
+        dense = pose_patch.evaluate(q)[1].reshape(3 * n, k)
+        np.testing.assert_array_equal(V[i], dense[rows, indices])
+        assert np.count_nonzero(dense) == np.count_nonzero(dense[rows, indices])
+
+
 def test_prepared_evaluation_equals_evaluate(pose_patch, face):
     for m in (pose_patch, face):
         rng = np.random.default_rng(5)
