@@ -451,7 +451,8 @@ class Bench:
                 continue
             row.update(eval_us_median=r["eval_us_median"], eval_us_min=r["eval_us_min"],
                        eval_us_max=r["eval_us_max"], max_rel_diff=r["max_rel_diff"],
-                       calls=r["calls"], checked_vectors=r["checked_vectors"])
+                       calls=r["calls"], checked_vectors=r["checked_vectors"],
+                       rounds=r["rounds"], round_us=r["round_us"], spread=r["spread"])
             if "max_rel_diff_interpreted" in r:
                 row["max_rel_diff_interpreted"] = r["max_rel_diff_interpreted"]
             if r["init_s"]:
@@ -618,9 +619,12 @@ class Bench:
                 "time_cap_s": self.args.time_cap, "mem_cap_gb": self.args.mem_cap_gb,
                 "load_average_at_start": os.getloadavg(),
                 "date": datetime.datetime.now().isoformat(timespec="seconds"),
-                "timing": f"median/min/max of single calls over >= {self.args.seconds} s "
-                          "per evaluator after warm-up; generate_s and compile_s are wall "
-                          "seconds (the *_cpu_s keys CPU seconds)"}
+                "timing": f"{self.args.seconds} s per evaluator in 7 interleaved rounds "
+                          "(A B C ... A B C ...) after a warm-up and a dropped warm-up "
+                          "round; eval_us_median is the median of the rounds' median "
+                          "calls, spread (slowest - fastest round) / median, min and max "
+                          "of single calls; generate_s and compile_s are wall seconds "
+                          "(the *_cpu_s keys CPU seconds)"}
 
     def save(self):
         os.makedirs(self.out, exist_ok=True)

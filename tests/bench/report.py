@@ -67,6 +67,11 @@ def _sort_key(r):
     return (_model_key(r["model"]), t, r["variant"])
 
 
+# A row whose rounds differ by more than this ((slowest - fastest) / median) is flagged:
+# the machine's speed moved during the run, and its ratios are not to be trusted.
+WIDE_SPREAD = 0.1
+
+
 def run_of(r):
     """The run a row was measured in (rows from before run ids: one unnamed run)."""
     return r.get("run", "")
@@ -102,6 +107,10 @@ def goals(runs):
         return ["- face: no dagc figure, goals not evaluated"]
     d = ref["eval_us_median"]
     runs = same_run(runs, ref)
+    if ref.get("spread") is not None and ref["spread"] > WIDE_SPREAD:
+        out.append(f"- the reference row (dagc dense, {d:.1f} µs) spread "
+                   f"{100 * ref['spread']:.0f} % over its rounds: the machine's speed "
+                   "moved, the ratios below are not stable")
 
     def speed(name, tool_rows, factor):
         rows = [r for r in tool_rows if r is not None]
@@ -303,7 +312,7 @@ def order_verdict(runs, keys, fig):
 
 def table(runs):
     lines = ["| run | model | nodes | tool | variant | generate s | lines | compile s | "
-             "g++ MB | eval µs median (min–max) | ns/node | × dagc (same run) | max rel diff | "
+             "g++ MB | eval µs median (min–max) ±rounds | ns/node | × dagc (same run) | max rel diff | "
              "status |",
              "|---|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in sorted(runs, key=lambda r: (run_of(r),) + _sort_key(r)):
@@ -314,6 +323,10 @@ def table(runs):
             per = ratio = ""
         elif med is not None:
             ev = f"{_fmt(med)} ({_fmt(r['eval_us_min'])}–{_fmt(r['eval_us_max'])})"
+            if r.get("spread") is not None:
+                ev += f" ±{50 * r['spread']:.0f} %"
+                if r["spread"] > WIDE_SPREAD:
+                    ev += " **wide**"
             if r["status"] == "mismatch":
                 ev += " (values differ)"
             per = _fmt(med / r["nodes"] * 1000) if r["nodes"] else ""

@@ -86,6 +86,21 @@ def test_values_agree_and_times_are_figures(smoke):
     assert face[0]["generate_s"] > 0 and face[0]["compile_s"] > 0 and face[0]["lines"] > 0
 
 
+def test_every_evaluator_is_timed_in_interleaved_rounds(smoke):
+    # cpp/harness.cc: 7 rounds (A B C ... A B C ...), the figure the median of the
+    # rounds' medians, their spread beside it; report.py flags a wide one
+    out, data = smoke
+    for r in data["runs"]:
+        if r["eval_us_median"] is None:
+            continue
+        assert r["rounds"] == 7 and len(r["round_us"]) == 7, r
+        rounds = sorted(r["round_us"])
+        assert r["eval_us_median"] == pytest.approx(rounds[3], rel=1e-6), r
+        assert r["spread"] == pytest.approx((rounds[-1] - rounds[0]) / rounds[3], rel=1e-6)
+        assert r["eval_us_min"] <= rounds[0] and rounds[-1] <= r["eval_us_max"], r
+    assert "±rounds" in (out / "results.md").read_text()
+
+
 def test_the_hand_written_hand_agrees_with_the_interpreted_dag(smoke):
     # cpp/hand_hand.cc (models/hand's frames from its CSV files, derivatives by hand)
     # against the runtime's interpreted DAG of hand.dag: two evaluators that share no code

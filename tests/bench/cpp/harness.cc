@@ -1,10 +1,10 @@
 // One process per model: checks every registered evaluator against dagc's dense
 // Evaluate on the same parameter vectors (and, when it is linked, against the interpreted
-// DAG too: a second reference that does not share dagc's back end), then times each (warm-up, then many calls;
-// median, min and max of single calls). Prints a JSON object on stdout.
+// DAG too: a second reference that does not share dagc's back end), then times them in
+// interleaved rounds (below). Prints a JSON object on stdout.
 //
 //   bench_harness --ir MODEL.json --params PARAMS.txt [--seconds S] [--max-calls N]
-//                 [--check-vectors K]
+//                 [--check-vectors K] [--rounds R]
 // PARAMS.txt: one parameter vector per line (P numbers).
 #include <algorithm>
 #include <chrono>
@@ -81,7 +81,8 @@ struct Result {
   double init_s = 0.0;
   double max_rel_diff = 0.0;
   double max_rel_diff_interpreted = 0.0;  // against the interpreted DAG, when linked
-  std::vector<double> call_us;
+  std::vector<double> call_us;    // every timed call
+  std::vector<double> round_us;   // each round's median call
   double checked = 0;
   std::string error;
 };
@@ -92,6 +93,7 @@ int main(int argc, char** argv) {
   double seconds = 1.0;
   long max_calls = 2000;
   int check_vectors = 16;
+  int rounds = 7;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -111,6 +113,8 @@ int main(int argc, char** argv) {
       max_calls = std::atol(next().c_str());
     } else if (a == "--check-vectors") {
       check_vectors = std::atoi(next().c_str());
+    } else if (a == "--rounds") {
+      rounds = std::max(1, std::atoi(next().c_str()));
     } else {
       std::fprintf(stderr, "unknown option %s\n", a.c_str());
       return 2;
@@ -215,30 +219,51 @@ int main(int argc, char** argv) {
   std::vector<double>().swap(pos_ref2);
   std::vector<double>().swap(jac_ref2);
 
-  // Timing, one evaluator at a time, cycling through the vectors.
-  for (size_t t = 0; t < reg.size(); ++t) {
+  // Timing in interleaved rounds (A B C ... A B C ...), each evaluator warmed up first
+  // and one whole round run and dropped: a change of the machine's speed during the run
+  // (another process, the clock's frequency) then falls on every evaluator alike, not
+  // on whichever was being timed, so ratios to dagc's dense row hold from run to run.
+  // A round gives each evaluator seconds / rounds (at least 3 calls, at most
+  // max_calls / rounds); its figure is the median of its single calls, and an
+  // evaluator's figure is the median of its rounds, their spread
+  // ((slowest - fastest round) / that median) printed beside it.
+  std::vector<std::vector<double>> out_j(reg.size());
+  std::vector<size_t> next_q(reg.size(), 0);
+  auto call = [&](size_t t) {
     const auto& v = reg[t];
-    auto& r = results[t];
-    if (!r.error.empty()) continue;
-    std::vector<double> out_j(v.sparse ? static_cast<size_t>(v.nonzeros) : nj);
-    size_t k = 0;
-    auto call = [&] {
-      v.eval(qs[k].data(), pos.data(), out_j.data());
-      k = (k + 1) % qs.size();
-    };
+    v.eval(qs[next_q[t]].data(), pos.data(), out_j[t].data());
+    next_q[t] = (next_q[t] + 1) % qs.size();
+  };
+  for (size_t t = 0; t < reg.size(); ++t) {
+    if (!results[t].error.empty()) continue;
+    out_j[t].resize(reg[t].sparse ? static_cast<size_t>(reg[t].nonzeros) : nj);
     auto w0 = Clock::now();
     for (int i = 0; i < 3 || Seconds(w0, Clock::now()) < 0.1 * seconds; ++i) {
-      call();
+      call(t);
       if (i >= 1000) break;
     }
-    auto s0 = Clock::now();
-    while (static_cast<long>(r.call_us.size()) < 5 ||
-           (static_cast<long>(r.call_us.size()) < max_calls &&
-            Seconds(s0, Clock::now()) < seconds)) {
-      auto c0 = Clock::now();
-      call();
-      auto c1 = Clock::now();
-      r.call_us.push_back(1e6 * Seconds(c0, c1));
+  }
+  const double slice = seconds / rounds;
+  const long calls_per_round = std::max(3L, max_calls / rounds);
+  for (int round = -1; round < rounds; ++round) {  // round -1: the warm-up round
+    for (size_t t = 0; t < reg.size(); ++t) {
+      auto& r = results[t];
+      if (!r.error.empty()) continue;
+      std::vector<double> us;
+      auto s0 = Clock::now();
+      while (static_cast<long>(us.size()) < 3 ||
+             (static_cast<long>(us.size()) < calls_per_round &&
+              Seconds(s0, Clock::now()) < slice)) {
+        auto c0 = Clock::now();
+        call(t);
+        auto c1 = Clock::now();
+        us.push_back(1e6 * Seconds(c0, c1));
+      }
+      if (round < 0) continue;
+      r.call_us.insert(r.call_us.end(), us.begin(), us.end());
+      std::sort(us.begin(), us.end());
+      const size_t n = us.size();
+      r.round_us.push_back(n % 2 ? us[n / 2] : 0.5 * (us[n / 2 - 1] + us[n / 2]));
     }
   }
 
@@ -256,13 +281,22 @@ int main(int argc, char** argv) {
     }
     std::sort(r.call_us.begin(), r.call_us.end());
     const size_t n = r.call_us.size();
-    const double median =
-        n % 2 ? r.call_us[n / 2] : 0.5 * (r.call_us[n / 2 - 1] + r.call_us[n / 2]);
+    std::vector<double> sorted_rounds = r.round_us;
+    std::sort(sorted_rounds.begin(), sorted_rounds.end());
+    const size_t nr = sorted_rounds.size();
+    const double median = nr % 2 ? sorted_rounds[nr / 2]
+                                 : 0.5 * (sorted_rounds[nr / 2 - 1] + sorted_rounds[nr / 2]);
+    const double spread = (sorted_rounds.back() - sorted_rounds.front()) / median;
+    std::string round_list;
+    for (size_t i = 0; i < r.round_us.size(); ++i)
+      round_list += (i ? ", " : "") + JsonNumber(r.round_us[i]);
     std::printf(
         ", \"calls\": %zu, \"eval_us_median\": %s, \"eval_us_min\": %s, \"eval_us_max\": "
-        "%s, \"checked_vectors\": %d, \"max_rel_diff\": %s",
+        "%s, \"rounds\": %zu, \"round_us\": [%s], \"spread\": %s, "
+        "\"checked_vectors\": %d, \"max_rel_diff\": %s",
         n, JsonNumber(median).c_str(), JsonNumber(r.call_us.front()).c_str(),
-        JsonNumber(r.call_us.back()).c_str(), static_cast<int>(r.checked),
+        JsonNumber(r.call_us.back()).c_str(), nr, round_list.c_str(),
+        JsonNumber(spread).c_str(), static_cast<int>(r.checked),
         r.max_rel_diff == HUGE_VAL ? "1e308" : JsonNumber(r.max_rel_diff).c_str());
     if (ref2 >= 0)
       std::printf(", \"max_rel_diff_interpreted\": %s}",
