@@ -14,6 +14,7 @@ the whole story.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import io
 import json
@@ -372,33 +373,42 @@ def load(path, *, cache: Optional[str] = None, cxx: Optional[str] = None,
         inputs.append([os.path.relpath(a, base), _file_sha(a)])
     entry_key = _sha(json.dumps([key, inputs]).encode())[:20]
     final = os.path.join(root, f"{model.name}-{entry_key}")
-    if not os.path.isdir(final):
-        os.makedirs(root, exist_ok=True)
-        tmp = tempfile.mkdtemp(prefix=f".{model.name}-", dir=root)
-        try:
-            lib, t_gen, t_cxx = _build(model, path, tmp, command, log)
-            meta = {"model": model.name, "source": path, "library": lib,
-                    "descriptions": [p.description for p in model.params],
-                    "inputs": inputs,
-                    "seconds": {"front_end": round(t1 - t0, 3), "generate": round(t_gen, 3),
-                                "cxx": round(t_cxx, 3)}}
-            with open(os.path.join(tmp, "meta.json"), "w", encoding="utf-8") as f:
-                json.dump(meta, f, indent=1)
-            try:
-                os.rename(tmp, final)       # whole, or (another process was first) not
-            except OSError:
-                if not os.path.isdir(final):
-                    raise
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-        log(f"dagc.load: {path}: built in {time.perf_counter() - t0:.2f} s "
-            f"(front end {t1 - t0:.2f} s, generate {t_gen:.2f} s, C++ {t_cxx:.2f} s)")
+    os.makedirs(root, exist_ok=True)
+    # One build of an entry at a time: a second process loading the same model waits
+    # for the first one's library instead of compiling it again.
+    with open(os.path.join(root, f".{model.name}-{entry_key}.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not os.path.isdir(final):
+            _build_entry(model, path, final, root, command, inputs, t0, t1, log)
     os.makedirs(os.path.dirname(manifest), exist_ok=True)
     fd, tmp_manifest = tempfile.mkstemp(dir=os.path.dirname(manifest), suffix=".tmp")
     with os.fdopen(fd, "w", encoding="utf-8") as f:
         json.dump({"entry": os.path.basename(final), "inputs": inputs}, f)
     os.replace(tmp_manifest, manifest)
     return _open(final, path)
+
+
+def _build_entry(model, path, final, root, command, inputs, t0, t1, log) -> None:
+    """Build the cache entry `final` in a temporary folder, then rename it into place."""
+    tmp = tempfile.mkdtemp(prefix=f".{model.name}-", dir=root)
+    try:
+        lib, t_gen, t_cxx = _build(model, path, tmp, command, log)
+        meta = {"model": model.name, "source": path, "library": lib,
+                "descriptions": [p.description for p in model.params],
+                "inputs": inputs,
+                "seconds": {"front_end": round(t1 - t0, 3), "generate": round(t_gen, 3),
+                            "cxx": round(t_cxx, 3)}}
+        with open(os.path.join(tmp, "meta.json"), "w", encoding="utf-8") as f:
+            json.dump(meta, f, indent=1)
+        try:
+            os.rename(tmp, final)       # whole, or (another process was first) not
+        except OSError:
+            if not os.path.isdir(final):
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    log(f"dagc.load: {path}: built in {time.perf_counter() - t0:.2f} s "
+        f"(front end {t1 - t0:.2f} s, generate {t_gen:.2f} s, C++ {t_cxx:.2f} s)")
 
 
 def _cached_entry(root: str, manifest: str, base: str) -> Optional[str]:

@@ -8,9 +8,13 @@ ACCEPTANCE = os.path.normpath(os.path.join(ROOT, "..", "shared", "acceptance"))
 
 
 @pytest.fixture(scope="session")
-def cache(tmp_path_factory):
-    """One dagc.load cache for the session: each model is built once."""
-    return str(tmp_path_factory.mktemp("dagc-cache"))
+def cache():
+    """The tests' dagc.load cache, build/dagc-load-cache: shared by the test command's
+    workers (a model is built by one of them, the others wait for it) and kept between
+    runs (its keys change with dagc's sources, so a changed dagc is built again)."""
+    d = os.path.join(ROOT, "build", "dagc-load-cache")
+    os.makedirs(d, exist_ok=True)
+    return d
 
 
 @pytest.fixture(scope="session")

@@ -242,8 +242,9 @@ def test_a_model_with_errors_raises_the_compilers_diagnostics(cache, tmp_path):
         dagc.load(tmp_path / "missing.dag", cache=cache)
 
 
-def test_a_cached_load_runs_no_compiler_and_a_changed_input_rebuilds(cache, pose_patch_dir,
+def test_a_cached_load_runs_no_compiler_and_a_changed_input_rebuilds(pose_patch_dir,
                                                                      tmp_path, monkeypatch):
+    cache = str(tmp_path / "cache")
     d = tmp_path / "m"
     shutil.copytree(pose_patch_dir, d)
     first = dagc.load(d / "pose_patch.dag", cache=cache)   # the same content: cached
@@ -306,3 +307,13 @@ def test_the_cache_key_covers_every_source_of_the_generated_code():
     assert set(dagc_sources()) <= files
     assert os.path.join(pymodel.NATIVE_DIR, "model_shim.cc") in files
     assert os.path.join(pymodel.NATIVE_DIR, "model_abi.h") in files
+
+
+def test_concurrent_loads_of_one_model_build_it_once(pose_patch_dir, tmp_path):
+    code = ("import sys, dagc; dagc.load(sys.argv[1], cache=sys.argv[2], verbose=True)")
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(pose_patch_dir / "pose_patch.dag"),
+                               str(tmp_path / "cache")], stderr=subprocess.PIPE, text=True)
+             for _ in range(2)]
+    logs = [p.communicate(timeout=300)[1] for p in procs]
+    assert all(p.returncode == 0 for p in procs), logs
+    assert sum(log.count(": built in ") for log in logs) == 1, logs
