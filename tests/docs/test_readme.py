@@ -1,6 +1,6 @@
-"""Every command of the README's `sh` blocks runs as written and succeeds, in a scratch
-folder that sees the checkout's folders (so that what the commands write lands there),
-except the two commands themselves: `tools/test` is this very run, and `tools/demo` is
+"""Every command of the README's `sh` blocks and every `python` block runs as written and
+succeeds, in a scratch folder that sees the checkout's folders (so that what the commands
+write lands there), except the two commands themselves: `tools/test` is this very run, and `tools/demo` is
 the README's main job (its parts are these commands and the suites of tests/). Links
 to files of the checkout resolve, and the README stays a front door (at most 150 lines)."""
 import os
@@ -62,5 +62,11 @@ def test_every_readme_command_runs_as_written(tmp_path):
         ran.append(c)
         if proc.returncode != 0:
             failed.append(f"{c}\n  exit {proc.returncode}: {proc.stderr[-1500:]}")
-    assert len(ran) >= 8, ran
+    for code in re.findall(r"```python\n(.*?)```", readme(), re.S):
+        proc = subprocess.run([os.path.join(ROOT, ".venv", "bin", "python"), "-c", code],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+        ran.append(code)
+        if proc.returncode != 0:
+            failed.append(f"{code}\n  exit {proc.returncode}: {proc.stderr[-1500:]}")
+    assert len(ran) >= 9, ran
     assert not failed, "\n".join(failed)
