@@ -17,6 +17,7 @@ clip was finished does not track it again); Dask retries a clip whose worker die
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import ctypes
 import glob
@@ -45,6 +46,8 @@ MANAGED_OPTIONS = ("--input", "--camera", "--output", "--overlay", "--plot", "--
 TEMP_FOLDER = ".dagc-corpus-tmp"
 # Each tracker single-threaded: one worker per core is then one core per clip.
 SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "OPENCV_FOR_THREADS_NUM": "1"}
+# A task's temporary folder this old is left over from a worker that died.
+STALE_SECONDS = 24 * 3600
 OUTPUT_SUFFIXES = {"track": ".jsonl", "overlay": ".overlay.avi", "plot": ".plot.png"}
 CHECKOUT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -404,8 +407,6 @@ def dashboard_address(client, local: bool) -> str | None:
 
 def run_pending(plan: Plan, args, say) -> bool:
     """Tracks the pending clips on the cluster; False when interrupted (Ctrl-C)."""
-    import contextlib
-
     from distributed import as_completed, progress
 
     with contextlib.ExitStack() as stack:
@@ -415,7 +416,8 @@ def run_pending(plan: Plan, args, say) -> bool:
         say(f"{len(plan.pending)} clips to track on {workers} workers" + (f"; dashboard: {link}" if link else ""))
         futures = {}
         for clip, input_sha in plan.pending:
-            key = "track-" + hashlib.sha256(f"{clip.path}\0{input_sha}\0{json.dumps(plan.settings)}".encode()).hexdigest()[:16]
+            digest = hashlib.sha256(f"{clip.path}\0{input_sha}\0{json.dumps(plan.settings)}".encode()).hexdigest()
+            key = f"track-{clip.name}-{digest[:16]}"  # the clip's name on the dashboard
             future = client.submit(track_clip, clip, plan.out_dir, plan.tracker, plan.settings, input_sha,
                                    key=key, pure=False)
             futures[future] = clip
@@ -430,8 +432,14 @@ def run_pending(plan: Plan, args, say) -> bool:
                     r = plan.results[clip.name]
                     say(f"{r.status} {clip.name}" + (f": {r.error}" if r.error else f" ({r.frames} frames)"))
         except KeyboardInterrupt:
-            for future, clip in futures.items():
-                if clip.name not in plan.results or plan.results[clip.name].status != "done":
+            for clip, input_sha in plan.pending:
+                if clip.name in plan.results and plan.results[clip.name].status != "failed":
+                    continue
+                # Finished on a worker but not yet heard of here: its manifest says so.
+                manifest = read_manifest(plan.out_dir, clip.name)
+                if manifest_matches(manifest, plan.out_dir, clip.name, input_sha, plan.settings):
+                    plan.results[clip.name] = result_from_manifest(clip, manifest, "done")
+                else:
                     plan.results[clip.name] = Result(clip.name, clip.path, "interrupted")
             with contextlib.suppress(Exception):
                 client.cancel(list(futures))
@@ -555,6 +563,15 @@ def parse_args(argv: list[str]):
     return args
 
 
+def remove_stale(temp_dir: str, age: float = STALE_SECONDS) -> None:
+    """What tasks killed with their worker left; a task still running elsewhere is younger."""
+    now = time.time()
+    for entry in os.scandir(temp_dir):
+        with contextlib.suppress(OSError):
+            if now - entry.stat(follow_symlinks=False).st_mtime > age:
+                shutil.rmtree(entry.path) if entry.is_dir(follow_symlinks=False) else os.remove(entry.path)
+
+
 def run(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
@@ -572,8 +589,8 @@ def run(argv: list[str] | None = None) -> int:
         except OSError as e:
             raise UsageError(f"{args.output}: cannot make the output folder ({e.strerror})") from None
         temp_dir = os.path.join(out_dir, TEMP_FOLDER)
-        shutil.rmtree(temp_dir, ignore_errors=True)  # what a killed run left
-        os.makedirs(temp_dir)
+        os.makedirs(temp_dir, exist_ok=True)
+        remove_stale(temp_dir)
         plan = plan_run(clips, out_dir, tracker, settings)
         skipped = sum(r.status == "skipped" for r in plan.results.values())
         say(f"{len(clips)} clips, {skipped} already tracked with these settings")
@@ -584,7 +601,13 @@ def run(argv: list[str] | None = None) -> int:
             except KeyboardInterrupt:  # while the cluster started or stopped
                 finished = False
         rows = write_summary(plan, temp_dir)
-        shutil.rmtree(temp_dir, ignore_errors=True)
+        if finished:
+            # No task of this run runs any more: what is left is from attempts killed with
+            # their worker (their trackers died with them).
+            shutil.rmtree(temp_dir, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                os.rmdir(temp_dir)  # unless a cancelled task on a remote cluster still has files there
         counts = {s: sum(r.status == s for r in rows) for s in STATUS_COLOURS}
         say(", ".join(f"{n} {s}" for s, n in counts.items() if n) + f"; summary in {os.path.join(out_dir, 'summary.csv')}")
         for r in rows:
