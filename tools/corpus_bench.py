@@ -83,8 +83,12 @@ def main():
         for workers in (1, 2):
             out = os.path.join(tmp, f"out{workers}")
             wall, cpu = timed(corpus(clips_dir, "-o", out, "--workers", str(workers)))
-            figures[f"workers_{workers}"] = {"seconds": round(wall, 2), "clips_per_minute": round(60 * args.clips / wall, 1),
-                                             "identical": identical(out), "load": load()}
+            # The trackers' own wall time inside the run, from the manifests.
+            inside = sum(json.load(open(os.path.join(out, n + ".manifest.json")))["seconds"] for n in names)
+            figures[f"workers_{workers}"] = {
+                "seconds": round(wall, 2), "clips_per_minute": round(60 * args.clips / wall, 1),
+                "cpu_seconds": round(cpu, 2), "tracker_seconds": round(inside, 2),
+                "identical": identical(out), "load": load()}
         figures["speedup_2_vs_1"] = round(figures["workers_1"]["seconds"] / figures["workers_2"]["seconds"], 2)
 
         # The cluster's start and stop on its own, to tell it from the per-clip overhead.
@@ -96,6 +100,8 @@ def main():
         # Overhead beyond face-tracker alone: the 1-worker run less the trackers alone, per clip.
         one = figures["workers_1"]["seconds"]
         figures["overhead_per_clip_seconds"] = round((one - t_alone) / args.clips, 3)
+        figures["overhead_per_clip_cpu_seconds"] = round(
+            (figures["workers_1"]["cpu_seconds"] - cpu_alone) / args.clips, 3)
         figures["overhead_per_clip_without_cluster_start_seconds"] = round(
             (one - t_alone - figures["local_cluster_start_stop_seconds"]) / args.clips, 3)
 
@@ -140,7 +146,7 @@ def main():
          figures["rerun"]["clips_skipped"] == args.clips and figures["rerun"]["seconds"] <= 2, f"{figures['rerun']['seconds']} s"),
         ("overhead per clip <= 0.5 s", figures["overhead_per_clip_seconds"] <= 0.5,
          f"{figures['overhead_per_clip_seconds']} s ({figures['overhead_per_clip_without_cluster_start_seconds']} s "
-         "without the cluster's start)"),
+         f"without the cluster's start; CPU {figures['overhead_per_clip_cpu_seconds']} s)"),
     ]
     figures["goals"] = {g: {"met": met, "figure": fig} for g, met, fig in goals}
     print(json.dumps(figures, indent=1))
