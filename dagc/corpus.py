@@ -29,6 +29,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -232,6 +233,11 @@ def write_atomically(path: str, text: str, temp_dir: str) -> None:
 
 # ---------------------------------------------------------------------------- the task
 
+# The trackers that workers in this process are running (the local cluster's).
+_running: set[subprocess.Popen] = set()
+_running_lock = threading.Lock()
+
+
 def _die_with_parent() -> None:
     """In the tracker's process: SIGKILL when the worker that started it dies (Linux)."""
     try:
@@ -278,12 +284,19 @@ def track_clip(clip: Clip, out_dir: str, tracker: str, settings: dict, input_sha
         env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
         env.update(SINGLE_THREAD_ENV)
         start = time.perf_counter()
-        proc = subprocess.run(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, env=env, preexec_fn=_die_with_parent)
+        proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, env=env, preexec_fn=_die_with_parent)
+        with _running_lock:
+            _running.add(proc)
+        try:
+            _, stderr = proc.communicate()
+        finally:
+            with _running_lock:
+                _running.discard(proc)
         seconds = time.perf_counter() - start
         if proc.returncode != 0:
             return Result(clip.name, clip.path, "failed", seconds=seconds, worker=worker,
-                          error=tracker_error(proc.returncode, proc.stderr.decode("utf-8", "replace")))
+                          error=tracker_error(proc.returncode, stderr.decode("utf-8", "replace")))
         frames = tracked = 0
         with open(files["track"], encoding="utf-8") as f:
             for line in f:
@@ -301,6 +314,14 @@ def track_clip(clip: Clip, out_dir: str, tracker: str, settings: dict, input_sha
         return Result(clip.name, clip.path, "done", frames, tracked, seconds, worker)
     finally:
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def stop_trackers() -> None:
+    """Ctrl-C with workers in this process: their trackers are stopped, not waited for."""
+    with _running_lock:
+        for proc in _running:
+            with contextlib.suppress(OSError):
+                proc.kill()
 
 
 def tracker_error(returncode: int, stderr: str) -> str:
@@ -376,9 +397,11 @@ def open_cluster(args, stack):
         stack.callback(cluster.close)
         cluster.scale(jobs=args.jobs)
     else:
+        # Workers in this process by default: the work is in the trackers' own processes,
+        # and a worker process of its own costs seconds to start (--worker-processes).
         # A free port for the dashboard: another cluster on the machine may have 8787.
         cluster = LocalCluster(n_workers=args.workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=":0")
+                               processes=args.worker_processes, dashboard_address=":0")
         stack.callback(cluster.close)
     client = Client(cluster)
     stack.callback(client.close)
@@ -432,6 +455,7 @@ def run_pending(plan: Plan, args, say) -> bool:
                     r = plan.results[clip.name]
                     say(f"{r.status} {clip.name}" + (f": {r.error}" if r.error else f" ({r.frames} frames)"))
         except KeyboardInterrupt:
+            stop_trackers()
             for clip, input_sha in plan.pending:
                 if clip.name in plan.results and plan.results[clip.name].status != "failed":
                     continue
@@ -525,6 +549,8 @@ def parse_args(argv: list[str]):
     where.add_argument("--cluster", choices=["local", "slurm", "pbs"], default="local",
                        help="the cluster to start (slurm and pbs need dask-jobqueue)")
     p.add_argument("--workers", type=int, metavar="N", help="local cluster: workers (default: one per core)")
+    p.add_argument("--worker-processes", action="store_true",
+                   help="local cluster: each worker a process of its own (default: threads of this one)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="slurm/pbs: batch jobs of one worker each")
     p.add_argument("--queue", help="slurm/pbs: the queue (partition)")
     p.add_argument("--account", help="slurm/pbs: the account")
