@@ -11,14 +11,12 @@ import shutil
 import signal
 import socket
 import subprocess
-import sys
 import time
 
+import distributed
 import pytest
 
-from conftest import ROOT
-
-distributed = pytest.importorskip("distributed")
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 
 BIN = os.path.join(ROOT, "build", "bin")
 TRACKER = os.path.join(BIN, "face-tracker")
@@ -240,7 +238,6 @@ def test_usage_errors(tmp_path):
 
 
 def test_clips_named_from_folders_globs_and_lists(tmp_path):
-    sys.path.insert(0, ROOT)
     from dagc import corpus as c
     for rel in ["a/x.avi", "a/y.mp4", "b/x.avi", "b/x.mkv", "b/notes.txt"]:
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
