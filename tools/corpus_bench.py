@@ -67,12 +67,13 @@ def main():
         figures["load_before"] = load()
 
         # face-tracker alone, one clip after the other: the reference tracks and times.
-        alone = {}
+        alone, alone_seconds = {}, {}
         t_alone = cpu_alone = 0.0
         for name in names:
             wall, cpu = timed([os.path.join(BIN, "face-tracker"), "--input", os.path.join(clips_dir, name + ".avi"),
                                "--output", os.path.join(tmp, name + ".alone.jsonl"), "--no-display"])
             alone[name] = read(os.path.join(tmp, name + ".alone.jsonl"))
+            alone_seconds[name] = wall
             t_alone += wall
             cpu_alone += cpu
         figures["alone"] = {"seconds": round(t_alone, 2), "cpu_seconds": round(cpu_alone, 2), "load": load()}
@@ -91,12 +92,21 @@ def main():
                 "identical": identical(out), "load": load()}
         figures["speedup_2_vs_1"] = round(figures["workers_1"]["seconds"] / figures["workers_2"]["seconds"], 2)
 
-        # The cluster's start and stop on its own, to tell it from the per-clip overhead.
+        # The cluster's start and stop on its own (as dagc-track-corpus starts it), to tell
+        # it from the per-clip overhead.
         start = time.perf_counter()
-        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as c, \
+        with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
                 distributed.Client(c):
             pass
         figures["local_cluster_start_stop_seconds"] = round(time.perf_counter() - start, 2)
+        # One clip alone through dagc-track-corpus: the run's fixed cost (Python, Dask, the
+        # cluster), and from the 8-clip run the cost each further clip adds.
+        wall, _ = timed(corpus(os.path.join(clips_dir, names[0] + ".avi"), "-o", os.path.join(tmp, "single"),
+                               "--workers", "1"))
+        figures["one_clip_run_seconds"] = round(wall, 2)
+        figures["fixed_cost_seconds"] = round(wall - alone_seconds[names[0]], 2)
+        figures["marginal_overhead_per_clip_seconds"] = round(
+            (figures["workers_1"]["seconds"] - wall - (t_alone - alone_seconds[names[0]])) / (args.clips - 1), 3)
         # Overhead beyond face-tracker alone: the 1-worker run less the trackers alone, per clip.
         one = figures["workers_1"]["seconds"]
         figures["overhead_per_clip_seconds"] = round((one - t_alone) / args.clips, 3)
@@ -146,7 +156,8 @@ def main():
          figures["rerun"]["clips_skipped"] == args.clips and figures["rerun"]["seconds"] <= 2, f"{figures['rerun']['seconds']} s"),
         ("overhead per clip <= 0.5 s", figures["overhead_per_clip_seconds"] <= 0.5,
          f"{figures['overhead_per_clip_seconds']} s ({figures['overhead_per_clip_without_cluster_start_seconds']} s "
-         f"without the cluster's start; CPU {figures['overhead_per_clip_cpu_seconds']} s)"),
+         f"without the cluster's start; CPU {figures['overhead_per_clip_cpu_seconds']} s; "
+         f"each clip past the first {figures['marginal_overhead_per_clip_seconds']} s)"),
     ]
     figures["goals"] = {g: {"met": met, "figure": fig} for g, met, fig in goals}
     print(json.dumps(figures, indent=1))
