@@ -22,6 +22,7 @@ import csv
 import ctypes
 import glob
 import hashlib
+import importlib.util
 import json
 import os
 import shutil
@@ -381,11 +382,7 @@ def open_cluster(args, stack):
         stack.callback(client.close)
         return client
     if args.cluster in ("slurm", "pbs"):
-        try:
-            import dask_jobqueue
-        except ImportError:
-            raise UsageError(f"--cluster {args.cluster} needs dask-jobqueue "
-                             "(.venv/bin/pip install dask-jobqueue)") from None
+        import dask_jobqueue  # an optional dependency: parse_args checked that it is there
         kind = dask_jobqueue.SLURMCluster if args.cluster == "slurm" else dask_jobqueue.PBSCluster
         options = {"cores": 1, "processes": 1, "memory": args.memory, "walltime": args.walltime,
                    "job_script_prologue": [f"export {k}={v}" for k, v in SINGLE_THREAD_ENV.items()]}
@@ -579,6 +576,8 @@ def parse_args(argv: list[str]):
     for arg in passthrough:
         if arg.split("=")[0] in MANAGED_OPTIONS:
             raise UsageError(f"'{arg}' after '--': {PROGRAM} sets it for every clip")
+    if args.cluster in ("slurm", "pbs") and importlib.util.find_spec("dask_jobqueue") is None:
+        raise UsageError(f"--cluster {args.cluster} needs dask-jobqueue (.venv/bin/pip install dask-jobqueue)")
     if args.workers is not None and args.workers < 1:
         raise UsageError("--workers wants at least 1")
     if args.retries < 0:

@@ -5,6 +5,7 @@ Every track is compared byte for byte with face-tracker's own, run alone on the 
 """
 
 import csv
+import importlib.util
 import json
 import os
 import shutil
@@ -233,6 +234,9 @@ def test_usage_errors(tmp_path):
     (tmp_path / "a.avi").write_bytes(b"")
     assert "sets it for every clip" in usage(str(tmp_path / "a.avi"), "-o", str(tmp_path / "o"), "--",
                                              "--output", "x.jsonl")
+    if importlib.util.find_spec("dask_jobqueue") is None:  # optional: not in tools/requirements.txt
+        assert "needs dask-jobqueue" in usage(str(tmp_path / "a.avi"), "-o", str(tmp_path / "o"), "--cluster", "pbs")
+        assert not os.path.exists(tmp_path / "o")
     assert "no such executable" in usage(str(tmp_path / "a.avi"), "-o", str(tmp_path / "o"), "--tracker",
                                          str(tmp_path / "none"))
 
