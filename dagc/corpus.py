@@ -24,6 +24,7 @@ import glob
 import hashlib
 import importlib.util
 import json
+import logging
 import os
 import shutil
 import signal
@@ -452,7 +453,11 @@ def run_pending(plan: Plan, args, say) -> bool:
                     r = plan.results[clip.name]
                     say(f"{r.status} {clip.name}" + (f": {r.error}" if r.error else f" ({r.frames} frames)"))
         except KeyboardInterrupt:
+            # What Dask logs about the tasks cancelled below says nothing the summary does not.
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
             stop_trackers()
+            if args.progress:
+                print(flush=True)  # past the bar's line
             for clip, input_sha in plan.pending:
                 if clip.name in plan.results and plan.results[clip.name].status != "failed":
                     continue
@@ -620,6 +625,8 @@ def run(argv: list[str] | None = None) -> int:
         skipped = sum(r.status == "skipped" for r in plan.results.values())
         say(f"{len(clips)} clips, {skipped} already tracked with these settings")
         finished = True
+        if plan.pending and importlib.util.find_spec("distributed") is None:
+            raise RunError("needs Dask distributed: tools/setup installs it into .venv (tools/requirements.txt)")
         if plan.pending:
             try:
                 finished = run_pending(plan, args, say)
