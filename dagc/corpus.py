@@ -59,6 +59,10 @@ class UsageError(Exception):
     """A mistake on the command line: one line on stderr, exit status 2."""
 
 
+class TrackerKilled(Exception):
+    """face-tracker ended by a signal (the out-of-memory killer, an operator): Dask retries the clip."""
+
+
 class RunError(Exception):
     """The run cannot go on (the scheduler cannot be reached, ...): one line, exit status 1."""
 
@@ -296,6 +300,9 @@ def track_clip(clip: Clip, out_dir: str, tracker: str, settings: dict, input_sha
             with _running_lock:
                 _running.discard(proc)
         seconds = time.perf_counter() - start
+        if proc.returncode < 0:
+            # Not the clip's fault, as a worker's death is not: tried again (submit's retries).
+            raise TrackerKilled(f"face-tracker killed by signal {signal.Signals(-proc.returncode).name} on {worker}")
         if proc.returncode != 0:
             return Result(clip.name, clip.path, "failed", seconds=seconds, worker=worker,
                           error=tracker_error(proc.returncode, stderr.decode("utf-8", "replace")))
@@ -440,7 +447,7 @@ def run_pending(plan: Plan, args, say) -> bool:
             digest = hashlib.sha256(f"{clip.path}\0{input_sha}\0{json.dumps(plan.settings)}".encode()).hexdigest()
             key = f"track-{clip.name}-{digest[:16]}"  # the clip's name on the dashboard
             future = client.submit(track_clip, clip, plan.out_dir, plan.tracker, plan.settings, input_sha,
-                                   key=key, pure=False)
+                                   key=key, pure=False, retries=args.retries)
             futures[future] = clip
         try:
             if args.progress:
@@ -481,6 +488,8 @@ def collect(future, clip: Clip) -> Result:
     except KilledWorker:
         return Result(clip.name, clip.path, "failed",
                       error="its worker died every time it was tracked (the scheduler's allowed-failures)")
+    except TrackerKilled as e:
+        return Result(clip.name, clip.path, "failed", error=f"{e}, every time it was tracked (--retries)")
     except Exception as e:  # the task itself broke: reported with the clip, never dropped
         return Result(clip.name, clip.path, "failed", error=f"{e.__class__.__name__}: {e}")
 

@@ -15,6 +15,7 @@ import subprocess
 import time
 
 import distributed
+import psutil
 import pytest
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -164,6 +165,31 @@ def test_interrupted_run_keeps_finished_clips_and_resumes(corpus, tmp_path):
     assert {name for name, row in rows.items() if row["status"] == "skipped"} >= set(finished)
     assert {row["status"] for row in rows.values()} <= {"done", "skipped"}
     assert_tracks_identical(out_dir, references, synth)
+
+
+def test_a_tracker_killed_is_tracked_again(corpus, tmp_path):
+    """The default local cluster (workers in the tool's process): the tracker's own death is retried."""
+    folder, references = corpus
+    out_dir = str(tmp_path / "out")
+    run = subprocess.Popen(corpus_command(str(folder / "Megamind.avi"), str(folder / "synth1.avi"), "-o", out_dir,
+                                          "--workers", "2", "--no-progress"),
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def megamind_tracker():
+        try:
+            for child in psutil.Process(run.pid).children(recursive=True):
+                if child.name() == "face-tracker" and str(folder / "Megamind.avi") in child.cmdline():
+                    return child
+        except psutil.Error:
+            pass
+        return None
+    tracker = wait_for(megamind_tracker, "Megamind.avi's face-tracker")
+    tracker.kill()  # that one process, by its id
+    stdout, stderr = run.communicate(timeout=300)
+    assert run.returncode == 0, stderr
+    rows = summary(out_dir)
+    assert rows["Megamind"]["status"] == "done" and rows["synth1"]["status"] == "done"
+    assert_tracks_identical(out_dir, references, ["Megamind", "synth1"])
 
 
 def test_failed_clips_are_reported_not_dropped(corpus, cluster, tmp_path):
