@@ -536,7 +536,8 @@ def summary_svg(rows: list[Result]) -> str:
         out.append(f'<rect x="{label_w}" y="{y + 3}" width="{length * r.tracked_fraction:.1f}" height="{row_h - 6}" fill="{colour}"/>')
         detail = f"{100 * r.tracked_fraction:.0f} %, {r.fps:.0f} fps, {r.status}" if r.frames else r.status
         if r.error:
-            detail += ": " + r.error[:40]
+            error = r.error.removeprefix(r.input + ": ")  # the clip's path is on its left already
+            detail += ": " + (error if len(error) <= 44 else error[:43] + "…")
         out.append(f'<text x="{label_w + bar_w + 10}" y="{y + 15}" fill="{colour}">{escape(detail)}</text>')
     out.append("</svg>")
     return "\n".join(out) + "\n"
