@@ -244,12 +244,19 @@ _running: set[subprocess.Popen] = set()
 _running_lock = threading.Lock()
 
 
+# prctl looked up here, not in the forked child: a dlopen there could wait for ever on a
+# loader lock that another thread of the worker held at the fork.
+try:
+    _prctl = ctypes.CDLL(None, use_errno=True).prctl
+except (OSError, AttributeError):  # not Linux: trackers then outlive a killed worker
+    _prctl = None
+_PR_SET_PDEATHSIG = 1
+
+
 def _die_with_parent() -> None:
-    """In the tracker's process: SIGKILL when the worker that started it dies (Linux)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+    """In the tracker's process: SIGKILL when the worker's thread that started it dies."""
+    if _prctl is not None:
+        _prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
 
 
 def _worker_name() -> str:
@@ -264,7 +271,8 @@ def track_clip(clip: Clip, out_dir: str, tracker: str, settings: dict, input_sha
     """Runs on a worker: one clip tracked and its outputs put in place, or why it failed.
 
     Failures of the clip are results, not exceptions: the summary reports them, and Dask
-    retries only what it should, a clip whose worker died.
+    retries only what it should, a clip whose worker died or whose tracker was killed
+    (TrackerKilled).
     """
     worker = _worker_name()
     manifest = read_manifest(out_dir, clip.name)

@@ -110,7 +110,13 @@ def test_worker_killed_mid_run_then_rerun_tracks_nothing(corpus, cluster, tmp_pa
         return None
     victim = wait_for(megamind_worker, "Megamind.avi on a worker")
     pid = client.run(os.getpid, workers=[victim])[victim]
+    trackers = wait_for(lambda: [c for c in psutil.Process(pid).children() if c.name() == "face-tracker"],
+                        "the worker's face-tracker")
     os.kill(pid, signal.SIGKILL)
+    # The tracker dies with its worker rather than going on unseen (PR_SET_PDEATHSIG, and
+    # without it SIGPIPE at its next progress line on the closed stderr).
+    wait_for(lambda: not any(t.is_running() and t.status() != psutil.STATUS_ZOMBIE for t in trackers),
+             "the killed worker's face-tracker to end", timeout=30)
     stdout, stderr = run.communicate(timeout=300)
     assert run.returncode == 0, stderr
     assert victim not in client.scheduler_info()["workers"]  # the kill did happen
