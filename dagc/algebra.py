@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from . import deps
 from .diagnostics import Location, error
 from .nodes import NodeGraph, NodeVar
 from .values import (Affine, FrameV, General, Item, Mat, Pending, Sc, ScalarTable, is_vec,
@@ -43,6 +44,10 @@ class Algebra:
         self.graph = graph
         self.params = params               # ir.Param, to name what a scalar depends on
         self.components_memo: dict = {}    # id(vector value) -> (value, its three scalars)
+        # Frames (tuples of four Slots) defined from a rigid frame value, and the names
+        # of the frames a layer assigns (whose final version may be anything).
+        self.rigid_frames: set = set()
+        self.layered: set = set()
 
     def S(self, op, *args) -> Sc:
         return Sc(self.table.add(op, *args))
@@ -141,6 +146,11 @@ class Algebra:
         return r + 0.0
 
     def const_func(self, name, a, loc) -> float:
+        if name in ("sin", "cos"):
+            quarter = exact_quarter_turn(a)
+            if quarter is not None:
+                return ((0.0, 1.0, 0.0, -1.0) if name == "sin" else
+                        (1.0, 0.0, -1.0, 0.0))[quarter]
         fn = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin,
               "acos": math.acos, "atan": math.atan, "exp": math.exp, "log": math.log,
               "sqrt": math.sqrt, "abs": abs, "floor": math.floor, "ceil": math.ceil,
@@ -152,6 +162,59 @@ class Algebra:
         if not math.isfinite(r):
             raise error(loc, f"{name}({fmt_number(a)}) is not finite")
         return r + 0.0
+
+    # -- compile-time point mappings and frames -------------------------------------
+
+    def point_map(self, kind: str, p, fields: dict, loc: Location):
+        """A point mapping (rotate, transform, affine, scale) of p: a constant when p and
+        every field are compile-time numbers (the kind's own formula, deps.py, run on
+        numbers), else a Pending dependency."""
+        if (isinstance(p, Affine) and p.is_const()
+                and all(not isinstance(x, Sc) for v in fields.values()
+                        for x in (v if isinstance(v, tuple) else (v,)))):
+            k = deps.kind(kind)
+            ops = {f.name: (p.c if f.name == "p" else fields[f.name]) for f in k.fields}
+            return vconst(k.position(_ConstAlgebra(self, loc), k.operands(**ops)))
+        return Pending(kind, p, fields)
+
+    def own_axis(self, f: FrameV, axis: tuple, center: tuple, ctx, loc):
+        """0, 1 or 2 when the axis is f's own x, y or z axis through f's origin (as
+        scalars: `f.axis_x` and `f.o`), else None."""
+        if center != self.components(f.o, ctx, loc):
+            return None
+        for i, q in enumerate((f.x, f.y, f.z)):
+            if axis == self.components(self.vadd(q, f.o, ctx, loc, -1.0), ctx, loc):
+                return i
+        return None
+
+    def turn(self, f: FrameV, i: int, angle: float, ctx, loc) -> FrameV:
+        """A rigid frame turned about its own axis i through its origin by a constant
+        angle: each moved axis point is a constant combination of f's points (about z:
+        x' = o + cos (x - o) + sin (y - o), y' = o - sin (x - o) + cos (y - o)), so a
+        chain of constant turns and offsets composes into fixed weights, as a frame
+        written with worked-out axis points would be."""
+        c = self.const_func("cos", angle, loc)
+        s = self.const_func("sin", angle, loc)
+        if c == 1.0 and s == 0.0:
+            return f
+        pts = [f.x, f.y, f.z]
+        e = [self.vadd(q, f.o, ctx, loc, -1.0) for q in pts]
+        j, k = (i + 1) % 3, (i + 2) % 3
+        comb = lambda a, u, b, w: self.vadd(f.o, self.vadd(self.vscale(a, u, ctx, loc),
+                                                           self.vscale(b, w, ctx, loc),
+                                                           ctx, loc), ctx, loc)
+        pts[j] = comb(c, e[j], s, e[k])
+        pts[k] = comb(-s, e[j], c, e[k])
+        return FrameV(f.o, *pts, rigid=True)
+
+    def frame_of(self, slots: tuple, layer) -> FrameV:
+        """The frame value of four Slots (o, x, y, z) as a name or element reads them."""
+        rigid = layer is None and tuple(slots) in self.rigid_frames
+        return FrameV(*(vref(s.visible(layer)) for s in slots), rigid=rigid)
+
+    def define_frame(self, name: str, slots, value: FrameV) -> None:
+        if value.rigid and name not in self.layered:
+            self.rigid_frames.add(tuple(slots))
 
     def peel(self, s: Sc, l: tuple):
         """s * l with constant factors of s moved into l: one shared scalar per parameter."""
@@ -278,7 +341,7 @@ class Algebra:
                     acc = self.sop("add", acc, self.sop("mul", a.items[3 * i + k],
                                                         b.items[3 * k + j], loc), loc)
                 out.append(acc)
-        return Mat(tuple(out))
+        return Mat(tuple(out), rotation=a.rotation and b.rotation)
 
     def vec_or_general(self, items):
         if all(not isinstance(x, Sc) for x in items):
@@ -357,3 +420,46 @@ class Algebra:
         if nodes:
             return "node positions"
         return "run-time values"
+
+
+def exact_quarter_turn(a: float):
+    """k mod 4 when the angle a is the double nearest to k * pi / 2 (within a few ulps,
+    k != 0; for k == 0 only a == 0 itself), else None: sin and cos of such an angle are
+    0 and +-1 exactly at compile time, so `rotate_x(pi / 2)` turns one axis exactly into
+    another."""
+    half_pi = math.pi / 2
+    k = round(a / half_pi)
+    if k == 0:
+        return 0 if a == 0.0 else None
+    if abs(k) > 1 << 20 or abs(a - k * half_pi) > 4 * math.ulp(a):
+        return None
+    return k % 4
+
+
+class _ConstAlgebra:
+    """The kinds' formulas (deps.py) on compile-time numbers, folded as the language
+    folds them: an error where a value is not a finite real number."""
+
+    def __init__(self, alg: "Algebra", loc: Location):
+        self.alg, self.loc = alg, loc
+
+    @staticmethod
+    def const(x):
+        return float(x)
+
+    def add(self, a, b): return self.alg.const_binop("add", a, b, self.loc)
+    def sub(self, a, b): return self.alg.const_binop("sub", a, b, self.loc)
+    def mul(self, a, b): return self.alg.const_binop("mul", a, b, self.loc)
+    def div(self, a, b): return self.alg.const_binop("div", a, b, self.loc)
+    def neg(self, a): return -a + 0.0
+    def sqrt(self, a): return self.alg.const_func("sqrt", a, self.loc)
+    def sin(self, a): return self.alg.const_func("sin", a, self.loc)
+    def cos(self, a): return self.alg.const_func("cos", a, self.loc)
+
+    @staticmethod
+    def is_constant(a) -> bool:
+        return True
+
+    def singular(self, a, message: str) -> None:
+        if a == 0.0:
+            raise error(self.loc, f"this maps a constant point, but {message}")

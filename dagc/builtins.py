@@ -18,7 +18,7 @@ from typing import Callable
 from . import ast
 from .algebra import ZERO3, vconst
 from .diagnostics import error
-from .values import FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, a_type, type_name
+from .values import Affine, FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, a_type, type_name
 
 BUILTIN_SIGNATURES = {
     # name: ((arg, type, default), ...); type "vec", "scalar", "mat", "quat", "pt" (vec or frame)
@@ -175,10 +175,13 @@ def _loader(ev, e, ctx):
 
 # Functions with a signature ---------------------------------------------------------------
 
-def _point_map(p, kind, fields, ctx, loc):
+def _point_map(ev, p, kind, fields, loc, rigid=False):
+    """The mapping of a point, or of each point of a frame (which stays rigid when it was
+    and the mapping is `rigid`)."""
     if isinstance(p, FrameV):
-        return FrameV(*(Pending(kind, q, fields) for q in p.parts()))
-    return Pending(kind, p, fields)
+        return FrameV(*(ev.alg.point_map(kind, q, fields, loc) for q in p.parts()),
+                      rigid=rigid and p.rigid)
+    return ev.alg.point_map(kind, p, fields, loc)
 
 
 def rotate_frame(ev, f: FrameV, axis, angle, center, ctx, loc):
@@ -188,14 +191,18 @@ def rotate_frame(ev, f: FrameV, axis, angle, center, ctx, loc):
     alg = ev.alg
     fields = {"axis": alg.components(axis, ctx, loc), "angle": angle,
               "center": alg.components(center, ctx, loc)}
+    if f.rigid and not isinstance(angle, Sc):
+        own = alg.own_axis(f, fields["axis"], fields["center"], ctx, loc)
+        if own is not None:
+            return alg.turn(f, own, float(angle), ctx, loc)
     parts = []
     for q in f.parts():
         d = alg.components(alg.vadd(q, center, ctx, loc, -1.0), ctx, loc)
         if d == ZERO3 or d == fields["axis"]:
             parts.append(q)
         else:
-            parts.append(Pending("rotate", q, fields))
-    return FrameV(*parts)
+            parts.append(alg.point_map("rotate", q, fields, loc))
+    return FrameV(*parts, rigid=f.rigid)
 
 
 def _fixed(ev, a, e, ctx):
@@ -208,32 +215,32 @@ def _rotate(ev, a, e, ctx):
         return rotate_frame(ev, a["p"], a["axis"], a["angle"], a["center"], ctx, e.loc)
     fields = {"axis": alg.components(a["axis"], ctx, e.loc), "angle": a["angle"],
               "center": alg.components(a["center"], ctx, e.loc)}
-    return _point_map(a["p"], "rotate", fields, ctx, e.loc)
+    return _point_map(ev, a["p"], "rotate", fields, e.loc)
 
 
 def _transform(ev, a, e, ctx):
     alg = ev.alg
     fields = {"R": a["rotation"].items, "t": alg.components(a["translation"], ctx, e.loc)}
-    return _point_map(a["p"], "transform", fields, ctx, e.loc)
+    return _point_map(ev, a["p"], "transform", fields, e.loc, rigid=a["rotation"].rotation)
 
 
 def _affine(ev, a, e, ctx):
     alg = ev.alg
     fields = {"M": a["M"].items, "t": alg.components(a["t"], ctx, e.loc)}
-    return _point_map(a["p"], "affine", fields, ctx, e.loc)
+    return _point_map(ev, a["p"], "affine", fields, e.loc)
 
 
 def _scale(ev, a, e, ctx):
     alg = ev.alg
     fields = {"s": a["s"], "center": alg.components(a["center"], ctx, e.loc)}
-    return _point_map(a["p"], "scale", fields, ctx, e.loc)
+    return _point_map(ev, a["p"], "scale", fields, e.loc)
 
 
 def _translate(ev, a, e, ctx):
     alg = ev.alg
     f = a["f"]
     if isinstance(f, FrameV):
-        return FrameV(*(alg.vadd(q, a["v"], ctx, e.loc) for q in f.parts()))
+        return FrameV(*(alg.vadd(q, a["v"], ctx, e.loc) for q in f.parts()), rigid=f.rigid)
     return alg.vadd(f, a["v"], ctx, e.loc)
 
 
@@ -285,7 +292,8 @@ def _mat3(ev, a, e, ctx):
 
 def _transpose(ev, a, e, ctx):
     m = a["M"].items
-    return Mat(tuple(m[3 * j + i] for i in range(3) for j in range(3)))
+    return Mat(tuple(m[3 * j + i] for i in range(3) for j in range(3)),
+               rotation=a["M"].rotation)
 
 
 def _quat(ev, a, e, ctx):
@@ -309,7 +317,25 @@ def _frame(ev, a, e, ctx):
     for name, unit in (("x", (1.0, 0, 0)), ("y", (0, 1.0, 0)), ("z", (0, 0, 1.0))):
         axes.append(a[name] if a[name] is not None else alg.vadd(o, vconst(unit),
                                                                   ctx, e.loc))
-    return FrameV(o, *axes)
+    return FrameV(o, *axes, rigid=_orthonormal(alg, o, axes, ctx, e.loc))
+
+
+def _orthonormal(alg, o, points, ctx, loc) -> bool:
+    """Whether the axes (points - o) are known at compile time to be orthonormal and
+    right-handed: the default axes, or axis vectors that are such constants."""
+    axes = []
+    for p in points:
+        d = alg.vadd(p, o, ctx, loc, -1.0)
+        if not (isinstance(d, Affine) and d.is_const()):
+            return False
+        axes.append(d.c)
+    dot = lambda u, w: sum(x * y for x, y in zip(u, w))
+    u, v, w = axes
+    uxv = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    tol = 1e-12
+    return (all(abs(dot(a, b) - (1.0 if a is b else 0.0)) <= tol
+                for a in axes for b in axes)
+            and all(abs(x - y) <= tol for x, y in zip(uxv, w)))
 
 
 def _rotation(ev, e, ctx):
@@ -334,7 +360,7 @@ def _rotation(ev, e, ctx):
              m(s, sub(m(y, z), m(w, x))),
              m(s, sub(m(x, z), m(w, y))), m(s, add(m(y, z), m(w, x))),
              sub(1.0, m(s, add(m(x, x), m(y, y)))))
-        return Mat(R)
+        return Mat(R, rotation=True)
     sig = (("axis", "vec", None), ("angle", "scalar", None))
     fake = ast.Call(e.loc, "rotation", e.func_loc, e.args, e.kwargs)
     a = bind(ev, fake, ctx, sig)
@@ -351,7 +377,7 @@ def _rotation(ev, e, ctx):
     R = (add(c, m(m(kx, kx), C)), sub(m(m(kx, ky), C), m(kz, s)), add(m(m(kx, kz), C), m(ky, s)),
          add(m(m(ky, kx), C), m(kz, s)), add(c, m(m(ky, ky), C)), sub(m(m(ky, kz), C), m(kx, s)),
          sub(m(m(kz, kx), C), m(ky, s)), add(m(m(kz, ky), C), m(kx, s)), add(c, m(m(kz, kz), C)))
-    return Mat(R)
+    return Mat(R, rotation=True)
 
 
 # The frame's methods ----------------------------------------------------------------------
@@ -385,7 +411,7 @@ def _child(ev, v, e, ctx):
     alg = ev.alg
     point = frame_at(ev, v, _weights(ev, v, e, ctx), ctx, e.loc)
     axes = [alg.vadd(p, v.o, ctx, e.loc, -1.0) for p in (v.x, v.y, v.z)]
-    return FrameV(point, *(alg.vadd(point, a, ctx, e.loc) for a in axes))
+    return FrameV(point, *(alg.vadd(point, a, ctx, e.loc) for a in axes), rigid=v.rigid)
 
 
 def _rotate_own(ev, f: FrameV, e, ctx):

@@ -232,7 +232,7 @@ class Expressions:
             if is_vec(a) and is_scalar(b):
                 return self.alg.vscale(b, a, ctx, e.loc)
             if isinstance(a, Mat) and is_vec(b):
-                return Pending("affine", b, {"M": a.items, "t": ZERO3})
+                return self.alg.point_map("affine", b, {"M": a.items, "t": ZERO3}, e.loc)
             if isinstance(a, Mat) and isinstance(b, Mat):
                 return self.alg.matmul(a, b, e.loc)
             if is_scalar(a) and isinstance(b, Mat):
@@ -289,7 +289,7 @@ class Expressions:
         if isinstance(el, NodeArray):
             return el
         if isinstance(el, tuple):
-            return FrameV(*(vref(s.visible(ctx.layer)) for s in el))
+            return self.alg.frame_of(el, ctx.layer)
         return vref(el.visible(ctx.layer))
 
     def e_Method(self, e, ctx):

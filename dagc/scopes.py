@@ -58,6 +58,8 @@ class Scopes:
         self.symbols: dict[str, Symbol] = {}
         self.poisoned: set[str] = set()     # top-level names whose definition failed
         self.evaluate = evaluate
+        # the value of a frame's four Slots (Algebra.frame_of); set by the elaborator
+        self.frame_of: Callable = None
 
     def lookup(self, name: str, loc: Location, ctx: Ctx):
         for scope in reversed(ctx.scopes):
@@ -103,7 +105,7 @@ class Scopes:
         if sym.kind == "node":
             return vref(sym.value.visible(ctx.layer))
         if sym.kind == "frame":
-            return FrameV(*(vref(s.visible(ctx.layer)) for s in sym.value))
+            return self.frame_of(sym.value, ctx.layer)
         if sym.kind == "fn":
             fn = sym.value
             raise error(loc, f"'{name}' is a function: call it with arguments "

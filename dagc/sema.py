@@ -50,6 +50,7 @@ class Elaborator:
         # Lets are evaluated by the expressions, which look names up in the scopes.
         self.scopes = Scopes(lambda e, ctx: self.x.eval(e, ctx))
         self.x = Expressions(self.alg, self.scopes)
+        self.scopes.frame_of = self.alg.frame_of
         self.triangles: list[tuple] = []        # (refs..., loc)
         self.landmarks: list[tuple] = []        # (name, ref, loc)
         self.lods: list[tuple] = []             # (name, [refs], loc)
@@ -410,6 +411,7 @@ class Elaborator:
                                          f"rotate(f, ...)), not {a_type(value)}")
         for slot, part in zip(slots, value.parts()):
             self.define_base(slot, part, ctx, st.loc, st.name)
+        self.alg.define_frame(st.name, slots, value)
 
     def s_DataDecl(self, st, ctx, top):
         if st.what == "landmarks":
@@ -499,6 +501,8 @@ class Elaborator:
                 self.define_base(slot, part, ctx, st.loc, shown if is_frame else None)
             else:
                 self.assign_in_layer(slot, part, ctx, st.loc, shown if is_frame else None)
+        if is_frame and ctx.layer is None:
+            self.alg.define_frame(st.name, slots, value)
 
     def s_Layer(self, st, ctx, top):
         if ctx.layer is not None:
@@ -610,6 +614,7 @@ class Elaborator:
 
     def run(self, stmts):
         ctx = Ctx([], None)
+        self.alg.layered = _assigned_in_layers(stmts)
         for st in stmts:
             name = getattr(st, "name", None)
             self.guard(self.predeclare, st, ctx, poison=name)
@@ -647,3 +652,22 @@ class Elaborator:
         return IRBuilder(name, self.main_path, self.alg.table, self.graph, self.params,
                          self.triangles, self.landmarks, self.lods, self.inputs,
                          self.rel).build()
+
+
+def _assigned_in_layers(stmts) -> set:
+    """The names a layer assigns, anywhere in its body (frames among them)."""
+    out = set()
+
+    def walk(body, in_layer):
+        for st in body:
+            if isinstance(st, ast.Layer):
+                walk(st.body, True)
+            elif isinstance(st, ast.For):
+                walk(st.body, in_layer)
+            elif isinstance(st, ast.If):
+                walk(st.then, in_layer)
+                walk(st.orelse, in_layer)
+            elif in_layer and isinstance(st, (ast.Assign, ast.FrameDecl)):
+                out.add(st.name)
+    walk(stmts, False)
+    return out

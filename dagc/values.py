@@ -86,6 +86,7 @@ Vec = Union[Affine, General, Pending]
 @dataclass
 class Mat:
     items: tuple                   # 9 Items, row-major
+    rotation: bool = False         # known to be a rotation (rotation(...) and products)
 
 
 @dataclass
@@ -99,6 +100,11 @@ class FrameV:
     x: object
     y: object
     z: object
+    # Known orthonormal and right-handed (unit axes, x cross y = z) wherever its points
+    # are computable: a frame of the default axes, and what child, translate, rotate and
+    # a transform by a rotation make of one. A turn of such a frame about one of its own
+    # axes by a constant angle is a constant combination of its points (Algebra.turn).
+    rigid: bool = False
 
     def parts(self):
         return (self.o, self.x, self.y, self.z)

@@ -1731,36 +1731,54 @@ constexpr double kLoop0Consts[8][3] = {
     {4.0, 0.0, 0.0},
     {4.0, 100.0, 0.0},
 };
-constexpr double kLoop1Consts[16][8] = {
+// per output set and straight-line node: its row (-1: computed for other nodes only, -2: not computed)
+constexpr int kFlatRow[2][110] = {
+    {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1},
+    {-1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -2, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -2, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -2, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -2, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -2, -1, -1},
+};
+constexpr double kLoop1Consts[12][8] = {
     {-0.55, -55.0, 0.0, 0.29, 29.0, 1.26, 1.0, 1.55},
     {-0.40857864376269054, -55.0, 14.142135623730951, 0.2050609665440988, 20.50609665440988, 1.2035176772185918, 1.0, 1.4085786437626906},
-    {-0.35000000000000003, -55.0, 20.0, 1.7757378587636622e-17, 0.0, 1.35, 1.0, 1.35},
     {-0.40857864376269054, -55.0, 14.142135623730951, -0.20506096654409878, -20.506096654409877, 1.6136396103067894, 1.0, 1.4085786437626906},
     {-0.55, -55.0, 0.0, -0.29, -29.0, 1.84, 1.0, 1.55},
     {-0.6914213562373095, -55.0, -14.142135623730951, -0.20506096654409883, -20.506096654409884, 1.8964823227814083, 1.0, 1.6914213562373095},
-    {-0.75, -55.0, -20.0, -5.327213576290986e-17, 0.0, 1.75, 1.0, 1.75},
     {-0.6914213562373096, -55.0, -14.142135623730956, 0.20506096654409872, 20.506096654409873, 1.486360389693211, 1.0, 1.6914213562373097},
     {-0.02, -2.0, 0.0, 0.27, 27.0, 0.75, 1.0, 1.02},
     {0.10727922061357854, -2.0, 12.727922061357855, 0.19091883092036785, 19.091883092036785, 0.7018019484660536, 1.0, 0.8927207793864215},
-    {0.16, -2.0, 18.0, 1.653273178848927e-17, 0.0, 0.8400000000000001, 1.0, 0.8400000000000001},
     {0.10727922061357857, -2.0, 12.727922061357857, -0.19091883092036782, -19.09188309203678, 1.0836396103067891, 0.9999999999999999, 0.8927207793864214},
-    {-0.01999999999999998, -2.0, 0.0, -0.27, -27.0, 1.29, 1.0, 1.02},
+    {-0.02, -2.0, 0.0, -0.27, -27.0, 1.29, 1.0, 1.02},
     {-0.14727922061357854, -2.0, -12.727922061357855, -0.19091883092036788, -19.091883092036788, 1.3381980515339467, 1.0000000000000002, 1.1472792206135787},
-    {-0.19999999999999998, -2.0, -18.0, -4.95981953654678e-17, 0.0, 1.2, 0.9999999999999999, 1.2},
     {-0.14727922061357857, -2.0, -12.727922061357857, 0.19091883092036777, 19.091883092036777, 0.9563603896932108, 1.0, 1.1472792206135787},
 };
 // output index of each iteration's node
-constexpr int kLoop1Node[16] = {
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+constexpr int kLoop1Node[12] = {
+    0, 1, 3, 4, 5, 7, 8, 9, 11, 12, 13, 15,
 };
 // iterations per output set (every node, then each lod)
 constexpr int kLoop1Count[2] = {
-    16, 0,
+    12, 0,
 };
 constexpr const int* const kLoop1Rows[2] = {
     kLoop1Node, nullptr,
 };
-constexpr double kLoop2Consts[24][3] = {
+constexpr double kLoop2Consts[4][4] = {
+    {-0.35000000000000003, -55.0, 20.0, 1.35},
+    {-0.75, -55.0, -20.0, 1.75},
+    {0.16, -2.0, 18.0, 0.8400000000000001},
+    {-0.19999999999999998, -2.0, -18.0, 1.2},
+};
+// output index of each iteration's node
+constexpr int kLoop2Node[4] = {
+    2, 6, 10, 14,
+};
+// iterations per output set (every node, then each lod)
+constexpr int kLoop2Count[2] = {
+    4, 0,
+};
+constexpr const int* const kLoop2Rows[2] = {
+    kLoop2Node, nullptr,
+};
+constexpr double kLoop3Consts[24][3] = {
     {-27.0, 2.0, 10.0},
     {-16.0, 0.0, 12.0},
     {-4.0, -1.0, 13.0},
@@ -1787,35 +1805,35 @@ constexpr double kLoop2Consts[24][3] = {
     {-5.0, 90.0, -11.0},
 };
 // output index of each iteration's node
-constexpr int kLoop2Node[24] = {
+constexpr int kLoop3Node[24] = {
     16, 17, 18, 19, 20, 21, 22, 23, 24, 28, 29, 30, 34, 35, 36, 37, 38, 39, 40,
     41, 42, 46, 47, 48,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop2Count[2] = {
+constexpr int kLoop3Count[2] = {
     24, 0,
 };
-constexpr const int* const kLoop2Rows[2] = {
-    kLoop2Node, nullptr,
+constexpr const int* const kLoop3Rows[2] = {
+    kLoop3Node, nullptr,
 };
-constexpr double kLoop3Consts[4][6] = {
+constexpr double kLoop4Consts[4][6] = {
     {0.79, 3.16, 48.0, 0.21000000000000002, 8.0, 13.0},
     {0.81, 3.24, 85.0, 0.19, 9.0, 10.0},
     {1.06, 4.24, 48.0, -0.06000000000000001, 8.0, -14.0},
     {1.01, 4.04, 85.0, -0.010000000000000009, 9.0, -10.0},
 };
 // output index of each iteration's node
-constexpr int kLoop3Node[4] = {
+constexpr int kLoop4Node[4] = {
     25, 31, 43, 49,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop3Count[2] = {
+constexpr int kLoop4Count[2] = {
     4, 0,
 };
-constexpr const int* const kLoop3Rows[2] = {
-    kLoop3Node, nullptr,
+constexpr const int* const kLoop4Rows[2] = {
+    kLoop4Node, nullptr,
 };
-constexpr double kLoop4Consts[8][7] = {
+constexpr double kLoop5Consts[8][7] = {
     {0.66, 2.64, 45.0, 0.34, 23.0, 11.0, 1.0},
     {0.5999999999999999, 2.3999999999999995, 42.0, 0.4, 33.0, 7.0, 0.9999999999999999},
     {0.67, 2.68, 74.0, 0.33, 25.0, 8.0, 1.0},
@@ -1826,29 +1844,8 @@ constexpr double kLoop4Consts[8][7] = {
     {0.7699999999999999, 3.0799999999999996, 64.0, 0.23, 32.0, -9.0, 0.9999999999999999},
 };
 // output index of each iteration's node
-constexpr int kLoop4Node[8] = {
-    26, 27, 32, 33, 44, 45, 50, 51,
-};
-// iterations per output set (every node, then each lod)
-constexpr int kLoop4Count[2] = {
-    8, 0,
-};
-constexpr const int* const kLoop4Rows[2] = {
-    kLoop4Node, nullptr,
-};
-constexpr double kLoop5Consts[8][3] = {
-    {-8.282679784061422, -4.363992574397954, -8.282679784061422},
-    {-0.8410640928180761, -2.141360997872781, -11.370026243090269},
-    {7.093235537173075, 1.3356508092694825, -7.796965533454847},
-    {10.872413990595046, 4.030256486936283, 0.34345184032285125},
-    {8.282679784061422, 4.363992574397954, 8.282679784061422},
-    {0.841064092818077, 2.1413609978727814, 11.370026243090269},
-    {-7.093235537173074, -1.3356508092694819, 7.7969655334548476},
-    {-10.872413990595046, -4.030256486936283, -0.34345184032285037},
-};
-// output index of each iteration's node
 constexpr int kLoop5Node[8] = {
-    52, 53, 54, 55, 56, 57, 58, 59,
+    26, 27, 32, 33, 44, 45, 50, 51,
 };
 // iterations per output set (every node, then each lod)
 constexpr int kLoop5Count[2] = {
@@ -1857,19 +1854,19 @@ constexpr int kLoop5Count[2] = {
 constexpr const int* const kLoop5Rows[2] = {
     kLoop5Node, nullptr,
 };
-constexpr double kLoop6Consts[8][8] = {
-    {0.5, -10.947530691358521, 18.596501999073546, -6.77378661903494, 0.5, 5.25, 0.0, 0.0},
-    {0.5, -7.822052101036315, 19.53000726121412, -8.070472131827055, 0.5, 3.7123106012293747, 0.4233030209714542, 3.1269422248318635},
-    {0.5, -4.489646256440032, 20.99035222021387, -6.569786633780177, 0.5, 0.0, 0.5986408732513333, 4.422164103114321},
-    {0.5000000000000001, -2.902391306002805, 22.122086604833928, -3.150811336793545, 0.49999999999999994, -3.7123106012293747, 0.4233030209714543, 3.126942224831864},
-    {0.5, -3.9900796727469263, 22.26225576156783, 0.18366439957665387, 0.5, -5.25, 0.0, 0.0},
-    {0.5, -7.115558263069131, 21.328750499427255, 1.4803499123687707, 0.5, -3.712310601229375, -0.4233030209714542, -3.1269422248318635},
-    {0.5, -10.447964107665415, 19.868405540427503, -0.020335585678107115, 0.5, 0.0, -0.5986408732513333, -4.422164103114321},
-    {0.5, -12.035219058102642, 18.736671155807446, -3.4393108826647394, 0.49999999999999994, 3.712310601229373, -0.4233030209714544, -3.126942224831865},
+constexpr double kLoop6Consts[8][3] = {
+    {-8.282679784061422, -4.363992574397954, -8.282679784061422},
+    {-0.8410640928180761, -2.141360997872781, -11.370026243090269},
+    {7.093235537173076, 1.3356508092694828, -7.796965533454846},
+    {10.872413990595046, 4.030256486936283, 0.34345184032285125},
+    {8.282679784061422, 4.363992574397954, 8.282679784061422},
+    {0.841064092818077, 2.1413609978727814, 11.370026243090269},
+    {-7.093235537173076, -1.3356508092694828, 7.796965533454846},
+    {-10.872413990595046, -4.030256486936283, -0.34345184032285037},
 };
 // output index of each iteration's node
 constexpr int kLoop6Node[8] = {
-    60, 61, 62, 63, 64, 65, 66, 67,
+    52, 53, 54, 55, 56, 57, 58, 59,
 };
 // iterations per output set (every node, then each lod)
 constexpr int kLoop6Count[2] = {
@@ -1879,18 +1876,18 @@ constexpr const int* const kLoop6Rows[2] = {
     kLoop6Node, nullptr,
 };
 constexpr double kLoop7Consts[8][8] = {
-    {0.5, 4.625, 15.855378296880476, -2.1463874447106615, 0.5, 0.0, 0.0, 1.0},
-    {0.49999999999999994, 3.2703688629877825, 16.228288101069612, 0.6082997533555039, 0.5, 0.3729098041891381, 2.7546871980661654, 1.0},
-    {0.5, 0.0, 16.38275239950665, 1.7493285508900502, 0.5, 0.5273741026261745, 3.8957159956007117, 1.0},
-    {0.49999999999999994, -3.2703688629877816, 16.228288101069612, 0.6082997533555043, 0.5, 0.37290980418913816, 2.754687198066166, 1.0},
-    {0.5, -4.625, 15.855378296880476, -2.146387444710661, 0.5, 0.0, 0.0, 1.0},
-    {0.49999999999999994, -3.2703688629877834, 15.482468492691337, -4.901074642776827, 0.49999999999999994, -0.3729098041891381, -2.7546871980661654, 0.9999999999999999},
-    {0.5, 0.0, 15.328004194254301, -6.042103440311373, 0.5, -0.5273741026261745, -3.8957159956007117, 1.0},
-    {0.49999999999999994, 3.2703688629877816, 15.482468492691337, -4.901074642776828, 0.49999999999999994, -0.3729098041891382, -2.7546871980661662, 0.9999999999999999},
+    {0.5, -10.947530691358521, 18.596501999073546, -6.77378661903494, 0.5, 5.25, 0.0, 0.0},
+    {0.5, -7.822052101036315, 19.53000726121412, -8.070472131827055, 0.5, 3.7123106012293747, 0.4233030209714542, 3.1269422248318635},
+    {0.5, -4.489646256440032, 20.99035222021387, -6.569786633780177, 0.5, 0.0, 0.5986408732513333, 4.422164103114321},
+    {0.5000000000000001, -2.902391306002805, 22.122086604833928, -3.150811336793545, 0.49999999999999994, -3.7123106012293747, 0.4233030209714543, 3.126942224831864},
+    {0.5, -3.9900796727469268, 22.26225576156783, 0.18366439957665426, 0.5, -5.25, 0.0, 0.0},
+    {0.5, -7.115558263069131, 21.328750499427255, 1.4803499123687707, 0.5, -3.712310601229375, -0.4233030209714542, -3.1269422248318635},
+    {0.5, -10.447964107665415, 19.868405540427503, -0.02033558567810756, 0.5, 0.0, -0.5986408732513333, -4.422164103114321},
+    {0.5, -12.035219058102642, 18.736671155807446, -3.4393108826647394, 0.49999999999999994, 3.712310601229373, -0.4233030209714544, -3.126942224831865},
 };
 // output index of each iteration's node
 constexpr int kLoop7Node[8] = {
-    68, 69, 70, 71, 72, 73, 74, 75,
+    60, 61, 62, 63, 64, 65, 66, 67,
 };
 // iterations per output set (every node, then each lod)
 constexpr int kLoop7Count[2] = {
@@ -1899,12 +1896,33 @@ constexpr int kLoop7Count[2] = {
 constexpr const int* const kLoop7Rows[2] = {
     kLoop7Node, nullptr,
 };
-constexpr double kLoop8Consts[17][3] = {
+constexpr double kLoop8Consts[8][8] = {
+    {0.5, 4.625, 15.855378296880476, -2.1463874447106615, 0.5, 0.0, 0.0, 1.0},
+    {0.49999999999999994, 3.2703688629877825, 16.228288101069612, 0.6082997533555039, 0.5, 0.3729098041891381, 2.7546871980661654, 1.0},
+    {0.5, 0.0, 16.38275239950665, 1.7493285508900502, 0.5, 0.5273741026261745, 3.8957159956007117, 1.0},
+    {0.49999999999999994, -3.2703688629877816, 16.228288101069612, 0.6082997533555043, 0.5, 0.37290980418913816, 2.754687198066166, 1.0},
+    {0.5, -4.625, 15.855378296880476, -2.1463874447106615, 0.5, 0.0, 0.0, 1.0},
+    {0.49999999999999994, -3.2703688629877834, 15.482468492691337, -4.901074642776827, 0.49999999999999994, -0.3729098041891381, -2.7546871980661654, 0.9999999999999999},
+    {0.5, 0.0, 15.328004194254301, -6.042103440311373, 0.5, -0.5273741026261745, -3.8957159956007117, 1.0},
+    {0.49999999999999994, 3.2703688629877816, 15.482468492691337, -4.901074642776828, 0.49999999999999994, -0.3729098041891382, -2.7546871980661662, 0.9999999999999999},
+};
+// output index of each iteration's node
+constexpr int kLoop8Node[8] = {
+    68, 69, 70, 71, 72, 73, 74, 75,
+};
+// iterations per output set (every node, then each lod)
+constexpr int kLoop8Count[2] = {
+    8, 0,
+};
+constexpr const int* const kLoop8Rows[2] = {
+    kLoop8Node, nullptr,
+};
+constexpr double kLoop9Consts[17][3] = {
     {0.0, 17.02279860609364, 4.986476974415547},
     {8.5, 16.053570525591482, -2.173217287769545},
     {6.0104076400856545, 16.73891827383098, 2.8894510762439487},
     {-6.010407640085654, 16.73891827383098, 2.8894510762439496},
-    {-8.5, 16.053570525591482, -2.173217287769544},
+    {-8.5, 16.053570525591482, -2.173217287769545},
     {-6.010407640085655, 15.368222777351985, -7.235885651783038},
     {0.0, 15.084342445089323, -9.332911549954636},
     {6.010407640085653, 15.368222777351985, -7.23588565178304},
@@ -1912,49 +1930,49 @@ constexpr double kLoop8Consts[17][3] = {
     {4.5078057300642405, 24.594366599566847, 0.5371753413558022},
     {0.0, 24.80727684876384, 2.109944764984502},
     {-4.5078057300642405, 24.594366599566847, 0.5371753413558031},
-    {-6.375, 24.080355788387223, -3.259825931654317},
+    {-6.375, 24.080355788387223, -3.2598259316543174},
     {-4.507805730064241, 23.5663449772076, -7.056827204664437},
     {0.0, 23.353434728010605, -8.629596628293136},
     {4.50780573006424, 23.5663449772076, -7.0568272046644385},
     {0.0, 26.755950875985807, -3.6220288129492415},
 };
 // output index of each iteration's node
-constexpr int kLoop8Node[17] = {
+constexpr int kLoop9Node[17] = {
     78, 76, 77, 79, 80, 81, 82, 83, 84, 85, 86, 87, 88, 89, 90, 91, 252,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop8Count[2] = {
+constexpr int kLoop9Count[2] = {
     17, 1,
 };
 // rows of lod 0
-constexpr int kLoop8Lod0Rows[1] = {
+constexpr int kLoop9Lod0Rows[1] = {
     0,
 };
-constexpr const int* const kLoop8Rows[2] = {
-    kLoop8Node, kLoop8Lod0Rows,
+constexpr const int* const kLoop9Rows[2] = {
+    kLoop9Node, kLoop9Lod0Rows,
 };
-constexpr double kLoop9Consts[8][6] = {
+constexpr double kLoop10Consts[8][6] = {
     {0.0, 0.0, 1.0, 10.0, 0.0, 1.0},
     {0.030052038200428264, -3.0052038200428264, 0.9699479617995717, 7.0710678118654755, 3.0052038200428264, 0.9999999999999999},
     {0.0425, -4.25, 0.9575, 0.0, 4.25, 1.0},
     {0.030052038200428274, -3.0052038200428273, 0.9699479617995719, -7.0710678118654755, 3.0052038200428273, 1.0000000000000002},
-    {5.2047488963762504e-18, 0.0, 1.0, -10.0, 0.0, 1.0},
+    {0.0, 0.0, 1.0, -10.0, 0.0, 1.0},
     {-0.030052038200428264, 3.0052038200428264, 1.0300520382004283, -7.071067811865478, -3.0052038200428264, 1.0},
     {-0.0425, 4.25, 1.0425, 0.0, -4.25, 1.0},
     {-0.030052038200428278, 3.0052038200428277, 1.0300520382004283, 7.071067811865474, -3.0052038200428277, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop9Node[8] = {
+constexpr int kLoop10Node[8] = {
     92, 93, 94, 95, 96, 97, 98, 99,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop9Count[2] = {
+constexpr int kLoop10Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop9Rows[2] = {
-    kLoop9Node, nullptr,
+constexpr const int* const kLoop10Rows[2] = {
+    kLoop10Node, nullptr,
 };
-constexpr double kLoop10Consts[8][5] = {
+constexpr double kLoop11Consts[8][5] = {
     {0.5, 4.25, 0.0, 0.5, 1.0},
     {0.49999999999999994, 3.0052038200428273, 2.5544232470364028, 0.5, 1.0},
     {0.5, 0.0, 3.6125, 0.5, 1.0},
@@ -1965,17 +1983,17 @@ constexpr double kLoop10Consts[8][5] = {
     {0.5, 3.0052038200428264, -2.5544232470364037, 0.49999999999999994, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop10Node[8] = {
+constexpr int kLoop11Node[8] = {
     100, 101, 102, 103, 104, 105, 106, 107,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop10Count[2] = {
+constexpr int kLoop11Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop10Rows[2] = {
-    kLoop10Node, nullptr,
+constexpr const int* const kLoop11Rows[2] = {
+    kLoop11Node, nullptr,
 };
-constexpr double kLoop11Consts[8][5] = {
+constexpr double kLoop12Consts[8][5] = {
     {0.5, 3.75, 0.0, 0.5, 1.0},
     {0.5, 2.6516504294495533, 2.25390286503212, 0.5, 1.0},
     {0.5, 0.0, 3.1875, 0.5, 1.0},
@@ -1986,17 +2004,17 @@ constexpr double kLoop11Consts[8][5] = {
     {0.5, 2.6516504294495524, -2.2539028650321207, 0.5, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop11Node[8] = {
+constexpr int kLoop12Node[8] = {
     108, 109, 110, 111, 112, 113, 114, 115,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop11Count[2] = {
+constexpr int kLoop12Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop11Rows[2] = {
-    kLoop11Node, nullptr,
+constexpr const int* const kLoop12Rows[2] = {
+    kLoop12Node, nullptr,
 };
-constexpr double kLoop12Consts[17][3] = {
+constexpr double kLoop13Consts[17][3] = {
     {0.0, 13.200000000000001, 5.7375},
     {6.75, 13.200000000000001, 0.0},
     {4.772970773009196, 13.200000000000001, 4.057025157057816},
@@ -2016,43 +2034,43 @@ constexpr double kLoop12Consts[17][3] = {
     {0.0, 22.0, 0.0},
 };
 // output index of each iteration's node
-constexpr int kLoop12Node[17] = {
+constexpr int kLoop13Node[17] = {
     118, 116, 117, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130,
     131, 253,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop12Count[2] = {
+constexpr int kLoop13Count[2] = {
     17, 1,
 };
 // rows of lod 0
-constexpr int kLoop12Lod0Rows[1] = {
+constexpr int kLoop13Lod0Rows[1] = {
     1,
 };
-constexpr const int* const kLoop12Rows[2] = {
-    kLoop12Node, kLoop12Lod0Rows,
+constexpr const int* const kLoop13Rows[2] = {
+    kLoop13Node, kLoop13Lod0Rows,
 };
-constexpr double kLoop13Consts[8][8] = {
+constexpr double kLoop14Consts[8][8] = {
     {0.0, 0.0, 0.0, 0.0, 1.0, -10.0, 0.0, 1.0},
     {0.030052038200428264, -0.15026019100214133, 2.7647875144394, -2.9751517818423983, 0.9699479617995717, -7.0710678118654755, -3.0052038200428264, 0.9999999999999999},
     {0.0425, -0.21250000000000002, 3.91, -4.2075000000000005, 0.9575, 0.0, -4.25, 1.0},
     {0.030052038200428274, -0.15026019100214139, 2.7647875144394014, -2.975151781842399, 0.9699479617995719, 7.0710678118654755, -3.0052038200428273, 1.0000000000000002},
-    {5.2047488963762504e-18, 0.0, 0.0, 0.0, 1.0, 10.0, 0.0, 1.0},
+    {0.0, 0.0, 0.0, 0.0, 1.0, 10.0, 0.0, 1.0},
     {-0.030052038200428264, 0.15026019100214133, -2.7647875144394, 2.9751517818423983, 1.0300520382004283, 7.071067811865478, 3.0052038200428264, 1.0},
     {-0.0425, 0.21250000000000002, -3.91, 4.2075000000000005, 1.0425, 0.0, 4.25, 1.0},
     {-0.030052038200428278, 0.15026019100214139, -2.7647875144394014, 2.9751517818423996, 1.0300520382004283, -7.071067811865474, 3.0052038200428277, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop13Node[8] = {
+constexpr int kLoop14Node[8] = {
     132, 133, 134, 135, 136, 137, 138, 139,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop13Count[2] = {
+constexpr int kLoop14Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop13Rows[2] = {
-    kLoop13Node, nullptr,
+constexpr const int* const kLoop14Rows[2] = {
+    kLoop14Node, nullptr,
 };
-constexpr double kLoop14Consts[8][5] = {
+constexpr double kLoop15Consts[8][5] = {
     {0.5, -4.375, 0.0, 0.5, 1.0},
     {0.5, -3.0935921676911455, -2.629553342537473, 0.5, 1.0},
     {0.5, 0.0, -3.71875, 0.5, 1.0},
@@ -2063,17 +2081,17 @@ constexpr double kLoop14Consts[8][5] = {
     {0.5, -3.0935921676911446, 2.6295533425374744, 0.5, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop14Node[8] = {
+constexpr int kLoop15Node[8] = {
     140, 141, 142, 143, 144, 145, 146, 147,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop14Count[2] = {
+constexpr int kLoop15Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop14Rows[2] = {
-    kLoop14Node, nullptr,
+constexpr const int* const kLoop15Rows[2] = {
+    kLoop15Node, nullptr,
 };
-constexpr double kLoop15Consts[8][5] = {
+constexpr double kLoop16Consts[8][5] = {
     {0.5, -3.875, 0.0, 0.5, 1.0},
     {0.5000000000000001, -2.740038777097872, -2.3290329605331905, 0.5, 1.0},
     {0.49999999999999994, 0.0, -3.2937499999999993, 0.5, 1.0},
@@ -2084,17 +2102,17 @@ constexpr double kLoop15Consts[8][5] = {
     {0.5, -2.740038777097871, 2.3290329605331914, 0.5, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop15Node[8] = {
+constexpr int kLoop16Node[8] = {
     148, 149, 150, 151, 152, 153, 154, 155,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop15Count[2] = {
+constexpr int kLoop16Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop15Rows[2] = {
-    kLoop15Node, nullptr,
+constexpr const int* const kLoop16Rows[2] = {
+    kLoop16Node, nullptr,
 };
-constexpr double kLoop16Consts[17][3] = {
+constexpr double kLoop17Consts[17][3] = {
     {0.0, 14.399999999999999, -5.95},
     {-7.0, 14.399999999999999, 0.0},
     {-4.949747468305833, 14.399999999999999, -4.2072853480599575},
@@ -2114,43 +2132,43 @@ constexpr double kLoop16Consts[17][3] = {
     {0.0, 24.0, 0.0},
 };
 // output index of each iteration's node
-constexpr int kLoop16Node[17] = {
+constexpr int kLoop17Node[17] = {
     158, 156, 157, 159, 160, 161, 162, 163, 164, 165, 166, 167, 168, 169, 170,
     171, 254,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop16Count[2] = {
+constexpr int kLoop17Count[2] = {
     17, 1,
 };
 // rows of lod 0
-constexpr int kLoop16Lod0Rows[1] = {
+constexpr int kLoop17Lod0Rows[1] = {
     2,
 };
-constexpr const int* const kLoop16Rows[2] = {
-    kLoop16Node, kLoop16Lod0Rows,
+constexpr const int* const kLoop17Rows[2] = {
+    kLoop17Node, kLoop17Lod0Rows,
 };
-constexpr double kLoop17Consts[8][6] = {
+constexpr double kLoop18Consts[8][6] = {
     {0.0, 0.0, 1.0, 9.25, 0.0, 1.0},
     {0.027798135335396146, -2.7798135335396146, 0.9722018646646038, 6.540737725975565, 2.7798135335396146, 0.9999999999999999},
     {0.0393125, -3.93125, 0.9606875, 0.0, 3.93125, 1.0},
     {0.02779813533539615, -2.779813533539615, 0.9722018646646039, -6.540737725975563, 2.779813533539615, 1.0},
-    {4.814392729148032e-18, 0.0, 1.0000000000000002, -9.25, 0.0, 1.0000000000000002},
+    {0.0, 0.0, 1.0, -9.25, 0.0, 1.0},
     {-0.027798135335396146, 2.7798135335396146, 1.027798135335396, -6.540737725975567, -2.7798135335396146, 0.9999999999999999},
     {-0.0393125, 3.93125, 1.0393124999999999, 0.0, -3.93125, 0.9999999999999999},
     {-0.027798135335396153, 2.7798135335396155, 1.027798135335396, 6.540737725975563, -2.7798135335396155, 0.9999999999999999},
 };
 // output index of each iteration's node
-constexpr int kLoop17Node[8] = {
+constexpr int kLoop18Node[8] = {
     172, 173, 174, 175, 176, 177, 178, 179,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop17Count[2] = {
+constexpr int kLoop18Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop17Rows[2] = {
-    kLoop17Node, nullptr,
+constexpr const int* const kLoop18Rows[2] = {
+    kLoop18Node, nullptr,
 };
-constexpr double kLoop18Consts[8][2] = {
+constexpr double kLoop19Consts[8][2] = {
     {4.125, 0.0},
     {2.9168154723945086, 2.479293151535332},
     {0.0, 3.5062500000000005},
@@ -2161,17 +2179,17 @@ constexpr double kLoop18Consts[8][2] = {
     {2.9168154723945077, -2.479293151535333},
 };
 // output index of each iteration's node
-constexpr int kLoop18Node[8] = {
+constexpr int kLoop19Node[8] = {
     180, 181, 182, 183, 184, 185, 186, 187,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop18Count[2] = {
+constexpr int kLoop19Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop18Rows[2] = {
-    kLoop18Node, nullptr,
+constexpr const int* const kLoop19Rows[2] = {
+    kLoop19Node, nullptr,
 };
-constexpr double kLoop19Consts[8][5] = {
+constexpr double kLoop20Consts[8][5] = {
     {0.5, 3.6249999999999996, 0.0, 0.5, 1.0},
     {0.5, 2.563262081801235, 2.1787727695310495, 0.5, 1.0},
     {0.5, 0.0, 3.08125, 0.5, 1.0},
@@ -2182,17 +2200,17 @@ constexpr double kLoop19Consts[8][5] = {
     {0.49999999999999994, 2.563262081801234, -2.17877276953105, 0.5000000000000001, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop19Node[8] = {
+constexpr int kLoop20Node[8] = {
     188, 189, 190, 191, 192, 193, 194, 195,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop19Count[2] = {
+constexpr int kLoop20Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop19Rows[2] = {
-    kLoop19Node, nullptr,
+constexpr const int* const kLoop20Rows[2] = {
+    kLoop20Node, nullptr,
 };
-constexpr double kLoop20Consts[17][3] = {
+constexpr double kLoop21Consts[17][3] = {
     {0.0, 13.799999999999999, 5.5249999999999995},
     {6.5, 13.799999999999999, 0.0},
     {4.59619407771256, 13.799999999999999, 3.9067649660556745},
@@ -2212,43 +2230,43 @@ constexpr double kLoop20Consts[17][3] = {
     {0.0, 23.0, 0.0},
 };
 // output index of each iteration's node
-constexpr int kLoop20Node[17] = {
+constexpr int kLoop21Node[17] = {
     198, 196, 197, 199, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
     211, 255,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop20Count[2] = {
+constexpr int kLoop21Count[2] = {
     17, 1,
 };
 // rows of lod 0
-constexpr int kLoop20Lod0Rows[1] = {
+constexpr int kLoop21Lod0Rows[1] = {
     3,
 };
-constexpr const int* const kLoop20Rows[2] = {
-    kLoop20Node, kLoop20Lod0Rows,
+constexpr const int* const kLoop21Rows[2] = {
+    kLoop21Node, kLoop21Lod0Rows,
 };
-constexpr double kLoop21Consts[8][6] = {
+constexpr double kLoop22Consts[8][6] = {
     {0.0, 0.0, 1.0, 8.0, 0.0, 1.0},
     {0.024041630560342614, -2.4041630560342613, 0.9759583694396574, 5.656854249492381, 2.4041630560342613, 1.0},
     {0.034, -3.4000000000000004, 0.966, 0.0, 3.4000000000000004, 1.0},
     {0.024041630560342617, -2.4041630560342617, 0.9759583694396574, -5.65685424949238, 2.4041630560342617, 1.0},
-    {4.163799117101001e-18, 0.0, 1.0, -8.0, 0.0, 1.0},
+    {0.0, 0.0, 1.0, -8.0, 0.0, 1.0},
     {-0.024041630560342614, 2.4041630560342613, 1.0240416305603428, -5.6568542494923815, -2.4041630560342613, 1.0000000000000002},
     {-0.034, 3.4000000000000004, 1.034, 0.0, -3.4000000000000004, 1.0},
     {-0.02404163056034262, 2.404163056034262, 1.0240416305603426, 5.656854249492379, -2.404163056034262, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop21Node[8] = {
+constexpr int kLoop22Node[8] = {
     212, 213, 214, 215, 216, 217, 218, 219,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop21Count[2] = {
+constexpr int kLoop22Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop21Rows[2] = {
-    kLoop21Node, nullptr,
+constexpr const int* const kLoop22Rows[2] = {
+    kLoop22Node, nullptr,
 };
-constexpr double kLoop22Consts[8][3] = {
+constexpr double kLoop23Consts[8][3] = {
     {0.49999999999999994, 3.5000000000000004, 0.0},
     {0.5, 2.4748737341529163, 2.1036426740299787},
     {0.5, 0.0, 2.975},
@@ -2259,17 +2277,17 @@ constexpr double kLoop22Consts[8][3] = {
     {0.5, 2.474873734152916, -2.103642674029979},
 };
 // output index of each iteration's node
-constexpr int kLoop22Node[8] = {
+constexpr int kLoop23Node[8] = {
     220, 221, 222, 223, 224, 225, 226, 227,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop22Count[2] = {
+constexpr int kLoop23Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop22Rows[2] = {
-    kLoop22Node, nullptr,
+constexpr const int* const kLoop23Rows[2] = {
+    kLoop23Node, nullptr,
 };
-constexpr double kLoop23Consts[8][4] = {
+constexpr double kLoop24Consts[8][4] = {
     {0.5, 3.125, 0.0, 1.0},
     {0.5, 2.209708691207961, 1.8782523875267667, 1.0},
     {0.5, 0.0, 2.65625, 1.0},
@@ -2280,17 +2298,17 @@ constexpr double kLoop23Consts[8][4] = {
     {0.5, 2.2097086912079607, -1.8782523875267674, 1.0},
 };
 // output index of each iteration's node
-constexpr int kLoop23Node[8] = {
+constexpr int kLoop24Node[8] = {
     228, 229, 230, 231, 232, 233, 234, 235,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop23Count[2] = {
+constexpr int kLoop24Count[2] = {
     8, 0,
 };
-constexpr const int* const kLoop23Rows[2] = {
-    kLoop23Node, nullptr,
+constexpr const int* const kLoop24Rows[2] = {
+    kLoop24Node, nullptr,
 };
-constexpr double kLoop24Consts[17][3] = {
+constexpr double kLoop25Consts[17][3] = {
     {0.0, 12.0, 4.8875},
     {5.75, 12.0, 0.0},
     {4.065863991822648, 12.0, 3.4559843930492504},
@@ -2310,20 +2328,20 @@ constexpr double kLoop24Consts[17][3] = {
     {0.0, 20.0, 0.0},
 };
 // output index of each iteration's node
-constexpr int kLoop24Node[17] = {
+constexpr int kLoop25Node[17] = {
     238, 236, 237, 239, 240, 241, 242, 243, 244, 245, 246, 247, 248, 249, 250,
     251, 256,
 };
 // iterations per output set (every node, then each lod)
-constexpr int kLoop24Count[2] = {
+constexpr int kLoop25Count[2] = {
     17, 1,
 };
 // rows of lod 0
-constexpr int kLoop24Lod0Rows[1] = {
+constexpr int kLoop25Lod0Rows[1] = {
     4,
 };
-constexpr const int* const kLoop24Rows[2] = {
-    kLoop24Node, kLoop24Lod0Rows,
+constexpr const int* const kLoop25Rows[2] = {
+    kLoop25Node, kLoop25Lod0Rows,
 };
 // clang-format on
 
@@ -2519,7 +2537,7 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
   const double forearm_spin_z_d_rot_3 = t121 + t126;
 
   // hand.dag:215  forearm_skin[r][k] = at(forearm, (ring_cos[k] * forearm_w[...
-  // 16 x forearm_skin: forearm_skin[0][0], forearm_skin[0][1], forearm_skin[...
+  // 12 x forearm_skin: forearm_skin[0][0], forearm_skin[0][1], forearm_skin[...
   for (int i = 0; i < kLoop1Count[set]; ++i) {
     const double* const k = kLoop1Consts[i];
     const int n = kLoop1Rows[set][i];
@@ -2627,6 +2645,106 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
     }
   }
 
+  // hand.dag:215  forearm_skin[r][k] = at(forearm, (ring_cos[k] * forearm_w[...
+  // 4 x forearm_skin: forearm_skin[0][2], forearm_skin[0][6], forearm_skin[1...
+  for (int i = 0; i < kLoop2Count[set]; ++i) {
+    const double* const k = kLoop2Consts[i];
+    const int n = kLoop2Rows[set][i];
+    double* const pos = positions + 3 * n;
+    double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
+                               : jacobian + 3 * Hand::kNumParams * n;
+    const double t127 = k[1] * forearm_axisy_x;
+    const double t128 = k[2] * forearm_axisz_x;
+    const double forearm_skin_rel_x = t127 + t128;
+    const double forearm_skin_x = forearm_skin_rel_x + q_t_0;
+    const double t129 = k[1] * forearm_axisy_y;
+    const double t130 = k[2] * forearm_axisz_y;
+    const double forearm_skin_rel_y = t129 + t130;
+    const double forearm_skin_y = forearm_skin_rel_y + q_t_1;
+    const double t131 = k[1] * forearm_axisy_z;
+    const double t132 = k[2] * forearm_axisz_z;
+    const double forearm_skin_rel_z = t131 + t132;
+    const double forearm_skin_z = forearm_skin_rel_z + q_t_2;
+    const double t133 = forearm_skin_rel_z * forearm_spin_y_d_rot_0;
+    const double t134 = forearm_skin_rel_y * forearm_spin_z_d_rot_0;
+    const double forearm_skin_x_d_rot_0 = t133 - t134;
+    const double t135 = forearm_skin_rel_z * forearm_spin_y_d_rot_1;
+    const double t136 = forearm_skin_rel_y * forearm_spin_z_d_rot_1;
+    const double forearm_skin_x_d_rot_1 = t135 - t136;
+    const double t137 = forearm_skin_rel_z * forearm_spin_y_d_rot_2;
+    const double t138 = forearm_skin_rel_y * forearm_spin_z_d_rot_2;
+    const double forearm_skin_x_d_rot_2 = t137 - t138;
+    const double t139 = forearm_skin_rel_z * forearm_spin_y_d_rot_3;
+    const double t140 = forearm_skin_rel_y * forearm_spin_z_d_rot_3;
+    const double forearm_skin_x_d_rot_3 = t139 - t140;
+    const double t141 = forearm_skin_rel_x * forearm_spin_z_d_rot_0;
+    const double t142 = forearm_skin_rel_z * forearm_spin_x_d_rot_0;
+    const double forearm_skin_y_d_rot_0 = t141 - t142;
+    const double t143 = forearm_skin_rel_x * forearm_spin_z_d_rot_1;
+    const double t144 = forearm_skin_rel_z * forearm_spin_x_d_rot_1;
+    const double forearm_skin_y_d_rot_1 = t143 - t144;
+    const double t145 = forearm_skin_rel_x * forearm_spin_z_d_rot_2;
+    const double t146 = forearm_skin_rel_z * forearm_spin_x_d_rot_2;
+    const double forearm_skin_y_d_rot_2 = t145 - t146;
+    const double t147 = forearm_skin_rel_x * forearm_spin_z_d_rot_3;
+    const double t148 = forearm_skin_rel_z * forearm_spin_x_d_rot_3;
+    const double forearm_skin_y_d_rot_3 = t147 - t148;
+    const double t149 = forearm_skin_rel_y * forearm_spin_x_d_rot_0;
+    const double t150 = forearm_skin_rel_x * forearm_spin_y_d_rot_0;
+    const double forearm_skin_z_d_rot_0 = t149 - t150;
+    const double t151 = forearm_skin_rel_y * forearm_spin_x_d_rot_1;
+    const double t152 = forearm_skin_rel_x * forearm_spin_y_d_rot_1;
+    const double forearm_skin_z_d_rot_1 = t151 - t152;
+    const double t153 = forearm_skin_rel_y * forearm_spin_x_d_rot_2;
+    const double t154 = forearm_skin_rel_x * forearm_spin_y_d_rot_2;
+    const double forearm_skin_z_d_rot_2 = t153 - t154;
+    const double t155 = forearm_skin_rel_y * forearm_spin_x_d_rot_3;
+    const double t156 = forearm_skin_rel_x * forearm_spin_y_d_rot_3;
+    const double forearm_skin_z_d_rot_3 = t155 - t156;
+    pos[0] = forearm_skin_x;
+    pos[1] = forearm_skin_y;
+    pos[2] = forearm_skin_z;
+    if (sparse) {
+      jac[0] = forearm_skin_x_d_rot_0;
+      jac[1] = forearm_skin_x_d_rot_1;
+      jac[2] = forearm_skin_x_d_rot_2;
+      jac[3] = forearm_skin_x_d_rot_3;
+      jac[4] = 1.0;
+      jac[5] = forearm_skin_y_d_rot_0;
+      jac[6] = forearm_skin_y_d_rot_1;
+      jac[7] = forearm_skin_y_d_rot_2;
+      jac[8] = forearm_skin_y_d_rot_3;
+      jac[9] = 1.0;
+      jac[10] = forearm_skin_z_d_rot_0;
+      jac[11] = forearm_skin_z_d_rot_1;
+      jac[12] = forearm_skin_z_d_rot_2;
+      jac[13] = forearm_skin_z_d_rot_3;
+      jac[14] = 1.0;
+    } else {
+      jac[22] = forearm_skin_x_d_rot_0;
+      jac[23] = forearm_skin_x_d_rot_1;
+      jac[24] = forearm_skin_x_d_rot_2;
+      jac[25] = forearm_skin_x_d_rot_3;
+      jac[26] = 1.0;
+      jac[104] = forearm_skin_y_d_rot_0;
+      jac[105] = forearm_skin_y_d_rot_1;
+      jac[106] = forearm_skin_y_d_rot_2;
+      jac[107] = forearm_skin_y_d_rot_3;
+      jac[109] = 1.0;
+      jac[186] = forearm_skin_z_d_rot_0;
+      jac[187] = forearm_skin_z_d_rot_1;
+      jac[188] = forearm_skin_z_d_rot_2;
+      jac[189] = forearm_skin_z_d_rot_3;
+      jac[192] = 1.0;
+      std::memset(jac, 0, 22 * sizeof(double));
+      std::memset(jac + 27, 0, 77 * sizeof(double));
+      std::memset(jac + 108, 0, sizeof(double));
+      std::memset(jac + 110, 0, 76 * sizeof(double));
+      std::memset(jac + 190, 0, 2 * sizeof(double));
+      std::memset(jac + 193, 0, 53 * sizeof(double));
+    }
+  }
+
   // Shared by every iteration of the loop below.
   const double gain_20 = prep[kPrepFlat];
   const double t127 = prep[kPrepFlat + 1];
@@ -2685,9 +2803,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 24 x palm_skin: palm_skin[0][0][0], palm_skin[0][0][1], palm_skin[0][0][...
-  for (int i = 0; i < kLoop2Count[set]; ++i) {
-    const double* const k = kLoop2Consts[i];
-    const int n = kLoop2Rows[set][i];
+  for (int i = 0; i < kLoop3Count[set]; ++i) {
+    const double* const k = kLoop3Consts[i];
+    const int n = kLoop3Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -2903,9 +3021,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 4 x palm_skin: palm_skin[0][1][3], palm_skin[0][2][3], palm_skin[1][1][3...
-  for (int i = 0; i < kLoop3Count[set]; ++i) {
-    const double* const k = kLoop3Consts[i];
-    const int n = kLoop3Rows[set][i];
+  for (int i = 0; i < kLoop4Count[set]; ++i) {
+    const double* const k = kLoop4Consts[i];
+    const int n = kLoop4Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -3164,9 +3282,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 8 x palm_skin: palm_skin[0][1][4], palm_skin[0][1][5], palm_skin[0][2][4...
-  for (int i = 0; i < kLoop4Count[set]; ++i) {
-    const double* const k = kLoop4Consts[i];
-    const int n = kLoop4Rows[set][i];
+  for (int i = 0; i < kLoop5Count[set]; ++i) {
+    const double* const k = kLoop5Consts[i];
+    const int n = kLoop5Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -3507,9 +3625,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[0][0][0], skin[0][0][1], skin[0][0][2], ..., skin[0][0][7]
-  for (int i = 0; i < kLoop5Count[set]; ++i) {
-    const double* const k = kLoop5Consts[i];
-    const int n = kLoop5Rows[set][i];
+  for (int i = 0; i < kLoop6Count[set]; ++i) {
+    const double* const k = kLoop6Consts[i];
+    const int n = kLoop6Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -3931,9 +4049,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[0][1][0], skin[0][1][1], skin[0][1][2], ..., skin[0][1][7]
-  for (int i = 0; i < kLoop6Count[set]; ++i) {
-    const double* const k = kLoop6Consts[i];
-    const int n = kLoop6Rows[set][i];
+  for (int i = 0; i < kLoop7Count[set]; ++i) {
+    const double* const k = kLoop7Consts[i];
+    const int n = kLoop7Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -4381,9 +4499,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[0][2][0], skin[0][2][1], skin[0][2][2], ..., skin[0][2][7]
-  for (int i = 0; i < kLoop7Count[set]; ++i) {
-    const double* const k = kLoop7Consts[i];
-    const int n = kLoop7Rows[set][i];
+  for (int i = 0; i < kLoop8Count[set]; ++i) {
+    const double* const k = kLoop8Consts[i];
+    const int n = kLoop8Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -4844,9 +4962,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[0][3][0], skin[0][3][1], skin[0][3][2], ..., tip[0]
-  for (int i = 0; i < kLoop8Count[set]; ++i) {
-    const double* const k = kLoop8Consts[i];
-    const int n = kLoop8Rows[set][i];
+  for (int i = 0; i < kLoop9Count[set]; ++i) {
+    const double* const k = kLoop9Consts[i];
+    const int n = kLoop9Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -5344,9 +5462,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[1][0][0], skin[1][0][1], skin[1][0][2], ..., skin[1][0][7]
-  for (int i = 0; i < kLoop9Count[set]; ++i) {
-    const double* const k = kLoop9Consts[i];
-    const int n = kLoop9Rows[set][i];
+  for (int i = 0; i < kLoop10Count[set]; ++i) {
+    const double* const k = kLoop10Consts[i];
+    const int n = kLoop10Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -5754,9 +5872,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[1][1][0], skin[1][1][1], skin[1][1][2], ..., skin[1][1][7]
-  for (int i = 0; i < kLoop10Count[set]; ++i) {
-    const double* const k = kLoop10Consts[i];
-    const int n = kLoop10Rows[set][i];
+  for (int i = 0; i < kLoop11Count[set]; ++i) {
+    const double* const k = kLoop11Consts[i];
+    const int n = kLoop11Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -6218,9 +6336,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[1][2][0], skin[1][2][1], skin[1][2][2], ..., skin[1][2][7]
-  for (int i = 0; i < kLoop11Count[set]; ++i) {
-    const double* const k = kLoop11Consts[i];
-    const int n = kLoop11Rows[set][i];
+  for (int i = 0; i < kLoop12Count[set]; ++i) {
+    const double* const k = kLoop12Consts[i];
+    const int n = kLoop12Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -6724,9 +6842,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[1][3][0], skin[1][3][1], skin[1][3][2], ..., tip[1]
-  for (int i = 0; i < kLoop12Count[set]; ++i) {
-    const double* const k = kLoop12Consts[i];
-    const int n = kLoop12Rows[set][i];
+  for (int i = 0; i < kLoop13Count[set]; ++i) {
+    const double* const k = kLoop13Consts[i];
+    const int n = kLoop13Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -7212,9 +7330,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[2][0][0], skin[2][0][1], skin[2][0][2], ..., skin[2][0][7]
-  for (int i = 0; i < kLoop13Count[set]; ++i) {
-    const double* const k = kLoop13Consts[i];
-    const int n = kLoop13Rows[set][i];
+  for (int i = 0; i < kLoop14Count[set]; ++i) {
+    const double* const k = kLoop14Consts[i];
+    const int n = kLoop14Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -7505,9 +7623,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[2][1][0], skin[2][1][1], skin[2][1][2], ..., skin[2][1][7]
-  for (int i = 0; i < kLoop14Count[set]; ++i) {
-    const double* const k = kLoop14Consts[i];
-    const int n = kLoop14Rows[set][i];
+  for (int i = 0; i < kLoop15Count[set]; ++i) {
+    const double* const k = kLoop15Consts[i];
+    const int n = kLoop15Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -7848,9 +7966,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[2][2][0], skin[2][2][1], skin[2][2][2], ..., skin[2][2][7]
-  for (int i = 0; i < kLoop15Count[set]; ++i) {
-    const double* const k = kLoop15Consts[i];
-    const int n = kLoop15Rows[set][i];
+  for (int i = 0; i < kLoop16Count[set]; ++i) {
+    const double* const k = kLoop16Consts[i];
+    const int n = kLoop16Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -8246,9 +8364,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[2][3][0], skin[2][3][1], skin[2][3][2], ..., tip[2]
-  for (int i = 0; i < kLoop16Count[set]; ++i) {
-    const double* const k = kLoop16Consts[i];
-    const int n = kLoop16Rows[set][i];
+  for (int i = 0; i < kLoop17Count[set]; ++i) {
+    const double* const k = kLoop17Consts[i];
+    const int n = kLoop17Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -8690,9 +8808,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[3][0][0], skin[3][0][1], skin[3][0][2], ..., skin[3][0][7]
-  for (int i = 0; i < kLoop17Count[set]; ++i) {
-    const double* const k = kLoop17Consts[i];
-    const int n = kLoop17Rows[set][i];
+  for (int i = 0; i < kLoop18Count[set]; ++i) {
+    const double* const k = kLoop18Consts[i];
+    const int n = kLoop18Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -9154,9 +9272,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[3][1][0], skin[3][1][1], skin[3][1][2], ..., skin[3][1][7]
-  for (int i = 0; i < kLoop18Count[set]; ++i) {
-    const double* const k = kLoop18Consts[i];
-    const int n = kLoop18Rows[set][i];
+  for (int i = 0; i < kLoop19Count[set]; ++i) {
+    const double* const k = kLoop19Consts[i];
+    const int n = kLoop19Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -9644,9 +9762,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[3][2][0], skin[3][2][1], skin[3][2][2], ..., skin[3][2][7]
-  for (int i = 0; i < kLoop19Count[set]; ++i) {
-    const double* const k = kLoop19Consts[i];
-    const int n = kLoop19Rows[set][i];
+  for (int i = 0; i < kLoop20Count[set]; ++i) {
+    const double* const k = kLoop20Consts[i];
+    const int n = kLoop20Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -10195,9 +10313,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[3][3][0], skin[3][3][1], skin[3][3][2], ..., tip[3]
-  for (int i = 0; i < kLoop20Count[set]; ++i) {
-    const double* const k = kLoop20Consts[i];
-    const int n = kLoop20Rows[set][i];
+  for (int i = 0; i < kLoop21Count[set]; ++i) {
+    const double* const k = kLoop21Consts[i];
+    const int n = kLoop21Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -10796,9 +10914,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[4][0][0], skin[4][0][1], skin[4][0][2], ..., skin[4][0][7]
-  for (int i = 0; i < kLoop21Count[set]; ++i) {
-    const double* const k = kLoop21Consts[i];
-    const int n = kLoop21Rows[set][i];
+  for (int i = 0; i < kLoop22Count[set]; ++i) {
+    const double* const k = kLoop22Consts[i];
+    const int n = kLoop22Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -11326,9 +11444,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[4][1][0], skin[4][1][1], skin[4][1][2], ..., skin[4][1][7]
-  for (int i = 0; i < kLoop22Count[set]; ++i) {
-    const double* const k = kLoop22Consts[i];
-    const int n = kLoop22Rows[set][i];
+  for (int i = 0; i < kLoop23Count[set]; ++i) {
+    const double* const k = kLoop23Consts[i];
+    const int n = kLoop23Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -11888,9 +12006,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[4][2][0], skin[4][2][1], skin[4][2][2], ..., skin[4][2][7]
-  for (int i = 0; i < kLoop23Count[set]; ++i) {
-    const double* const k = kLoop23Consts[i];
-    const int n = kLoop23Rows[set][i];
+  for (int i = 0; i < kLoop24Count[set]; ++i) {
+    const double* const k = kLoop24Consts[i];
+    const int n = kLoop24Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -12505,9 +12623,9 @@ void EvaluatePreparedJacobian(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[4][3][0], skin[4][3][1], skin[4][3][2], ..., tip[4]
-  for (int i = 0; i < kLoop24Count[set]; ++i) {
-    const double* const k = kLoop24Consts[i];
-    const int n = kLoop24Rows[set][i];
+  for (int i = 0; i < kLoop25Count[set]; ++i) {
+    const double* const k = kLoop25Consts[i];
+    const int n = kLoop25Rows[set][i];
     double* const pos = positions + 3 * n;
     double* const jac = sparse ? jacobian + Hand::kJacobianRowStart[3 * n]
                                : jacobian + 3 * Hand::kNumParams * n;
@@ -13116,7 +13234,7 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
   const double q_t_2 = q[28];
 
   // hand.dag:215  forearm_skin[r][k] = at(forearm, (ring_cos[k] * forearm_w[...
-  // 16 x forearm_skin: forearm_skin[0][0], forearm_skin[0][1], forearm_skin[...
+  // 12 x forearm_skin: forearm_skin[0][0], forearm_skin[0][1], forearm_skin[...
   for (int i = 0; i < kLoop1Count[set]; ++i) {
     const double* const k = kLoop1Consts[i];
     const int n = kLoop1Rows[set][i];
@@ -13142,6 +13260,29 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
     const double forearm_skin_rel_z = t38 + t39;
     const double t40 = k[6] * q_t_2;
     const double forearm_skin_z = forearm_skin_rel_z + t40;
+    pos[0] = forearm_skin_x;
+    pos[1] = forearm_skin_y;
+    pos[2] = forearm_skin_z;
+  }
+
+  // hand.dag:215  forearm_skin[r][k] = at(forearm, (ring_cos[k] * forearm_w[...
+  // 4 x forearm_skin: forearm_skin[0][2], forearm_skin[0][6], forearm_skin[1...
+  for (int i = 0; i < kLoop2Count[set]; ++i) {
+    const double* const k = kLoop2Consts[i];
+    const int n = kLoop2Rows[set][i];
+    double* const pos = positions + 3 * n;
+    const double t26 = k[1] * forearm_axisy_x;
+    const double t27 = k[2] * forearm_axisz_x;
+    const double forearm_skin_rel_x = t26 + t27;
+    const double forearm_skin_x = forearm_skin_rel_x + q_t_0;
+    const double t28 = k[1] * forearm_axisy_y;
+    const double t29 = k[2] * forearm_axisz_y;
+    const double forearm_skin_rel_y = t28 + t29;
+    const double forearm_skin_y = forearm_skin_rel_y + q_t_1;
+    const double t30 = k[1] * forearm_axisy_z;
+    const double t31 = k[2] * forearm_axisz_z;
+    const double forearm_skin_rel_z = t30 + t31;
+    const double forearm_skin_z = forearm_skin_rel_z + q_t_2;
     pos[0] = forearm_skin_x;
     pos[1] = forearm_skin_y;
     pos[2] = forearm_skin_z;
@@ -13202,9 +13343,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 24 x palm_skin: palm_skin[0][0][0], palm_skin[0][0][1], palm_skin[0][0][...
-  for (int i = 0; i < kLoop2Count[set]; ++i) {
-    const double* const k = kLoop2Consts[i];
-    const int n = kLoop2Rows[set][i];
+  for (int i = 0; i < kLoop3Count[set]; ++i) {
+    const double* const k = kLoop3Consts[i];
+    const int n = kLoop3Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t59 = k[2] * palm_1_axisz_x;
     const double t60 = k[0] * palm_axisx_x;
@@ -13262,9 +13403,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 4 x palm_skin: palm_skin[0][1][3], palm_skin[0][2][3], palm_skin[1][1][3...
-  for (int i = 0; i < kLoop3Count[set]; ++i) {
-    const double* const k = kLoop3Consts[i];
-    const int n = kLoop3Rows[set][i];
+  for (int i = 0; i < kLoop4Count[set]; ++i) {
+    const double* const k = kLoop4Consts[i];
+    const int n = kLoop4Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t76 = k[1] * palm_axisx_x;
     const double t77 = k[2] * palm_axisy_x;
@@ -13325,9 +13466,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:227  palm_skin[0][r][c] = on_palm(palm_frame[i], (palm_x[i], pa...
   // 8 x palm_skin: palm_skin[0][1][4], palm_skin[0][1][5], palm_skin[0][2][4...
-  for (int i = 0; i < kLoop4Count[set]; ++i) {
-    const double* const k = kLoop4Consts[i];
-    const int n = kLoop4Rows[set][i];
+  for (int i = 0; i < kLoop5Count[set]; ++i) {
+    const double* const k = kLoop5Consts[i];
+    const int n = kLoop5Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t90 = k[1] * palm_axisx_x;
     const double t91 = k[2] * palm_axisy_x;
@@ -13456,9 +13597,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[0][0][0], skin[0][0][1], skin[0][0][2], ..., skin[0][0][7]
-  for (int i = 0; i < kLoop5Count[set]; ++i) {
-    const double* const k = kLoop5Consts[i];
-    const int n = kLoop5Rows[set][i];
+  for (int i = 0; i < kLoop6Count[set]; ++i) {
+    const double* const k = kLoop6Consts[i];
+    const int n = kLoop6Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t146 = k[2] * spread_base_2_axisz_x;
     const double t147 = k[0] * base_0_axisx_x;
@@ -13570,9 +13711,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[0][1][0], skin[0][1][1], skin[0][1][2], ..., skin[0][1][7]
-  for (int i = 0; i < kLoop6Count[set]; ++i) {
-    const double* const k = kLoop6Consts[i];
-    const int n = kLoop6Rows[set][i];
+  for (int i = 0; i < kLoop7Count[set]; ++i) {
+    const double* const k = kLoop7Consts[i];
+    const int n = kLoop7Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t211 = k[3] * spread_base_2_axisz_x;
     const double t212 = k[1] * base_0_axisx_x;
@@ -13668,9 +13809,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[0][2][0], skin[0][2][1], skin[0][2][2], ..., skin[0][2][7]
-  for (int i = 0; i < kLoop7Count[set]; ++i) {
-    const double* const k = kLoop7Consts[i];
-    const int n = kLoop7Rows[set][i];
+  for (int i = 0; i < kLoop8Count[set]; ++i) {
+    const double* const k = kLoop8Consts[i];
+    const int n = kLoop8Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t233 = k[3] * segment_0_1_axisz_x;
     const double t234 = k[1] * segment_0_1_axisx_x;
@@ -13744,9 +13885,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[0][3][0], skin[0][3][1], skin[0][3][2], ..., tip[0]
-  for (int i = 0; i < kLoop8Count[set]; ++i) {
-    const double* const k = kLoop8Consts[i];
-    const int n = kLoop8Rows[set][i];
+  for (int i = 0; i < kLoop9Count[set]; ++i) {
+    const double* const k = kLoop9Consts[i];
+    const int n = kLoop9Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t242 = k[2] * segment_0_2_axisz_x;
     const double t243 = k[0] * segment_0_1_axisx_x;
@@ -13852,9 +13993,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[1][0][0], skin[1][0][1], skin[1][0][2], ..., skin[1][0][7]
-  for (int i = 0; i < kLoop9Count[set]; ++i) {
-    const double* const k = kLoop9Consts[i];
-    const int n = kLoop9Rows[set][i];
+  for (int i = 0; i < kLoop10Count[set]; ++i) {
+    const double* const k = kLoop10Consts[i];
+    const int n = kLoop10Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t296 = k[1] * palm_1_axisz_x;
     const double t297 = k[0] * base_1_step_x;
@@ -13932,9 +14073,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[1][1][0], skin[1][1][1], skin[1][1][2], ..., skin[1][1][7]
-  for (int i = 0; i < kLoop10Count[set]; ++i) {
-    const double* const k = kLoop10Consts[i];
-    const int n = kLoop10Rows[set][i];
+  for (int i = 0; i < kLoop11Count[set]; ++i) {
+    const double* const k = kLoop11Consts[i];
+    const int n = kLoop11Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t315 = k[2] * segment_1_0_axisz_x;
     const double t316 = k[1] * segment_1_0_axisx_x;
@@ -14021,9 +14162,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[1][2][0], skin[1][2][1], skin[1][2][2], ..., skin[1][2][7]
-  for (int i = 0; i < kLoop11Count[set]; ++i) {
-    const double* const k = kLoop11Consts[i];
-    const int n = kLoop11Rows[set][i];
+  for (int i = 0; i < kLoop12Count[set]; ++i) {
+    const double* const k = kLoop12Consts[i];
+    const int n = kLoop12Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t336 = k[2] * segment_1_1_axisz_x;
     const double t337 = k[1] * segment_1_0_axisx_x;
@@ -14094,9 +14235,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[1][3][0], skin[1][3][1], skin[1][3][2], ..., tip[1]
-  for (int i = 0; i < kLoop12Count[set]; ++i) {
-    const double* const k = kLoop12Consts[i];
-    const int n = kLoop12Rows[set][i];
+  for (int i = 0; i < kLoop13Count[set]; ++i) {
+    const double* const k = kLoop13Consts[i];
+    const int n = kLoop13Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t345 = k[2] * segment_1_2_axisz_x;
     const double t346 = k[0] * segment_1_0_axisx_x;
@@ -14148,9 +14289,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[2][0][0], skin[2][0][1], skin[2][0][2], ..., skin[2][0][7]
-  for (int i = 0; i < kLoop13Count[set]; ++i) {
-    const double* const k = kLoop13Consts[i];
-    const int n = kLoop13Rows[set][i];
+  for (int i = 0; i < kLoop14Count[set]; ++i) {
+    const double* const k = kLoop14Consts[i];
+    const int n = kLoop14Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t362 = k[3] * palm_1_axisz_x;
     const double t363 = k[1] * palm_axisx_x;
@@ -14234,9 +14375,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[2][1][0], skin[2][1][1], skin[2][1][2], ..., skin[2][1][7]
-  for (int i = 0; i < kLoop14Count[set]; ++i) {
-    const double* const k = kLoop14Consts[i];
-    const int n = kLoop14Rows[set][i];
+  for (int i = 0; i < kLoop15Count[set]; ++i) {
+    const double* const k = kLoop15Consts[i];
+    const int n = kLoop15Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t381 = k[2] * segment_2_0_axisz_x;
     const double t382 = k[1] * palm_axisx_x;
@@ -14322,9 +14463,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[2][2][0], skin[2][2][1], skin[2][2][2], ..., skin[2][2][7]
-  for (int i = 0; i < kLoop15Count[set]; ++i) {
-    const double* const k = kLoop15Consts[i];
-    const int n = kLoop15Rows[set][i];
+  for (int i = 0; i < kLoop16Count[set]; ++i) {
+    const double* const k = kLoop16Consts[i];
+    const int n = kLoop16Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t402 = k[2] * segment_2_1_axisz_x;
     const double t403 = k[1] * palm_axisx_x;
@@ -14398,9 +14539,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[2][3][0], skin[2][3][1], skin[2][3][2], ..., tip[2]
-  for (int i = 0; i < kLoop16Count[set]; ++i) {
-    const double* const k = kLoop16Consts[i];
-    const int n = kLoop16Rows[set][i];
+  for (int i = 0; i < kLoop17Count[set]; ++i) {
+    const double* const k = kLoop17Consts[i];
+    const int n = kLoop17Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t414 = k[2] * segment_2_2_axisz_x;
     const double t415 = k[0] * palm_axisx_x;
@@ -14510,9 +14651,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[3][0][0], skin[3][0][1], skin[3][0][2], ..., skin[3][0][7]
-  for (int i = 0; i < kLoop17Count[set]; ++i) {
-    const double* const k = kLoop17Consts[i];
-    const int n = kLoop17Rows[set][i];
+  for (int i = 0; i < kLoop18Count[set]; ++i) {
+    const double* const k = kLoop18Consts[i];
+    const int n = kLoop18Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t466 = k[1] * arch_1_axisz_x;
     const double t467 = k[0] * base_3_o_rel_x;
@@ -14599,9 +14740,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[3][1][0], skin[3][1][1], skin[3][1][2], ..., skin[3][1][7]
-  for (int i = 0; i < kLoop18Count[set]; ++i) {
-    const double* const k = kLoop18Consts[i];
-    const int n = kLoop18Rows[set][i];
+  for (int i = 0; i < kLoop19Count[set]; ++i) {
+    const double* const k = kLoop19Consts[i];
+    const int n = kLoop19Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t494 = k[1] * segment_3_0_axisz_x;
     const double t495 = k[0] * segment_3_0_axisx_x;
@@ -14681,9 +14822,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[3][2][0], skin[3][2][1], skin[3][2][2], ..., skin[3][2][7]
-  for (int i = 0; i < kLoop19Count[set]; ++i) {
-    const double* const k = kLoop19Consts[i];
-    const int n = kLoop19Rows[set][i];
+  for (int i = 0; i < kLoop20Count[set]; ++i) {
+    const double* const k = kLoop20Consts[i];
+    const int n = kLoop20Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t518 = k[2] * segment_3_1_axisz_x;
     const double t519 = k[1] * segment_3_0_axisx_x;
@@ -14757,9 +14898,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[3][3][0], skin[3][3][1], skin[3][3][2], ..., tip[3]
-  for (int i = 0; i < kLoop20Count[set]; ++i) {
-    const double* const k = kLoop20Consts[i];
-    const int n = kLoop20Rows[set][i];
+  for (int i = 0; i < kLoop21Count[set]; ++i) {
+    const double* const k = kLoop21Consts[i];
+    const int n = kLoop21Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t527 = k[2] * segment_3_2_axisz_x;
     const double t528 = k[0] * segment_3_0_axisx_x;
@@ -14876,9 +15017,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:242  skin[d][0][k] = 0.5 * ring_point(base[d], d, width[0], 0, k)
   // 8 x skin: skin[4][0][0], skin[4][0][1], skin[4][0][2], ..., skin[4][0][7]
-  for (int i = 0; i < kLoop21Count[set]; ++i) {
-    const double* const k = kLoop21Consts[i];
-    const int n = kLoop21Rows[set][i];
+  for (int i = 0; i < kLoop22Count[set]; ++i) {
+    const double* const k = kLoop22Consts[i];
+    const int n = kLoop22Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t589 = k[1] * arch_2_axisz_x;
     const double t590 = k[0] * base_4_o_rel_x;
@@ -14962,9 +15103,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[4][1][0], skin[4][1][1], skin[4][1][2], ..., skin[4][1][7]
-  for (int i = 0; i < kLoop22Count[set]; ++i) {
-    const double* const k = kLoop22Consts[i];
-    const int n = kLoop22Rows[set][i];
+  for (int i = 0; i < kLoop23Count[set]; ++i) {
+    const double* const k = kLoop23Consts[i];
+    const int n = kLoop23Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t614 = k[2] * segment_4_0_axisz_x;
     const double t615 = k[1] * segment_4_0_axisx_x;
@@ -15047,9 +15188,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:245  skin[d][r][k] = 0.5 * ring_point(segment[d][r - 1], d, wid...
   // 8 x skin: skin[4][2][0], skin[4][2][1], skin[4][2][2], ..., skin[4][2][7]
-  for (int i = 0; i < kLoop23Count[set]; ++i) {
-    const double* const k = kLoop23Consts[i];
-    const int n = kLoop23Rows[set][i];
+  for (int i = 0; i < kLoop24Count[set]; ++i) {
+    const double* const k = kLoop24Consts[i];
+    const int n = kLoop24Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t638 = k[2] * segment_4_1_axisz_x;
     const double t639 = k[1] * segment_4_0_axisx_x;
@@ -15123,9 +15264,9 @@ void EvaluatePreparedPositions(const double* prep, const double* q,
 
   // hand.dag:248  skin[d][3][k] = ring_point(segment[d][2], d, width[3], 0.6...
   // 17 x skin: skin[4][3][0], skin[4][3][1], skin[4][3][2], ..., tip[4]
-  for (int i = 0; i < kLoop24Count[set]; ++i) {
-    const double* const k = kLoop24Consts[i];
-    const int n = kLoop24Rows[set][i];
+  for (int i = 0; i < kLoop25Count[set]; ++i) {
+    const double* const k = kLoop25Consts[i];
+    const int n = kLoop25Rows[set][i];
     double* const pos = positions + 3 * n;
     const double t650 = k[2] * segment_4_2_axisz_x;
     const double t651 = k[0] * segment_4_0_axisx_x;

@@ -2,9 +2,9 @@
 //
 // Model hand: 257 nodes (162 ghost nodes besides),
 // 82 parameters, 18786 structural Jacobian non-zeros.
-// Operations per evaluation: 51069 with the Jacobian,
-// 8067 positions only; Prepare 49,
-// EvaluatePrepared 51020.
+// Operations per evaluation: 51033 with the Jacobian,
+// 8031 positions only; Prepare 49,
+// EvaluatePrepared 50984.
 // The generated API is documented in spec/generated-api.md.
 #ifndef DAG_MODELS_HAND_H_
 #define DAG_MODELS_HAND_H_
