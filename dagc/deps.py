@@ -290,8 +290,13 @@ def _rotate(A, o):
     v = [A.sub(o.p[a], c[a]) for a in range(3)]
     cos, sin = A.cos(o.angle), A.sin(o.angle)
     kxv = cross(A, k, v)
-    kdv = A.mul(dot(A, k, v), A.sub(A.const(1.0), cos))
-    return [total(A, [c[a], A.mul(v[a], cos), A.mul(kxv[a], sin), A.mul(k[a], kdv)])
+    # v's part along k stays and the rest turns: c + w + (v - w) cos + (k x v) sin with
+    # w = k (k . v), the same as Rodrigues' c + v cos + (k x v) sin + w (1 - cos) but
+    # exact about a coordinate axis (the coordinate along it is c + v, its other
+    # coordinates' derivatives in it exactly 0), where that form leaves 1e-17.
+    kdv = dot(A, k, v)
+    w = [A.mul(k[a], kdv) for a in range(3)]
+    return [total(A, [c[a], w[a], A.mul(A.sub(v[a], w[a]), cos), A.mul(kxv[a], sin)])
             for a in range(3)]
 
 

@@ -72,6 +72,7 @@ import numpy as np
 from .. import deps, ir
 from .frames import IDENTITY, Frames
 from .plan import Plan
+from .structure import param_sets
 from .ssa import (STAGE_CONST, STAGE_OF_KIND, Dual, Graph, _combine, dadd, dmul, dneg,
                   dparam, dsub, dsum, dual_op)
 
@@ -220,6 +221,7 @@ class FlatLowering:
         self.param_names = [names.param_ident(p.name) for p in self.model.params]
         self.seed_of: dict = {}            # scalar id -> seed key
         self.seed_expansion: dict = {}     # seed key -> {param: d angle / d param}
+        self.param_sets = None             # structure.param_sets, when first needed
         self.seeds = True                  # Options.seeds
         self.frames = Frames()             # frames.analyse(model), or none (Options.frames)
         self.frame_memo: dict = {}         # frame id -> (origin, axes)
@@ -582,6 +584,19 @@ class FlatLowering:
             self.param_names.append(name)
         return Dual(val.v, {key: self.g.const(1.0)})
 
+    def structural(self, val: list, nodes) -> list:
+        """An output node's value with only the derivatives its IR can have (per
+        coordinate, those of the parameters some node of `nodes`, the members of one loop
+        or one node, reads: structure.param_sets); the others are 0 for every value."""
+        if self.param_sets is None:
+            self.param_sets = param_sets(self.model)
+        allowed = [frozenset().union(*(self.param_sets[n][a] for n in nodes))
+                   for a in range(3)]
+        if all(p in allowed[a] for a in range(3) for p in val[a].d):
+            return val
+        return [Dual(d.v, {p: x for p, x in d.d.items() if p in allowed[a]})
+                for a, d in enumerate(val)]
+
     def expand(self, g: Graph, val: list, outer=None) -> list:
         """The node value `val` with its seed derivatives turned into parameter ones.
         `outer` maps a flat value into `g` (a loop body's invariants)."""
@@ -700,7 +715,7 @@ class FlatLowering:
                 _hint_dep(g, dep.kind, sc, self.param_names)
                 val = lower_dep(g, dep.kind, ins, sc, k)
             if n == root and nodes[n].normal:
-                val = self.expand(g, val)
+                val = self.structural(self.expand(g, val), (n,))
             _hint_node(g, val, self.names.node_ident(nodes[n].name), self.param_names)
             self.node_memo[n] = val
         val = self.node_memo[root]
@@ -855,7 +870,9 @@ class BodyLowering:
                                        names.loop_ident(model.nodes[rep[pos]].name),
                                        self._inv, single=True)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
-                    val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
+                    val = self.flat.structural(
+                        self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v),
+                        [t[pos] for t in trees])
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
                            self.flat.param_names)
                 vals.append(val)
@@ -877,7 +894,9 @@ class BodyLowering:
                 val = self.flat.framed(g, parts, c, wsum,
                                        names.loop_ident(model.nodes[rep[pos]].name), self._inv)
                 if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
-                    val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
+                    val = self.flat.structural(
+                        self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v),
+                        [t[pos] for t in trees])
                 _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
                            self.flat.param_names)
                 vals.append(val)
@@ -902,7 +921,9 @@ class BodyLowering:
             _hint_dep(g, dep0.kind, sc, self.flat.param_names, self.flat.g)
             val = lower_dep(g, dep0.kind, ins, sc, k)
             if pos == len(rep) - 1 and model.nodes[rep[pos]].normal:
-                val = self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v)
+                val = self.flat.structural(
+                    self.flat.expand(g, val, lambda v: self._inv(Dual(v)).v),
+                    [t[pos] for t in trees])
             _hint_node(g, val, names.loop_ident(model.nodes[rep[pos]].name),
                        self.flat.param_names)
             vals.append(val)

@@ -23,6 +23,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 from .. import ir
+from .structure import param_sets
 
 # Groups of fewer clusters are straight-line code: a loop of four iterations or fewer
 # saves little code and costs its tables, its counter and the constants it cannot fold.
@@ -228,6 +229,7 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
     owner = [-1] * n_nodes
     clusters: dict = {}
     shapes = _Shapes(model, refs)
+    columns = param_sets(model)
     sig_ids: dict = {}
     framed = set()          # signatures of output nodes of moving frames (FRAME_LOOP_MIN)
     for r in range(n_nodes):
@@ -270,6 +272,11 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             key = (nodes[r].normal, "frame", placed[0])
         else:
             key = (nodes[r].normal, tuple(dep_sigs))
+        if nodes[r].normal:
+            # A loop's members share one layout: members that can depend on different
+            # parameters (a point on a joint's axis, which the later joint cannot move)
+            # are not one loop, so the Jacobian's pattern is exact for each.
+            key = (key, columns[r])
         sig = sig_ids.get(key)
         if sig is None:
             sig = sig_ids[key] = len(sig_ids)
