@@ -149,6 +149,7 @@ class SsaAlgebra:
 
     def __init__(self, g: Graph):
         self.g = g
+        self.guards: list = []       # singular(): terms that are NaN at a singular input
 
     def const(self, x: float) -> Dual:
         return Dual(self.g.const(x))
@@ -166,9 +167,15 @@ class SsaAlgebra:
         """Known when the code is generated: a number, or a table column of a loop."""
         return not a.d and self.g.stage[a.v] == STAGE_CONST
 
-    @staticmethod
-    def singular(a, message: str) -> None:
-        """Nothing to do: at a singular input the C++ computes on to NaN (spec/ir.md)."""
+    def singular(self, a, message: str) -> None:
+        """At a singular input the C++ computes on to NaN (spec/ir.md) -- in every
+        coordinate and derivative, which the rewrites that hold for finite operands only
+        (0 * y, 0 / y, x - x) would not keep: the term a / a - 1 (0, or NaN where a is
+        0) that lower_dep adds to each of them. Nothing for a constant that is not 0."""
+        g = self.g
+        if self.is_constant(a) and not g.is_const(a.v, 0.0):
+            return
+        self.guards.append(g.sub(g.div(a.v, a.v), g.const(1.0)))
 
 
 def lower_dep(g: Graph, kind: str, nodes: list, sc: list, k: list) -> list:
@@ -176,7 +183,11 @@ def lower_dep(g: Graph, kind: str, nodes: list, sc: list, k: list) -> list:
     `nodes`, `sc`, `k`: its node values, scalar Duals and number Duals (constants or table
     columns) in operand order."""
     spec = deps.kind(kind)
-    return spec.lower(SsaAlgebra(g), spec.view(nodes, sc, k))
+    A = SsaAlgebra(g)
+    val = spec.lower(A, spec.view(nodes, sc, k))
+    for h in A.guards:
+        val = [Dual(g.add(d.v, h), {p: g.add(x, h) for p, x in d.d.items()}) for d in val]
+    return val
 
 
 def _hint_node(g: Graph, val: list, base: str, params: list) -> None:

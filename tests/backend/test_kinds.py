@@ -142,6 +142,17 @@ def _base() -> tuple:
     return b, a
 
 
+def _structural_operands(b, spec) -> dict:
+    """A node operand (0, 1, 0) and a centre (0, 0, 0), for the fields the kind has."""
+    out = {}
+    names = {f.name for f in spec.fields}
+    if "p" in names:
+        out["p"] = b.node("unit_y", ir.Dep("fixed", c=(0.0, 1.0, 0.0)), line=1)
+    if "center" in names:
+        out["center"] = (b.c(0.0),) * 3
+    return out
+
+
 def _singular_cases():
     """(label, model, message of dagc eval): a kind's own singular input, for every kind
     that has one; a not computable node read by a node of every kind; a zero quaternion.
@@ -152,28 +163,44 @@ def _singular_cases():
         for f in spec.fields:
             if not f.nonzero:
                 continue
-            # The field's vector is (a - 0.5) * (1, 2, 3): zero at a = 0.5.
-            b, a = _base()
-            d = b.s("sub", a, b.c(0.5))
-            zero = tuple(b.s("mul", d, b.c(float(i + 1))) for i in range(f.size))
-            dep = random_dep(b, rng, name, lambda: 0, lambda: b.s("add", a, b.c(0.1)))
-            fields = {g.name: getattr(dep, g.name) for g in spec.fields}
-            fields[f.name] = zero
-            b.node("x", ir.Dep(name, **fields), normal=True, line=2)
-            cases.append((f"{name}.{f.name}", b.finish(), "zero length"))
-    for name in deps.KINDS:
-        # Every kind reading a node that is not computable (a rotation about a zero axis).
+            # The field's vector is (a - 0.5) * (1, 2, 3): zero at a = 0.5; or, with
+            # structural zeros, (a - 0.5, 0, 0), whose 0 / |v| the back end simplifies.
+            for shape in ("full", "structural-zeros"):
+                b, a = _base()
+                d = b.s("sub", a, b.c(0.5))
+                zero = tuple(b.s("mul", d, b.c(float(i + 1))) if shape == "full" or i == 0
+                             else b.c(0.0) for i in range(f.size))
+                dep = random_dep(b, rng, name, lambda: 0, lambda: b.s("add", a, b.c(0.1)))
+                fields = {g.name: getattr(dep, g.name) for g in spec.fields}
+                fields[f.name] = zero
+                if shape != "full":
+                    # and a point with structural zeros about a centre of zeros: the
+                    # issue-25 frame(origin: 0, x: (s - 1, 0, 0)).rotate_x(a) whose y
+                    # point was (0, 0.9553, NaN) in C++
+                    fields.update(_structural_operands(b, spec))
+                b.node("x", ir.Dep(name, **fields), normal=True, line=2)
+                label = f"{name}.{f.name}" + ("" if shape == "full" else f".{shape}")
+                cases.append((label, b.finish(), "zero length"))
+    for name, axis in [(k, "full") for k in deps.KINDS] + \
+            [(k, "structural-zeros") for k in deps.KINDS]:
+        # Every kind reading a node that is not computable (a rotation about a zero axis,
+        # (d, d, d) or (d, 0, 0)).
         b, a = _base()
         d = b.s("sub", a, b.c(0.5))
-        bad = b.node("bad", ir.Dep("rotate", p=0, axis=(d, d, d), angle=b.s("add", a, a),
-                                   center=(b.c(0.0),) * 3), line=2)
+        zero = b.c(0.0)
+        p = 0 if axis == "full" else b.node("unit_y", ir.Dep("fixed", c=(0.0, 1.0, 0.0)),
+                                            line=1)
+        bad = b.node("bad", ir.Dep("rotate", p=p,
+                                   axis=(d, d, d) if axis == "full" else (d, zero, zero),
+                                   angle=b.s("add", a, a), center=(b.c(0.0),) * 3), line=2)
         reads = [b.comp(bad, 0), b.comp(bad, 1)]
         dep = random_dep(b, rng, name, lambda: bad,
                          lambda: b.s("add", rng.choice(reads), b.s("param", 1)))
         if name == "fixed":
             continue            # reads nothing
         b.node("x", dep, normal=True, line=3)
-        cases.append((f"reads-nan.{name}", b.finish(), "rotation axis has zero length"))
+        label = f"reads-nan.{name}" + ("" if axis == "full" else f".{axis}")
+        cases.append((label, b.finish(), "rotation axis has zero length"))
     # A zero quaternion: the pose's matrix divides by w^2 + x^2 + y^2 + z^2.
     b, a = _base()
     d = b.s("sub", a, b.c(0.5))
