@@ -297,6 +297,8 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
 
     constant = constant_nodes(model)
     units = []
+    # Why roots stay straight-line code, in words: reason -> number of roots.
+    why = {"constant": 0, "alone": 0, "few": 0, "least": set()}
     for (sig, _), members in groups.items():
         least = min(loop_min, FRAME_LOOP_MIN) if sig in framed and loop_min < NEVER \
             else loop_min
@@ -305,6 +307,11 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             units.append(Unit(members, True, members[0], least))
         else:
             units.extend(Unit([r], False, r) for r in members)
+            reason = "constant" if constant[members[0]] else \
+                "alone" if len(members) == 1 else "few"
+            why[reason] += len(members)
+            if reason == "few":
+                why["least"].add(least)
 
     plan = Plan(model, inputs, refs, live, is_root, owner, clusters, out_pos, constant)
     plan.units = order_units(plan, units)
@@ -314,6 +321,8 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
         "loops": sum(1 for u in plan.units if u.looped),
         "looped_roots": sum(len(u.members) for u in plan.units if u.looped),
         "straight_line_roots": sum(1 for u in plan.units if not u.looped),
+        "straight_line_why": why,
+        "loop_min": loop_min,
     }
     return plan
 

@@ -96,6 +96,25 @@ def lod_roots(model: ir.Model, plan) -> list:
     return out
 
 
+def straight_line_why(rep: dict) -> str:
+    """Why the straight-line roots (nodes computed with their own code, not in a loop)
+    are not in loops, in the model's terms."""
+    why = rep.get("straight_line_why") or {}
+    parts = []
+    if why.get("alone"):
+        parts.append(f"{why['alone']} computed unlike any other node (a loop repeats "
+                     "one computation over nodes made the same way: the same dependency "
+                     "kinds wired alike, in the same frame, with the same parameters)")
+    if why.get("few"):
+        least = " or ".join(str(k) for k in sorted(why["least"]))
+        parts.append(f"{why['few']} in groups of nodes made the same way smaller than a "
+                     f"loop needs to pay ({least} nodes)")
+    if why.get("constant"):
+        parts.append(f"{why['constant']} constant (their positions are numbers in the "
+                     "code)")
+    return ": " + "; ".join(parts) if parts else ""
+
+
 def build_program(model: ir.Model, options: Options = Options()) -> Program:
     loop_min = options.loop_min if options.loop_min > 0 else NEVER
     frames = analyse_frames(model) if options.frames else None
@@ -163,13 +182,14 @@ def build_program(model: ir.Model, options: Options = Options()) -> Program:
     prog.reports.append(("plan", (
         f"{rep['roots']} roots in {rep['signatures']} shapes; "
         f"{rep['looped_roots']} in {rep['loops']} loops, "
-        f"{rep['straight_line_roots']} straight-line")))
+        f"{rep['straight_line_roots']} straight-line" + straight_line_why(rep))))
     body_values = sum(len(u.body.g.ops) for u in prog.loops)
     columns = sum(len(u.body.g.columns) for u in prog.loops)
     prog.reports.append(("lower", (
         f"{len(g.ops)} flat values, {body_values} values in {len(prog.loops)} loop bodies, "
-        f"{columns} table columns; {len(materialized)} roots in scratch "
-        f"({size} doubles)")))
+        f"{columns} table columns; {len(materialized)} nodes passed between loops and "
+        f"straight-line code through scratch memory ({size} doubles: their positions "
+        f"and derivatives)")))
     folded = g.report["folded"] + sum(u.body.g.report["folded"] for u in prog.loops)
     simplified = g.report["simplified"] + sum(u.body.g.report["simplified"] for u in prog.loops)
     prog.reports.append(("fold", f"{folded} operations folded to constants or tables, "
