@@ -173,6 +173,29 @@ class Elaborator:
         for idx in itertools.product(*(range(n) for n in shape)):
             yield name + "".join(f"[{i}]" for i in idx)
 
+    def per_element(self, e, ctx, name: str, size, what: str) -> list:
+        """A parameter's default or bound: a number for every element, or for an array a
+        tuple with one number per element (`param q[7] : global = 0 in [lo, hi];` with
+        tuples lo, hi of 7 joint limits)."""
+        n = size or 1
+        v = self.x.eval(e, ctx)
+        if isinstance(v, Sc):
+            raise error(e.loc, f"{what} must be a compile-time constant, but this depends "
+                                  f"on {self.alg.describe_dependence(v)}")
+        if is_scalar(v):
+            return [float(v)] * n
+        if isinstance(v, (TupleV, Affine)) and size is not None:
+            items = v.items if isinstance(v, TupleV) else (v.c if v.is_const() else None)
+            if items is None or not all(is_scalar(x) and not isinstance(x, Sc)
+                                        for x in items):
+                raise error(e.loc, f"{what} must be compile-time numbers")
+            if len(items) != n:
+                noun = "its default" if what == "a default" else "this bound"
+                raise error(e.loc, f"'{name}' has {n} elements but {noun} has {len(items)}")
+            return [float(x) for x in items]
+        raise error(e.loc, f"{what} must be a number{' or a tuple' if size else ''}, not "
+                              f"{a_type(v)}")
+
     def declare_param(self, s: ast.ParamDecl, ctx):
         if s.name in self.scopes.symbols:
             self.scopes.declare(s.name, Symbol("param", s.name_loc))   # raises: already defined
@@ -188,40 +211,29 @@ class Elaborator:
         n = size or 1
         defaults = [0.0] * n
         if s.default is not None:
-            v = self.x.eval(s.default, ctx)
-            if isinstance(v, Sc):
-                raise error(s.default.loc, "a default must be a compile-time constant, but "
-                                              f"this depends on {self.alg.describe_dependence(v)}")
-            if is_scalar(v):
-                defaults = [float(v)] * n
-            elif isinstance(v, (TupleV, Affine)) and (size is not None):
-                items = v.items if isinstance(v, TupleV) else (v.c if v.is_const() else None)
-                if items is None:
-                    raise error(s.default.loc, "a default must be compile-time numbers")
-                if len(items) != n:
-                    raise error(s.default.loc, f"'{s.name}' has {n} elements but its default "
-                                                  f"has {len(items)}")
-                defaults = [float(x) for x in items]
-            else:
-                raise error(s.default.loc, f"a default must be a number"
-                                              f"{' or a tuple' if size else ''}, not "
-                                              f"{a_type(v)}")
+            defaults = self.per_element(s.default, ctx, s.name, size, "a default")
         lo = hi = None
         if s.lo is not None:
-            lo = self.x.const(s.lo, ctx, "a bound")
-            hi = self.x.const(s.hi, ctx, "a bound")
-            if lo > hi:
-                raise error(s.lo.loc, f"the lower bound {fmt_number(lo)} is above the upper bound "
-                                         f"{fmt_number(hi)}")
-            for d in defaults:
-                if not lo <= d <= hi:
+            lo = self.per_element(s.lo, ctx, s.name, size, "a bound")
+            hi = self.per_element(s.hi, ctx, s.name, size, "a bound")
+            for i in range(n):
+                if lo[i] > hi[i]:
+                    el = f" of '{s.name}[{i}]'" if size is not None and \
+                        (len(set(lo)) > 1 or len(set(hi)) > 1) else ""
+                    raise error(s.lo.loc, f"the lower bound {fmt_number(lo[i])}{el} is above "
+                                             f"the upper bound {fmt_number(hi[i])}")
+            for i, d in enumerate(defaults):
+                if not lo[i] <= d <= hi[i]:
                     raise error(s.default.loc if s.default is not None else s.name_loc,
-                                   f"the default {fmt_number(d)} of '{s.name}' is outside its bounds "
-                                   f"[{fmt_number(lo)}, {fmt_number(hi)}]")
+                                   f"the default {fmt_number(d)} of '{s.name}"
+                                   f"{f'[{i}]' if size is not None else ''}' is outside its "
+                                   f"bounds [{fmt_number(lo[i])}, {fmt_number(hi[i])}]")
         base = len(self.params)
         for i in range(n):
             name = f"{s.name}[{i}]" if size is not None else s.name
-            self.params.append(ir.Param(name, s.kind, defaults[i], lo, hi, s.description,
+            self.params.append(ir.Param(name, s.kind, defaults[i],
+                                        None if lo is None else lo[i],
+                                        None if hi is None else hi[i], s.description,
                                         s.loc.line, self.rel(s.loc.file)))
         value = ParamArray(s.name, base, n) if size is not None else self.alg.S("param", base)
         self.scopes.declare(s.name, Symbol("param", s.name_loc, value))

@@ -4,6 +4,7 @@ offsets and constant turns compiles to the model written with worked-out axis po
 point mappings of constant points are constants. Positions are checked against rotation
 matrices worked out here with numpy."""
 import math
+import re
 import os
 
 import numpy as np
@@ -147,3 +148,25 @@ def test_a_constant_zero_axis_is_reported(tmp_path):
             model bad;
             node p = rotate((1, 0, 0), axis: (0, 0, 0), angle: 1);
             """)
+
+
+def test_an_array_parameter_has_bounds_per_element(tmp_path):
+    m = model_from(tmp_path, """
+        model limits;
+        param q[3] : global = (0, 0.5, -1) in [(-1, 0, -2), 2];
+        node p = fixed(0, 0, 0) + q[0] * (1, 0, 0) + q[1] * (0, 1, 0) + q[2] * (0, 0, 1);
+        """)
+    assert [(p.lo, p.hi) for p in m.params] == [(-1, 2), (0, 2), (-2, 2)]
+
+
+@pytest.mark.parametrize("decl,message", [
+    ("param q[3] : global = (0, 0.5, 1) in [(-1, 0, -2), (1, 2, 0)];",
+     "the default 1 of 'q[2]' is outside its bounds [-2, 0]"),
+    ("param q[3] : global = 0 in [(-1, 0), 1];", "'q' has 3 elements but this bound has 2"),
+    ("param q[3] : global = 0 in [(-1, 0, 2), 1];",
+     "the lower bound 2 of 'q[2]' is above the upper bound 1"),
+])
+def test_per_element_bounds_are_checked(tmp_path, decl, message):
+    from dagc.diagnostics import DagError
+    with pytest.raises(DagError, match=re.escape(message)):
+        model_from(tmp_path, f"model bad;\n{decl}\nnode p = fixed(0, 0, 0) + q[0] * (1, 0, 0);\n")
