@@ -272,11 +272,6 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             key = (nodes[r].normal, "frame", placed[0])
         else:
             key = (nodes[r].normal, tuple(dep_sigs))
-        if nodes[r].normal:
-            # A loop's members share one layout: members that can depend on different
-            # parameters (a point on a joint's axis, which the later joint cannot move)
-            # are not one loop, so the Jacobian's pattern is exact for each.
-            key = (key, columns[r])
         sig = sig_ids.get(key)
         if sig is None:
             sig = sig_ids[key] = len(sig_ids)
@@ -304,7 +299,13 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
             else loop_min
         # Constant nodes fold away in straight-line code; a loop would store them.
         if len(members) >= least and not constant[members[0]]:
-            units.append(Unit(members, True, members[0], least))
+            # A part of a moving frame's loop is a loop of its own only when it is as
+            # large as any loop must be (loop_min), not the frames' smaller minimum: the
+            # hand's finger segments split into parts of 2 and 6 took 36 loops instead
+            # of 25 and evaluated 30 % slower; their pattern is the union of 8 nodes'.
+            parts = _by_columns(members, columns, nodes, max(least, loop_min))
+            for part in parts:
+                units.append(Unit(part, True, part[0], least))
         else:
             units.extend(Unit([r], False, r) for r in members)
             reason = "constant" if constant[members[0]] else \
@@ -325,6 +326,21 @@ def make_plan(model: ir.Model, loop_min: int = LOOP_MIN, frames=None) -> Plan:
         "loop_min": loop_min,
     }
     return plan
+
+
+def _by_columns(members: list, columns: list, nodes, least: int) -> list:
+    """A loop's members share one layout, so the Jacobian's pattern of each is the
+    union of theirs: output nodes that can depend on different parameters (the points of
+    a link, and of the next link past a joint whose axis passes through them) become
+    loops of their own when each is still large enough to be one; else one loop."""
+    if not nodes[members[0]].normal:
+        return [members]
+    parts: dict = {}
+    for r in members:
+        parts.setdefault(columns[r], []).append(r)
+    if len(parts) == 1 or any(len(p) < least for p in parts.values()):
+        return [members]
+    return list(parts.values())
 
 
 def order_units(plan: Plan, units: list) -> list:
