@@ -48,6 +48,7 @@ class Comprehension(Expr):
     var2: Optional[str]
     iterable: "Iterable"
     cond: Optional[Expr]
+    nested: bool = False      # its elements are arrays to flatten: `for ... for ...`
 
 
 @dataclass(frozen=True, eq=False)

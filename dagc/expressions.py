@@ -133,7 +133,11 @@ class Expressions:
             if e.cond is not None:
                 if not self.condition(e.cond, inner):
                     continue
-            out.append(self.eval(e.elem, inner))
+            v = self.eval(e.elem, inner)
+            if e.nested:
+                out.extend(v.items)      # the inner clause's array (parser.comprehension)
+            else:
+                out.append(v)
         return ListV(tuple(out))
 
     def condition(self, e, ctx) -> bool:

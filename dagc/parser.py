@@ -344,11 +344,20 @@ class _Builder(Transformer):
         items = tuple(c for c in ch if c is not None)
         return ast.ListExpr(self._loc(meta), items)
 
+    def comp_for(self, ch):
+        return tuple(ch)          # var, var2, iterable, cond
+
     @v_args(meta=True)
     def comprehension(self, meta, ch):
-        elem, var, var2, it, cond = ch
-        return ast.Comprehension(self._loc(meta), elem, self._name(var),
-                                 self._name(var2) if var2 is not None else None, it, cond)
+        """[e for i in A for j in B]: the clauses nest left to right, as Python's, into
+        one flat array (the inner comprehensions marked `nested`)."""
+        elem, clauses = ch[0], ch[1:]
+        loc = self._loc(meta)
+        for k, (var, var2, it, cond) in enumerate(reversed(clauses)):
+            elem = ast.Comprehension(loc, elem, self._name(var),
+                                     self._name(var2) if var2 is not None else None, it,
+                                     cond, nested=k > 0)
+        return elem
 
 
 _COMPARISONS = ("==", "!=", "<", "<=", ">", ">=")

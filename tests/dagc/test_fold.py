@@ -170,3 +170,14 @@ def test_per_element_bounds_are_checked(tmp_path, decl, message):
     from dagc.diagnostics import DagError
     with pytest.raises(DagError, match=re.escape(message)):
         model_from(tmp_path, f"model bad;\n{decl}\nnode p = fixed(0, 0, 0) + q[0] * (1, 0, 0);\n")
+
+
+def test_nested_comprehensions_flatten_left_to_right(tmp_path):
+    m = model_from(tmp_path, """
+        model nested;
+        let pts = [(i, j, 0) for i in 0..2 if i < 5 for j in 0..3 if j != 1];
+        node p[4];
+        for k, v in pts { p[k] = fixed(v.x, v.y, 7); }
+        """)
+    pos, _ = evaluate(m, [])
+    assert pos.tolist() == [[0, 0, 7], [0, 2, 7], [1, 0, 7], [1, 2, 7]]
