@@ -187,6 +187,27 @@ class Algebra:
                 return i
         return None
 
+    def turn_local(self, f: FrameV, k: tuple, angle: float, ctx, loc) -> FrameV:
+        """A rigid frame turned by a constant angle about the axis through its origin
+        with the constant unit direction k in its own coordinates: axis point j moves to
+        o + sum_i R[i][j] (e_i) with R = k k^T + (I - k k^T) cos + [k]x sin."""
+        c = self.const_func("cos", angle, loc)
+        s = self.const_func("sin", angle, loc)
+        if c == 1.0 and s == 0.0:
+            return f
+        skew = ((0.0, -k[2], k[1]), (k[2], 0.0, -k[0]), (-k[1], k[0], 0.0))
+        R = [[k[i] * k[j] + ((1.0 if i == j else 0.0) - k[i] * k[j]) * c + skew[i][j] * s
+              for j in range(3)] for i in range(3)]
+        e = [self.vadd(q, f.o, ctx, loc, -1.0) for q in (f.x, f.y, f.z)]
+        pts = []
+        for j in range(3):
+            acc = f.o
+            for i in range(3):
+                if R[i][j] != 0.0:
+                    acc = self.vadd(acc, self.vscale(R[i][j] + 0.0, e[i], ctx, loc), ctx, loc)
+            pts.append(acc)
+        return FrameV(f.o, *pts, rigid=True)
+
     def turn(self, f: FrameV, i: int, angle: float, ctx, loc) -> FrameV:
         """A rigid frame turned about its own axis i through its origin by a constant
         angle: each moved axis point is a constant combination of f's points (about z:

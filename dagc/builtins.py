@@ -423,9 +423,58 @@ def _rotate_own(ev, f: FrameV, e, ctx):
     return rotate_frame(ev, f, axis, a["angle"], f.o, ctx, e.loc)
 
 
+def _turn_own(ev, f: FrameV, i: int, angle, ctx, loc):
+    axis = ev.alg.vadd((f.x, f.y, f.z)[i], f.o, ctx, loc, -1.0)
+    return rotate_frame(ev, f, axis, angle, f.o, ctx, loc)
+
+
+def _origin(ev, f: FrameV, e, ctx):
+    """f.origin(xyz, rpy): a URDF joint's <origin xyz rpy>, the child frame at xyz
+    turned by yaw about its z, pitch about the new y and roll about the newest x (URDF's
+    fixed-axis roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    alg = ev.alg
+    sig = (("xyz", "vec", None), ("rpy", "vec", None))
+    a = bind(ev, ast.Call(e.loc, e.name, e.loc, e.args, e.kwargs), ctx, sig)
+    xyz = alg.components(a["xyz"], ctx, e.loc)
+    roll, pitch, yaw = alg.components(a["rpy"], ctx, e.loc)
+    point = frame_at(ev, f, xyz, ctx, e.loc)
+    axes = [alg.vadd(p, f.o, ctx, e.loc, -1.0) for p in (f.x, f.y, f.z)]
+    g = FrameV(point, *(alg.vadd(point, d, ctx, e.loc) for d in axes), rigid=f.rigid)
+    for i, angle in ((2, yaw), (1, pitch), (0, roll)):
+        if isinstance(angle, Sc) or angle != 0.0:
+            g = _turn_own(ev, g, i, angle, ctx, e.loc)
+    return g
+
+
+def _revolute(ev, f: FrameV, e, ctx):
+    """f.revolute(axis, angle): f turned about the axis through its origin whose
+    direction is `axis` in f's own coordinates (a URDF <axis xyz>), by `angle`."""
+    alg = ev.alg
+    sig = (("axis", "vec", None), ("angle", "scalar", None))
+    a = bind(ev, ast.Call(e.loc, e.name, e.loc, e.args, e.kwargs), ctx, sig)
+    k = alg.components(a["axis"], ctx, e.loc)
+    angle = a["angle"]
+    if all(not isinstance(x, Sc) for x in k):
+        n = math.sqrt(sum(float(x) * float(x) for x in k))
+        if n == 0.0:
+            raise error(e.args[0].loc if e.args else e.loc, "revolute() about a zero axis")
+        unit = tuple(float(x) / n for x in k)
+        for i in range(3):
+            if unit[i] == 1.0:
+                return _turn_own(ev, f, i, angle, ctx, e.loc)
+        if f.rigid and not isinstance(angle, Sc):
+            return alg.turn_local(f, unit, float(angle), ctx, e.loc)
+    axis = vconst(ZERO3)
+    for x, q in zip(k, (f.x, f.y, f.z)):
+        axis = alg.vadd(axis, alg.vscale(x, alg.vadd(q, f.o, ctx, e.loc, -1.0), ctx, e.loc),
+                        ctx, e.loc)
+    return rotate_frame(ev, f, axis, angle, f.o, ctx, e.loc)
+
+
 # name -> method(ev, frame, e: ast.Method, ctx)
 FRAME_METHODS = {"at": _at, "child": _child, "rotate_x": _rotate_own,
-                 "rotate_y": _rotate_own, "rotate_z": _rotate_own}
+                 "rotate_y": _rotate_own, "rotate_z": _rotate_own, "origin": _origin,
+                 "revolute": _revolute}
 
 
 # The registry -----------------------------------------------------------------------------

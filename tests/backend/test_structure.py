@@ -59,7 +59,7 @@ def never_nonzero(path):
 # - a moving frame's loop of 8 nodes of which 2 lie on the next joint's axis shares one
 #   layout, so those 2 carry the joint's columns as 0 (models/hand: 204 in 10 such
 #   loops; the leg: 12). Parts of 5 nodes or more are loops of their own (the arm).
-KNOWN_ZEROS = {"arm_urdf.dag": 50, "arm_tuned.dag": 50, "hand.dag": 204,
+KNOWN_ZEROS = {"arm_urdf.dag": 50, "arm_tuned.dag": 50, "arm_std.dag": 50, "hand.dag": 204,
                "leg_urdf.dag": 12}
 
 

@@ -29,7 +29,7 @@ DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
 CXX = os.environ.get("CXX", "g++")
 
 # (natural model, the same model written by hand for speed or None)
-PAIRS = [("arm_urdf", "arm_tuned"), ("leg_urdf", None)]
+PAIRS = [("arm_urdf", "arm_tuned"), ("arm_std", "arm_tuned"), ("leg_urdf", None)]
 
 
 def scalar_ops(dag: str) -> tuple[int, int]:
@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     p.add_argument("--opt", default="-O2 -march=native")
     p.add_argument("--json", help="also write the figures here")
     a = p.parse_args(argv)
-    names = a.model or [m for pair in PAIRS for m in pair if m]
+    names = a.model or list(dict.fromkeys(m for pair in PAIRS for m in pair if m))
     if a.model is None:
         # one process per model, so that each compile's peak memory is its own
         rows = []

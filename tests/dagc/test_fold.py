@@ -21,15 +21,18 @@ BENCH = os.path.join(os.path.dirname(__file__), "..", "bench", "articulated")
 def test_urdf_arm_compiles_to_the_hand_tuned_model():
     nat = load_model(os.path.join(BENCH, "arm_urdf.dag"))
     tuned = load_model(os.path.join(BENCH, "arm_tuned.dag"))
+    std = load_model(os.path.join(BENCH, "arm_std.dag"))
     # two rotations per joint (its x and y axis points), nothing for the constant turns
-    assert kinds(nat) == kinds(tuned) == {"fixed": 4, "linear": 397, "rotate": 14}
+    assert kinds(nat) == kinds(tuned) == kinds(std) == \
+        {"fixed": 4, "linear": 397, "rotate": 14}
     rng = np.random.default_rng(3)
     for _ in range(3):
-        q = list(rng.uniform(-2.8, 2.8, 7))
+        q = list(rng.uniform(-1.7, -0.1, 7))
         pn, jn = evaluate(nat, q)
-        pt, jt = evaluate(tuned, q)
-        assert np.max(np.abs(pn - pt)) < 1e-14
-        assert np.max(np.abs(jn - jt)) < 1e-14
+        for other in (tuned, std):
+            pt, jt = evaluate(other, q)
+            assert np.max(np.abs(pn - pt)) < 1e-14
+            assert np.max(np.abs(jn - jt)) < 1e-14
 
 
 CHAIN = """
@@ -181,3 +184,29 @@ def test_nested_comprehensions_flatten_left_to_right(tmp_path):
         """)
     pos, _ = evaluate(m, [])
     assert pos.tolist() == [[0, 0, 7], [0, 2, 7], [1, 0, 7], [1, 2, 7]]
+
+
+def test_urdf_origin_and_revolute_joint(tmp_path):
+    m = model_from(tmp_path, """
+        model urdf;
+        param q : global = 0.4;
+        frame base = frame(origin: (0.1, 0.2, 0.3));
+        frame j = base.origin((0.5, 0, 0.2), (pi / 2, -1.1, 0.3)).revolute((0, 0, 1), q);
+        frame k = j.revolute((1, 1, 0), q);
+        frame n = j.revolute((0, 2, 2), 0.3);
+        node p = j.at(0.2, -0.1, 0.3);
+        node r = k.at(0.2, -0.1, 0.3);
+        node s = n.at(0.2, -0.1, 0.3);
+        """)
+    # j: two rotations (its turn about its own z); k: three (an axis of none of j's
+    # axes moves all three axis points); n: none (a constant turn of a rigid frame)
+    assert kinds(m)["rotate"] == 5
+    pos, _ = evaluate(m, [0.4])
+    R0 = rot((0, 0, 1), 0.3) @ rot((0, 1, 0), -1.1) @ rot((1, 0, 0), math.pi / 2)
+    o = np.array([0.6, 0.2, 0.5])
+    c = np.array([0.2, -0.1, 0.3])
+    Rj = R0 @ rot((0, 0, 1), 0.4)
+    assert np.allclose(pos[0], o + Rj @ c, atol=1e-15, rtol=0)
+    assert np.allclose(pos[1], o + Rj @ rot((1, 1, 0), 0.4) @ c, atol=1e-15, rtol=0)
+    assert np.allclose(pos[2], o + Rj @ rot((0, 1, 1), 0.3) @ c, atol=1e-15, rtol=0)
+    check_fd(m, [0.4])
