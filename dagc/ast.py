@@ -52,6 +52,14 @@ class Comprehension(Expr):
 
 
 @dataclass(frozen=True, eq=False)
+class FnBlock(Expr):
+    """A function's block body `{ let a = ...; let b = ...; EXPR }`: the lets in order,
+    each visible in the rest of the block, then the value."""
+    lets: tuple          # ast.Let
+    value: Expr
+
+
+@dataclass(frozen=True, eq=False)
 class KwArg:
     name: str
     value: Expr

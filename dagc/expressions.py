@@ -35,7 +35,7 @@ class Expressions:
         self.calls: list = []              # the functions being inlined, innermost last
         # The rule for each kind of expression.
         self.rules = {ast.Num: self.e_Num, ast.Str: self.e_Str, ast.Name: self.e_Name,
-                      ast.Tuple: self.e_Tuple, ast.Cond: self.e_Cond,
+                      ast.Tuple: self.e_Tuple, ast.Cond: self.e_Cond, ast.FnBlock: self.e_FnBlock,
                       ast.ListExpr: self.e_ListExpr, ast.Comprehension: self.e_Comprehension,
                       ast.Unary: self.e_Unary, ast.Binary: self.e_Binary,
                       ast.Attr: self.e_Attr, ast.Method: self.e_Method,
@@ -99,6 +99,16 @@ class Expressions:
         self.free[id(e)] = got
         self.invariant_keep.append(e)
         return got
+
+    def e_FnBlock(self, e, ctx):
+        scope: dict = {}
+        inner = Ctx(ctx.scopes + [scope], ctx.layer, ctx.layer_name, ctx.owner)
+        for st in e.lets:
+            self.scopes.check_new_name(st.name, st.name_loc)
+            if st.name in scope:
+                raise error(st.name_loc, f"'{st.name}' is already bound in this block")
+            scope[st.name] = self.eval(st.value, inner)
+        return self.eval(e.value, inner)
 
     def e_Num(self, e, ctx):
         return e.value

@@ -221,6 +221,10 @@ class _Builder(Transformer):
         return ast.LodDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), ch[1])
 
     @v_args(meta=True)
+    def fn_block(self, meta, ch):
+        return ast.FnBlock(self._loc(meta), tuple(ch[:-1]), ch[-1])
+
+    @v_args(meta=True)
     def fn_stmt(self, meta, ch):
         params = tuple((self._name(t), self._tloc(t)) for t in (ch[1] or ()))
         return ast.FnDecl(self._loc(meta), self._name(ch[0]), self._tloc(ch[0]), params, ch[2])

@@ -371,6 +371,13 @@ class Elaborator:
             x, b = stack.pop()
             if isinstance(x, ast.Name):
                 yield "name", x.id, x.loc, b
+            elif isinstance(x, ast.FnBlock):
+                # each let is visible in the lets after it and in the value
+                seen = b
+                for st in x.lets:
+                    stack.append((st.value, seen))
+                    seen = seen | {st.name}
+                stack.append((x.value, seen))
             elif isinstance(x, ast.Comprehension):
                 inner = b | {x.var} | ({x.var2} if x.var2 else set())
                 stack.append((x.elem, inner))

@@ -210,3 +210,31 @@ def test_urdf_origin_and_revolute_joint(tmp_path):
     assert np.allclose(pos[1], o + Rj @ rot((1, 1, 0), 0.4) @ c, atol=1e-15, rtol=0)
     assert np.allclose(pos[2], o + Rj @ rot((0, 1, 1), 0.3) @ c, atol=1e-15, rtol=0)
     check_fd(m, [0.4])
+
+
+def test_a_function_body_may_be_a_block_of_lets(tmp_path):
+    m = model_from(tmp_path, """
+        model block;
+        param q : global = 0.4;
+        fn joint(parent, d, a) {
+          let base = parent.child(0, d, 0);
+          let turned = base.rotate_x(a);
+          turned
+        }
+        frame palm = frame(origin: (0, 0, 0));
+        frame j = joint(palm, 0.1, q);
+        node p = j.at(0, 0.02, 0);
+        """)
+    pos, _ = evaluate(m, [0.4])
+    assert np.allclose(pos[0], [0, 0.1 + 0.02 * math.cos(0.4), 0.02 * math.sin(0.4)],
+                       atol=1e-16, rtol=0)
+
+
+def test_a_misspelt_name_in_a_block_body_is_reported(tmp_path):
+    from dagc.diagnostics import DagError
+    with pytest.raises(DagError, match="unknown name 'tunred'"):
+        model_from(tmp_path, """
+            model block;
+            fn f(a) { let turned = a + 1; tunred }
+            node p = fixed(0, 0, 0);
+            """)
