@@ -204,7 +204,8 @@ class Algebra:
             acc = f.o
             for i in range(3):
                 if R[i][j] != 0.0:
-                    acc = self.vadd(acc, self.vscale(R[i][j] + 0.0, e[i], ctx, loc), ctx, loc)
+                    term = self.vscale(R[i][j] + 0.0, e[i], ctx, loc)
+                    acc = self.vadd(acc, term, ctx, loc)
             pts.append(acc)
         return FrameV(f.o, *pts, rigid=True)
 

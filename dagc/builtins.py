@@ -18,7 +18,8 @@ from typing import Callable
 from . import ast
 from .algebra import ZERO3, vconst
 from .diagnostics import error
-from .values import Affine, FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, a_type, type_name
+from .values import (Affine, FrameV, Mat, Pending, Quat, Sc, is_scalar, is_vec, a_type,
+                     type_name)
 
 BUILTIN_SIGNATURES = {
     # name: ((arg, type, default), ...); type "vec", "scalar", "mat", "quat", "pt" (vec or frame)

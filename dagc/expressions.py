@@ -35,7 +35,8 @@ class Expressions:
         self.calls: list = []              # the functions being inlined, innermost last
         # The rule for each kind of expression.
         self.rules = {ast.Num: self.e_Num, ast.Str: self.e_Str, ast.Name: self.e_Name,
-                      ast.Tuple: self.e_Tuple, ast.Cond: self.e_Cond, ast.FnBlock: self.e_FnBlock,
+                      ast.Tuple: self.e_Tuple, ast.Cond: self.e_Cond,
+                      ast.FnBlock: self.e_FnBlock,
                       ast.ListExpr: self.e_ListExpr, ast.Comprehension: self.e_Comprehension,
                       ast.Unary: self.e_Unary, ast.Binary: self.e_Binary,
                       ast.Attr: self.e_Attr, ast.Method: self.e_Method,
