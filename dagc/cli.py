@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import gc
 import json
 import os
+import re
+import signal
 import sys
 import time
 import warnings
@@ -14,6 +15,8 @@ from collections import Counter
 
 from . import ir
 from .diagnostics import DagError, SOURCES
+from .outputs import OutputError, check as check_output, output_file, output_path, \
+    write_output
 
 USAGE_EXIT = 2
 
@@ -26,6 +29,10 @@ class _ArgumentParser(argparse.ArgumentParser):
     """argparse, with a usage mistake reported as every other one: one line, exit 2."""
 
     def error(self, message):
+        # A missing value is said as the C++ programs say it: "--set needs a value".
+        m = re.fullmatch(r"argument (\S+): expected one argument", message)
+        if m:
+            message = f"{m.group(1).split('/')[-1]} needs a value"
         print(f"dagc: error: {message} ('{self.prog} --help' shows the usage)",
               file=sys.stderr)
         sys.exit(USAGE_EXIT)
@@ -60,27 +67,6 @@ def eval_json(model: ir.Model, q: list[float], lod: str | None = None,
     }
 
 
-@contextlib.contextmanager
-def atomic_file(path: str):
-    """A file that appears whole at `path` when the block ends, or not at all."""
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    tmp = os.path.join(d, f".{os.path.basename(path)}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            yield f
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-
-
-def write_atomic(path: str, text: str) -> None:
-    """Write a whole file or nothing (no half-written outputs on failure)."""
-    with atomic_file(path) as f:
-        f.write(text)
-
-
 def dagc_sources() -> list[str]:
     """dagc's own files: a change to any of them may change the generated code."""
     root = os.path.dirname(os.path.abspath(__file__))
@@ -107,6 +93,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_eval(args) -> int:
+    out = check_output(args.output or "-")
     m = _load(args.model)
     if args.lod is not None:
         from .settings import SettingError, check_lod
@@ -115,27 +102,23 @@ def cmd_eval(args) -> int:
         except SettingError as e:
             raise UsageError(str(e)) from None
     q = parse_sets(m, args.set or [])
-    text = json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)), indent=1,
-                      allow_nan=False) + "\n"
-    if args.output:
-        write_atomic(args.output, text)
-    else:
-        sys.stdout.write(text)
+    # Compact: one line (the face's Jacobian is 630 KB of one number a line indented).
+    write_output(out, json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)),
+                                 allow_nan=False) + "\n")
     return 0
 
 
 def cmd_ir(args) -> int:
+    out = check_output(args.output or "-")
     m = _load(args.model)
-    if args.output and args.output != "-":
-        with atomic_file(args.output) as f:
-            m.write_json(f)
-    else:
-        m.write_json(sys.stdout)
+    with output_file(out) as f:
+        m.write_json(f)
     return 0
 
 
 def cmd_compile(args) -> int:
     t0 = time.perf_counter()
+    depfile = check_output(args.depfile)
     m = _load(args.model)
     from . import backend
     log = (lambda s: print(s, file=sys.stderr)) if args.verbose else (lambda s: None)
@@ -156,7 +139,7 @@ def cmd_compile(args) -> int:
         deps = [os.path.abspath(p) for p in m.inputs] + dagc_sources()
         target = os.path.abspath(files[0]) if files else os.path.abspath(args.output)
         text = _escape_make(target) + ": \\\n  " + " \\\n  ".join(_escape_make(d) for d in deps) + "\n"
-        write_atomic(args.depfile, text)
+        write_output(depfile, text)
     if args.verbose:
         log(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s)")
     return 0
@@ -221,6 +204,7 @@ def cmd_graph(args) -> int:
                          f"{FORMATS[-1]} files (the format is the file's extension)")
     if args.depth < 0:
         raise UsageError("--depth must be 0 or more")
+    target = check_output(out)
     m = _load(args.model)
     focus = None
     if args.focus is not None:
@@ -232,11 +216,13 @@ def cmd_graph(args) -> int:
             raise UsageError(f"--focus {args.focus}: the model has no node "
                              f"'{args.focus}'{hint}")
         focus = names.index(args.focus)
-    dot = to_dot(m, focus=focus, depth=args.depth, collapse=args.collapse)
+    # No path is longer than the model has nodes: a larger depth is the whole of it.
+    dot = to_dot(m, focus=focus, depth=min(args.depth, len(m.nodes)), collapse=args.collapse)
     if ext in (".dot", ".gv"):
-        write_atomic(out, dot)
+        write_output(target, dot)
     else:
-        render(dot, out, ext[1:])
+        with output_path(target) as path:
+            render(dot, path, ext[1:])
     if focus is None and not args.collapse and len(m.nodes) > 200:
         print(f"dagc: note: {len(m.nodes)} nodes make a picture too large to read; "
               "--collapse draws one circle per array, --focus NODE [--depth N] the "
@@ -257,29 +243,36 @@ def build_parser() -> argparse.ArgumentParser:
     p = _ArgumentParser(prog="dagc", description="Compiler for .dag deformable models.")
     p.add_argument("--version", action="version", version=f"dagc {version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p.commands = sub.choices  # name -> its parser, for its own usage errors
 
     c = sub.add_parser("check", help="check a model and report every error")
-    c.add_argument("model")
-    c.add_argument("-q", "--quiet", action="store_true")
+    c.add_argument("model", help="the model file (.dag)")
+    c.add_argument("-q", "--quiet", action="store_true", help="no summary line")
     c.set_defaults(fn=cmd_check)
 
     c = sub.add_parser("eval", help="positions and Jacobian as JSON (the reference evaluator)")
-    c.add_argument("model")
-    c.add_argument("--set", action="append", metavar="NAME=VALUE")
-    c.add_argument("--lod")
-    c.add_argument("-o", "--output")
+    c.add_argument("model", help="the model file (.dag)")
+    c.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a parameter's value (repeatable; spec/cli.md#--set)")
+    c.add_argument("--lod", metavar="NAME", help="only this level of detail's nodes")
+    c.add_argument("-o", "--output", metavar="FILE",
+                   help="where the JSON goes (default -, standard output)")
     c.set_defaults(fn=cmd_eval)
 
     c = sub.add_parser("ir", help="write the model's DAG as JSON for the runtime's interpreter")
-    c.add_argument("model")
-    c.add_argument("-o", "--output")
+    c.add_argument("model", help="the model file (.dag)")
+    c.add_argument("-o", "--output", metavar="FILE.json",
+                   help="where the IR goes (default -, standard output)")
     c.set_defaults(fn=cmd_ir)
 
     c = sub.add_parser("compile", help="generate C++")
-    c.add_argument("model")
-    c.add_argument("-o", "--output", required=True, metavar="DIR")
-    c.add_argument("--namespace", default="dag_models")
-    c.add_argument("--depfile")
+    c.add_argument("model", help="the model file (.dag)")
+    c.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="the directory of the generated .h and .cc (made if missing)")
+    c.add_argument("--namespace", default="dag_models", metavar="NS",
+                   help="the C++ namespace (default dag_models)")
+    c.add_argument("--depfile", metavar="FILE",
+                   help="a Make depfile of every input, for build systems")
     c.add_argument("--stream-bytes", type=int, default=None, metavar="BYTES",
                    help="write the Jacobian with non-temporal stores when the dense "
                         "Jacobian is larger than this (default 8388608, 8 MiB; "
@@ -288,21 +281,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="order of the values in each block: depth-first from the stores "
                         "or creation order, whichever is tighter (dfs, the default), or "
                         "creation order always (none: no schedule pass, for measuring it)")
-    c.add_argument("-v", "--verbose", action="store_true")
+    c.add_argument("-v", "--verbose", action="store_true",
+                   help="print what each pass changed")
     c.set_defaults(fn=cmd_compile)
 
     c = sub.add_parser("stats", help="nodes, dependencies, operation counts")
-    c.add_argument("model")
+    c.add_argument("model", help="the model file (.dag)")
     c.set_defaults(fn=cmd_stats)
 
     c = sub.add_parser("names", help="for build systems: each file's model name, C++ "
                                      "struct and generated files")
-    c.add_argument("models", nargs="+", metavar="model")
+    c.add_argument("models", nargs="+", metavar="model", help="model files (.dag)")
     c.set_defaults(fn=cmd_names)
 
     c = sub.add_parser("graph", help="draw the DAG (DOT; SVG/PNG/PDF with Graphviz)")
-    c.add_argument("model")
-    c.add_argument("-o", "--output", required=True, metavar="FILE.dot|.svg|.png|.pdf")
+    c.add_argument("model", help="the model file (.dag)")
+    c.add_argument("-o", "--output", required=True, metavar="FILE.dot|.svg|.png|.pdf",
+                   help="the picture; its format is the extension")
     c.add_argument("--collapse", action="store_true",
                    help="one circle per node array (and per layer version of it)")
     c.add_argument("--focus", metavar="NODE",
@@ -325,7 +320,12 @@ def main(argv=None) -> int:
     gc.disable()
     if sys.getrecursionlimit() < 20000:
         sys.setrecursionlimit(20000)
-    args = build_parser().parse_args(argv)
+    # SIGTERM ends dagc as Ctrl-C does: through the `finally`s that remove temporaries.
+    signal.signal(signal.SIGTERM, lambda sig, frame: sys.exit(128 + sig))
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # a command's unknown option is that command's usage error
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.fn(args)
     except DagError as e:
@@ -338,6 +338,9 @@ def main(argv=None) -> int:
     except UsageError as e:
         print(f"dagc: error: {e}", file=sys.stderr)
         return USAGE_EXIT
+    except OutputError as e:
+        print(f"dagc: error: {e}", file=sys.stderr)
+        return 1
     except BrokenPipeError:          # `dagc ir m.dag | head`: the reader is gone
         sys.stderr.close()
         return 1

@@ -159,9 +159,9 @@ def render(dot: str, out: str, fmt: str) -> None:
         raise DagError(Diagnostic(Location(out, 0, 0), f"Graphviz ('dot') is not installed, so "
                                                        f"no .{fmt} can be drawn; write a .dot "
                                                        "file instead"))
-    tmp = os.path.join(os.path.dirname(os.path.abspath(out)), f".{os.path.basename(out)}.tmp")
-    r = subprocess.run([exe, f"-T{fmt}", "-o", tmp], input=dot.encode(), capture_output=True)
+    # `out` is where the command line's output goes (dagc.outputs: a temporary renamed
+    # over the file, or a device written in place).
+    r = subprocess.run([exe, f"-T{fmt}", "-o", out], input=dot.encode(), capture_output=True)
     if r.returncode != 0:
         raise DagError(Diagnostic(Location(out, 0, 0), "Graphviz failed: " +
                                   r.stderr.decode(errors="replace").strip()))
-    os.replace(tmp, out)

@@ -101,6 +101,12 @@ def unknown(setting: str, name: str, names: Sequence[str]) -> SettingError:
                         f"parameters: {shown or 'none'})")
 
 
+def _exact(x: float) -> str:
+    """The shortest text that reads back as x, without a trailing '.0' (100, 0.01)."""
+    r = repr(float(x))
+    return r[:-2] if r.endswith(".0") else r
+
+
 def apply_settings(params, settings: Sequence[str]) -> list:
     """q from the defaults and the settings, in order. `params`: objects with name,
     default, lo and hi (None when unbounded), in parameter-vector order."""
@@ -122,8 +128,10 @@ def apply_settings(params, settings: Sequence[str]) -> list:
         for i in targets:
             p = params[i]
             if p.lo is not None and not p.lo <= value <= p.hi:
-                raise SettingError(f"--set {s}: {value:g} is outside the bounds "
-                                   f"[{p.lo:g}, {p.hi:g}] of '{p.name}'")
+                # The value as the user wrote it, the bounds to every digit: a value
+                # just past a bound must not read as the bound itself.
+                raise SettingError(f"--set {s}: {text} is outside the bounds "
+                                   f"[{_exact(p.lo)}, {_exact(p.hi)}] of '{p.name}'")
             q[i] = value
     return q
 

@@ -34,7 +34,12 @@ dag_add_runtime_library(dag_core
   src/interpreted_model.cc
   src/eval_json.cc
   src/number.cc
+  src/command_line.cc
+  src/output_file.cc
 )
+# --version of every program: the project's (pyproject.toml's) version.
+set_source_files_properties(src/command_line.cc PROPERTIES
+  COMPILE_DEFINITIONS DAG_VERSION="${PROJECT_VERSION}")
 # Header-only and used by the .cc files alone: nothing for users to find.
 target_link_libraries(dag_core PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 # The Python package's build (python/) needs the core alone.

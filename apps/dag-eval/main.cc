@@ -1,65 +1,48 @@
 // dag-eval: the JSON of `dagc eval`, computed in C++ by a compiled-in model of
 // the registry or by the interpreted DAG of an IR file.
 //   dag-eval --model NAME|FILE.json [--set name=value ...] [--lod NAME]
+//            [-o FILE]
 //   dag-eval --list
-#include <algorithm>
-#include <cstring>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "dag/core.h"
 
-namespace {
-
-constexpr char kUsage[] =
-    "usage: dag-eval --model NAME|FILE.json [--set name=value ...] "
-    "[--lod NAME]\n"
-    "       dag-eval --list    (the registered models)\n";
-
-// A usage mistake: one line on standard error, exit status 2 (spec/cli.md).
-int Usage(const std::string& message) {
-  std::cerr << "dag-eval: " << message
-            << " (dag-eval --help shows the usage)\n";
-  return 2;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  std::string model_name;
-  std::string lod_name;
+  std::string model_name, lod_name, output = "-";
   std::vector<std::string> settings;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    const bool has_value = i + 1 < argc;
-    static const std::vector<std::string> kWithValue = {"--model", "--set",
-                                                        "--lod"};
-    if (!has_value && std::find(kWithValue.begin(), kWithValue.end(), arg) !=
-                          kWithValue.end()) {
-      return Usage(arg + " needs a value");
+  bool list = false;
+  dag::CommandLine cli(
+      "dag-eval",
+      "dag-eval --model NAME|FILE.json [--set NAME=VALUE ...] [--lod NAME] "
+      "[-o FILE]\n"
+      "       dag-eval --list",
+      "Positions and the full Jacobian of a model at its parameters, as the "
+      "JSON of\n`dagc eval`, computed in C++.");
+  cli.Text("--model", &model_name)
+      .Help("NAME|FILE.json",
+            "a model compiled in (--list), or an IR file of `dagc ir`");
+  cli.Option("--set", "", [&](const std::string& value) {
+       settings.push_back(value);
+       return true;
+     }).Help("NAME=VALUE", "a parameter's value (repeatable; spec/cli.md#--set)");
+  cli.Text("--lod", &lod_name).Help("NAME", "the nodes of this level of detail");
+  cli.Text("--output", &output)
+      .Alias("-o")
+      .Help("FILE", "where the JSON goes (default -, standard output)");
+  cli.Flag("--list", &list).Help("", "print the names of the compiled-in models");
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  if (list) {
+    for (const std::string& name : dag::ModelRegistry::Global().Names()) {
+      std::cout << name << "\n";
     }
-    if (arg == "--model" && has_value) {
-      model_name = argv[++i];
-    } else if (arg == "--set" && has_value) {
-      settings.emplace_back(argv[++i]);
-    } else if (arg == "--lod" && has_value) {
-      lod_name = argv[++i];
-    } else if (arg == "--list") {
-      for (const std::string& name : dag::ModelRegistry::Global().Names()) {
-        std::cout << name << "\n";
-      }
-      return 0;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else {
-      return Usage("unexpected argument '" + arg + "'");
-    }
+    return dag::kExitOk;
   }
-  if (model_name.empty()) return Usage("--model is required");
+  if (model_name.empty()) return cli.Usage("--model is required");
 
   try {
+    dag::OutputFile out(output);
     const std::unique_ptr<dag::Model> model = dag::ModelFromOption(model_name);
     const std::vector<double> q = dag::ParamsFromSettings(*model, settings);
     const int lod =
@@ -67,17 +50,16 @@ int main(int argc, char** argv) {
     bool finite = true;
     const std::string json = dag::EvalJson(*model, q, lod, &finite);
     if (!finite) {  // no NaN or Infinity tokens: they are not JSON
-      std::cerr << "dag-eval: the model is not finite at these parameters "
-                   "(a degenerate input such as a zero quaternion?)\n";
-      return 1;
+      return cli.Fail(
+          "the model is not finite at these parameters (a degenerate input "
+          "such as a zero quaternion?)");
     }
-    std::cout << json;
+    out.Write(json);
+    out.Commit();
   } catch (const dag::UsageError& e) {
-    std::cerr << "dag-eval: " << e.what() << "\n";
-    return 2;
+    return cli.Refuse(e.what());
   } catch (const std::exception& e) {
-    std::cerr << "dag-eval: " << e.what() << "\n";
-    return 1;
+    return cli.Fail(e.what());
   }
-  return 0;
+  return dag::kExitOk;
 }

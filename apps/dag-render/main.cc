@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -32,97 +33,68 @@ struct Options {
       lod;  // draw this level of detail's nodes, computed by EvaluateLod
 };
 
-constexpr char kUsage[] =
-    "usage: dag-render --model NAME|FILE.json [--set name=value ...] "
-    "--output OUT.png\n"
-    "                  [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] "
-    "[--nodes]\n"
-    "                  [--landmarks] [--lod NAME]\n";
-
-// A usage mistake: one line on standard error, exit status 2 (spec/cli.md).
-int Usage(const std::string& message) {
-  std::cerr << "dag-render: " << message
-            << " (dag-render --help shows the usage)\n";
-  return 2;
-}
-
-// WxH in pixels, each 16..8192.
-bool ParseSize(const std::string& text, int* width, int* height) {
-  const size_t x = text.find('x');
-  long long w = 0, h = 0;
-  if (x == std::string::npos ||
-      !dag::ParseWholeNumber(text.substr(0, x), 16, 8192, &w) ||
-      !dag::ParseWholeNumber(text.substr(x + 1), 16, 8192, &h)) {
-    return false;
-  }
-  *width = static_cast<int>(w);
-  *height = static_cast<int>(h);
-  return true;
-}
+constexpr double kAny = std::numeric_limits<double>::max();
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    const bool has_value = i + 1 < argc;
-    static const std::vector<std::string> kWithValue = {
-        "--model", "--set", "--output", "--size", "--yaw", "--pitch", "--lod"};
-    if (!has_value && std::find(kWithValue.begin(), kWithValue.end(), arg) !=
-                          kWithValue.end()) {
-      return Usage(arg + " needs a value");
-    }
-    if (arg == "--model" && has_value) {
-      o.model = argv[++i];
-    } else if (arg == "--set" && has_value) {
-      o.settings.emplace_back(argv[++i]);
-    } else if (arg == "--output" && has_value) {
-      o.output = argv[++i];
-    } else if (arg == "--size" && has_value) {
-      if (!ParseSize(argv[++i], &o.width, &o.height))
-        return Usage("--size wants WxH, e.g. 640x480");
-    } else if (arg == "--yaw" && has_value) {
-      if (!dag::ParseFiniteNumber(argv[++i], &o.yaw))
-        return Usage("--yaw wants degrees");
-    } else if (arg == "--pitch" && has_value) {
-      if (!dag::ParseFiniteNumber(argv[++i], &o.pitch))
-        return Usage("--pitch wants degrees");
-    } else if (arg == "--wireframe") {
-      o.wireframe = true;
-    } else if (arg == "--lod" && has_value) {
-      o.lod = argv[++i];
-    } else if (arg == "--nodes") {
-      o.nodes = true;
-    } else if (arg == "--landmarks") {
-      o.landmarks = true;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else {
-      return Usage("unexpected argument '" + arg + "'");
-    }
-  }
-  if (o.model.empty()) return Usage("--model is required");
-  if (o.output.empty()) return Usage("--output is required");
+  dag::CommandLine cli(
+      "dag-render",
+      "dag-render --model NAME|FILE.json [--set NAME=VALUE ...] -o OUT.png\n"
+      "                  [--size WxH] [--yaw DEG] [--pitch DEG] [--wireframe] "
+      "[--nodes]\n"
+      "                  [--landmarks] [--lod NAME]",
+      "A model at its parameters drawn by the runtime's software renderer, "
+      "the camera\nfitted to the model (spec/cli.md).");
+  cli.Text("--model", &o.model)
+      .Help("NAME|FILE.json",
+            "a model compiled in (dag-eval --list), or an IR file of `dagc ir`");
+  cli.Option("--set", "", [&](const std::string& value) {
+       o.settings.push_back(value);
+       return true;
+     }).Help("NAME=VALUE", "a parameter's value (repeatable; spec/cli.md#--set)");
+  cli.Text("--output", &o.output)
+      .Alias("-o")
+      .Help("OUT.png",
+            "the picture; its format is the extension (.png, .jpg, .bmp, .tif, "
+            "...)");
+  cli.Option("--size", "wants WxH, 16..8192 each, e.g. 640x480",
+             [&](const std::string& value) {
+               return dag::ParseSize(value, 16, 8192, &o.width, &o.height);
+             })
+      .Help("WxH", "the picture's size in pixels (default 640x480)");
+  cli.Number("--yaw", "wants degrees", -kAny, kAny, &o.yaw)
+      .Help("DEG", "turns the camera about the vertical axis (positive: towards +x)");
+  cli.Number("--pitch", "wants degrees", -kAny, kAny, &o.pitch)
+      .Help("DEG", "raises the camera (positive: from above)");
+  cli.Flag("--wireframe", &o.wireframe).Help("", "the triangles' edges over the shading");
+  cli.Flag("--nodes", &o.nodes).Help("", "every normal node as a dot");
+  cli.Flag("--landmarks", &o.landmarks).Help("", "each landmark as a red dot with its name");
+  cli.Text("--lod", &o.lod).Help("NAME", "this level of detail's nodes as markers");
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  if (o.model.empty()) return cli.Usage("--model is required");
+  if (o.output.empty()) return cli.Usage("--output is required");
   // The format is the file's extension: one OpenCV cannot write is a usage
   // error, found before anything is computed.
-  if (!cv::haveImageWriter(o.output)) {
-    return Usage("--output " + o.output +
-                 ": no image format has this extension (.png, .jpg, .bmp, "
-                 ".tif, ...)");
+  const std::string ext = dag::Extension(o.output);
+  if (ext.empty() || !cv::haveImageWriter("x" + ext)) {
+    return cli.Usage("--output " + o.output +
+                     ": no image format has this extension (.png, .jpg, .bmp, "
+                     ".tif, ...)");
   }
 
   try {
+    dag::OutputFile out(o.output);  // checked before the work
     const std::unique_ptr<dag::Model> model = dag::ModelFromOption(o.model);
     const std::vector<double> q = dag::ParamsFromSettings(*model, o.settings);
     const int lod = o.lod.empty() ? -1 : dag::LodFromOption(*model, o.lod);
     const dag::Evaluation e = model->EvaluateAt(q, /*with_jacobian=*/false);
     if (!dag::AllFinite(e.positions.data(),
                         static_cast<int>(e.positions.size()))) {
-      std::cerr << "dag-render: the model is not finite at these parameters "
-                   "(a degenerate input such as a zero quaternion?)\n";
-      return 1;
+      return cli.Fail(
+          "the model is not finite at these parameters (a degenerate input "
+          "such as a zero quaternion?)");
     }
     const dag::Mesh mesh = dag::MeshFromPositions(*model, e.positions.data());
     const dag::PinholeCamera camera =
@@ -173,16 +145,17 @@ int main(int argc, char** argv) {
       }
       dag::DrawLabels(&renderer.mutable_image(), anchors, names, 2 * marker);
     }
-    if (!cv::imwrite(o.output, renderer.image())) {
-      std::cerr << "dag-render: cannot write " << o.output << "\n";
-      return 1;
+    std::vector<uchar> encoded;
+    if (!cv::imencode(ext, renderer.image(), encoded)) {
+      return cli.Fail("cannot encode the picture as " + ext);
     }
+    out.Write(std::string_view(reinterpret_cast<const char*>(encoded.data()),
+                               encoded.size()));
+    out.Commit();
   } catch (const dag::UsageError& e) {
-    std::cerr << "dag-render: " << e.what() << "\n";
-    return 2;
+    return cli.Refuse(e.what());
   } catch (const std::exception& e) {
-    std::cerr << "dag-render: " << e.what() << "\n";
-    return 1;
+    return cli.Fail(e.what());
   }
-  return 0;
+  return dag::kExitOk;
 }

@@ -1,6 +1,6 @@
 // face-tracker: follows a face in a video with a compiled deformable model and
 // Ceres every frame (see tracker.h).
-//   face-tracker --input VIDEO | --camera N [--model NAME] [--output track.jsonl]
+//   face-tracker --input VIDEO | --camera N [--model NAME] [-o track.jsonl]
 //                [--overlay out.avi] [--plot params.png] [--no-display]
 //                [--times times.json]
 #include <fcntl.h>
@@ -8,7 +8,7 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
+#include <sstream>
 #include <iostream>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/highgui.hpp>
@@ -23,11 +23,6 @@
 #include "tracker.h"
 
 namespace {
-
-const char kUsage[] =
-    "usage: face-tracker --input VIDEO | --camera N [--model NAME] [--output track.jsonl]\n"
-    "                    [--overlay out.avi] [--plot params.png] [--no-display]\n"
-    "                    [--times times.json]\n";
 
 // Sends fd 2 to /dev/null for its lifetime (libraries that print).
 class QuietStderr {
@@ -52,50 +47,60 @@ class QuietStderr {
   int saved_;
 };
 
-int Usage(const std::string& message) { return dag::face::Fail("face-tracker", message + "\n" + kUsage); }
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  using dag::face::Fail;
-  std::string input, model_name = "face", output, overlay, plot, times_path;
+  std::string input, model_name = "face", output = "-", overlay, plot, times_path;
   int camera_index = -1;
-  bool display = true;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    const bool has_value = i + 1 < argc;
-    if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (arg == "--no-display") {
-      display = false;
-    } else if (arg == "--input" && has_value) {
-      input = argv[++i];
-    } else if (arg == "--camera" && has_value) {
-      if (!dag::face::ParseInt(argv[++i], 0, 99, &camera_index)) return Usage("--camera wants a number");
-    } else if (arg == "--model" && has_value) {
-      model_name = argv[++i];
-    } else if (arg == "--output" && has_value) {
-      output = argv[++i];
-    } else if (arg == "--overlay" && has_value) {
-      overlay = argv[++i];
-    } else if (arg == "--plot" && has_value) {
-      plot = argv[++i];
-    } else if (arg == "--times" && has_value) {
-      times_path = argv[++i];
-    } else {
-      return Usage("unexpected argument '" + arg + "'");
+  bool no_display = false;
+  dag::CommandLine cli(
+      "face-tracker",
+      "face-tracker --input VIDEO | --camera N [--model NAME] [-o TRACK.jsonl]\n"
+      "                    [--overlay OUT.avi] [--plot PARAMS.png] [--no-display] "
+      "[--times TIMES.json]",
+      "Follows a face in a video with the compiled face model and Ceres, "
+      "frame by frame,\nand writes one JSON line per frame (apps/face/README.md).");
+  cli.Text("--input", &input).Help("VIDEO", "the video file to track");
+  cli.Whole("--camera", "wants a camera number, 0..99", 0, 99, &camera_index)
+      .Help("N", "a live camera instead (/dev/videoN)");
+  cli.Text("--model", &model_name).Help("NAME", "the face model (default face)");
+  cli.Text("--output", &output)
+      .Alias("-o")
+      .Help("TRACK.jsonl", "the track, one JSON line per frame (default -, standard output)");
+  cli.Text("--overlay", &overlay).Help("OUT.avi", "the video with the mask drawn over it (MJPG)");
+  cli.Text("--plot", &plot).Help("PARAMS.png", "a plot of the parameters over the frames");
+  cli.Flag("--no-display", &no_display).Help("", "no window (also when DISPLAY is not set)");
+  cli.Text("--times", &times_path)
+      .Help("TIMES.json", "CPU seconds by stage (decode, detect, flow, model, solve, draw)");
+  if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  bool display = !no_display;
+  if (input.empty() == (camera_index < 0)) return cli.Usage("give one of --input VIDEO and --camera N");
+  if (!overlay.empty()) {
+    if (overlay == "-") return cli.Usage("--overlay -: a video cannot go to standard output");
+    if (dag::Extension(overlay) != ".avi") {
+      return cli.Usage("--overlay " + overlay + ": face-tracker writes MJPG .avi videos");
     }
   }
-  if (input.empty() == (camera_index < 0)) return Usage("give one of --input VIDEO and --camera N");
+  if (!plot.empty() && (dag::Extension(plot).empty() || !cv::haveImageWriter("x" + dag::Extension(plot)))) {
+    return cli.Usage("--plot " + plot + ": no image format has this extension (.png, .jpg, .bmp, .tif, ...)");
+  }
+  const std::string same = dag::SameOutputs(
+      {{"--output", output}, {"--overlay", overlay}, {"--plot", plot}, {"--times", times_path}});
+  if (!same.empty()) return cli.Usage(same);
   if (!input.empty()) {
     struct stat st;
-    if (stat(input.c_str(), &st) != 0) return Fail("face-tracker", input + ": no such file");
+    if (stat(input.c_str(), &st) != 0) return cli.Fail(input + ": no such file");
     if (!S_ISREG(st.st_mode) || access(input.c_str(), R_OK) != 0) {
-      return Fail("face-tracker", input + ": not a readable file");
+      return cli.Fail(input + ": not a readable file");
     }
   }
   try {
+    // Every output is checked before the work.
+    dag::OutputFile out_file(output);
+    std::unique_ptr<dag::OutputFile> overlay_file, plot_file, times_file;
+    if (!overlay.empty()) overlay_file = std::make_unique<dag::OutputFile>(overlay);
+    if (!plot.empty()) plot_file = std::make_unique<dag::OutputFile>(plot);
+    if (!times_path.empty()) times_file = std::make_unique<dag::OutputFile>(times_path);
     const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
     cv::VideoCapture video;
     // OpenCV and FFmpeg write their own complaints about a bad file to stderr;
@@ -107,8 +112,8 @@ int main(int argc, char** argv) {
       opened = !input.empty() ? video.open(input, cv::CAP_FFMPEG) : video.open(camera_index);
     }
     if (!opened) {
-      return Fail("face-tracker", (input.empty() ? "camera " + std::to_string(camera_index) : input) +
-                                      ": cannot open as a video");
+      return cli.Fail((input.empty() ? "camera " + std::to_string(camera_index) : input) +
+                      ": cannot open as a video");
     }
     const int total = static_cast<int>(video.get(cv::CAP_PROP_FRAME_COUNT));
     double fps = video.get(cv::CAP_PROP_FPS);
@@ -119,17 +124,7 @@ int main(int argc, char** argv) {
     }
     dag::face::FaceTracker tracker(*model);
     dag::face::StageTimes* times = tracker.mutable_times();
-    std::unique_ptr<dag::face::AtomicFile> out_file, overlay_file;
-    std::ofstream out_stream;
-    std::ostream* lines = &std::cout;
-    if (!output.empty()) {
-      out_file = std::make_unique<dag::face::AtomicFile>(output);
-      out_stream.open(out_file->temp_path());
-      if (!out_stream) return Fail("face-tracker", output + ": cannot write");
-      lines = &out_stream;
-    }
     cv::VideoWriter writer;
-    if (!overlay.empty()) overlay_file = std::make_unique<dag::face::AtomicFile>(overlay);
     std::vector<dag::face::FrameRecord> records;
     int failures = 0, tracked = 0;
     bool quit = false;
@@ -161,16 +156,16 @@ int main(int argc, char** argv) {
         if (pos >= 1) record.frame = static_cast<int>(pos) - 1;
       }
       tracked += record.tracking;
-      *lines << dag::face::ToJsonLine(record) << "\n";
+      out_file.Write(dag::face::ToJsonLine(record) + "\n");
       if (!overlay.empty() || display) {
         const double t0 = dag::face::ThreadSeconds();
         cv::Mat drawn = frame.clone();
         tracker.DrawOverlay(record, &drawn);
         if (!overlay.empty()) {
           if (!writer.isOpened() &&
-              !writer.open(overlay_file->temp_path(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps,
+              !writer.open(overlay_file->WriterPath(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps,
                            drawn.size())) {
-            return Fail("face-tracker", overlay + ": cannot write video");
+            return cli.Fail("cannot write " + overlay + " as a video");
           }
           writer.write(drawn);
         }
@@ -195,22 +190,24 @@ int main(int argc, char** argv) {
                   << "\n";
       }
     }
-    if (records.empty()) return Fail("face-tracker", (input.empty() ? "camera" : input) + ": no frame could be read");
-    if (!output.empty()) {
-      out_stream.close();
-      if (!out_stream) return Fail("face-tracker", output + ": write failed");
-    } else {
-      std::cout.flush();
+    if (records.empty()) return cli.Fail((input.empty() ? "camera" : input) + ": no frame could be read");
+    // A file that ends before the frame count of its header: truncated or
+    // damaged at the end. What was read is tracked and written.
+    const int last_frame = records.back().frame;
+    if (!input.empty() && !quit && total > 0 && last_frame + 1 < total) {
+      std::cerr << "face-tracker: warning: " << input << " ends after frame " << last_frame
+                << " of the " << total << " its header gives (truncated or damaged?)\n";
     }
     writer.release();
-    if (!plot.empty()) {
-      dag::face::AtomicFile plot_file(plot);
-      if (!cv::imwrite(plot_file.temp_path(), dag::face::PlotParams(*model, records))) {
-        return Fail("face-tracker", plot + ": cannot write");
+    if (plot_file) {
+      std::vector<uchar> png;
+      if (!cv::imencode(dag::Extension(plot), dag::face::PlotParams(*model, records), png)) {
+        return cli.Fail("cannot encode the plot as " + dag::Extension(plot));
       }
-      plot_file.Commit();
+      plot_file->Write(std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+      plot_file->Commit();
     }
-    if (out_file) out_file->Commit();
+    out_file.Commit();
     if (overlay_file) overlay_file->Commit();
     const double n = std::max<long>(1, times->frames);
     const double total_s = times->decode + times->detect + times->flow + times->model + times->solve + times->draw;
@@ -222,15 +219,19 @@ int main(int argc, char** argv) {
                  1e3 * times->flow / n, 1e3 * times->model / n, 1e3 * times->solve / n, 1e3 * times->draw / n,
                  1e3 * total_s / n, n / std::max(1e-9, total_s),
                  static_cast<double>(times->iterations) / std::max<long>(1, times->solves));
-    if (!times_path.empty()) {
-      std::ofstream t(times_path);
+    if (times_file) {
+      std::ostringstream t;
       t << "{\"frames\": " << times->frames << ", \"decode\": " << times->decode << ", \"detect\": "
         << times->detect << ", \"flow\": " << times->flow << ", \"model\": " << times->model
         << ", \"solve\": " << times->solve << ", \"draw\": " << times->draw << ", \"solves\": " << times->solves
         << ", \"iterations\": " << times->iterations << ", \"detections\": " << times->detections << "}\n";
+      times_file->Write(t.str());
+      times_file->Commit();
     }
+  } catch (const dag::UsageError& e) {
+    return cli.Refuse(e.what());
   } catch (const std::exception& e) {
-    return Fail("face-tracker", e.what());
+    return cli.Fail(e.what());
   }
-  return 0;
+  return dag::kExitOk;
 }

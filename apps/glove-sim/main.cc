@@ -27,20 +27,6 @@ void OnSignal(int) {
   if (running != nullptr) running->Stop();
 }
 
-constexpr char kUsage[] =
-    "usage: glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] "
-    "[--rate HZ]\n"
-    "                 [--poses POSES.json] [--seed N] [--drop-bytes P] "
-    "[--garbage P]\n"
-    "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR] "
-    "[--speed K]\n"
-    "                 [--extra-bytes N] [--sent SENT.log]\n"
-    "commands on stdin: pose NAME, quit\n"
-    "--extra-bytes N: N bytes after the status byte, as some units send (0..4)\n"
-    "--sent SENT.log: every record the unit sends, one line each\n"
-    "--speed K: the unit's clock runs K times as fast as real time (rate, faults\n"
-    "and the wearer's motion in the unit's seconds; for tests)\n";
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -48,11 +34,19 @@ int main(int argc, char** argv) {
   int sensors = 22;
   std::string truth_path, poses_path;
   long long seed = -1;
-  dag::glove::CommandLine cli("glove-sim", kUsage);
-  cli.Text("--link", &options.link);
-  cli.Choice("--sensors", {18, 22}, &sensors);
-  cli.Text("--truth", &truth_path);
-  cli.Text("--poses", &poses_path);
+  dag::glove::CommandLine cli(
+      "glove-sim",
+      "glove-sim --link PATH [--sensors 18|22] [--truth CALIB.json] [--rate HZ]\n"
+      "                 [--poses POSES.json] [--seed N] [--drop-bytes P] [--garbage P]\n"
+      "                 [--unplug EVERY:FOR] [--disconnect EVERY:FOR] [--speed K]\n"
+      "                 [--extra-bytes N] [--sent SENT.log]",
+      "A simulated CyberGlove on a pseudo-terminal whose slave is linked at PATH, for\n"
+      "glove-calibrate and glove-view (spec/glove.md). Commands on standard input:\n"
+      "pose NAME (the wearer takes a pose of the protocol), quit.");
+  cli.Text("--link", &options.link).Help("PATH", "the symlink to the pseudo-terminal (removed on exit)");
+  cli.Choice("--sensors", {18, 22}, &sensors).Help("", "the glove's sensors (default 22)");
+  cli.Text("--truth", &truth_path).Help("CALIB.json", "the glove's true calibration (default the model's)");
+  cli.Text("--poses", &poses_path).Help("POSES.json", "the poses the wearer takes (default the bundled protocol)");
   cli.Option("--rate", "wants a rate in Hz, 0 < HZ <= 1000",
              [&](const std::string& value) {
                double hz = 0.0;
@@ -62,29 +56,35 @@ int main(int argc, char** argv) {
                }
                options.rate_hz = hz;
                return true;
-             });
+             })
+      .Help("HZ", "samples per second while streaming (default the unit's 100)");
   cli.Number("--speed", "wants a factor, 0.01..1000", 0.01, 1000.0,
-             &options.speed);
+             &options.speed)
+      .Help("K", "the unit's clock runs K times real time (rate, faults, motion; for tests)");
   cli.Whole("--extra-bytes", "wants a whole number of bytes, 0..4", 0,
-            dag::glove::kMaxExtraBytes, &options.extra_bytes);
-  cli.Text("--sent", &options.sent_log);
-  cli.Whole("--seed", "wants a whole number", 0, UINT32_MAX, &seed);
+            dag::glove::kMaxExtraBytes, &options.extra_bytes)
+      .Help("N", "N bytes after the status byte, as some units send (0..4)");
+  cli.Text("--sent", &options.sent_log).Help("SENT.log", "every record the unit sends, one line each");
+  cli.Whole("--seed", "wants a whole number", 0, UINT32_MAX, &seed)
+      .Help("N", "the wearer's and the faults' random seed");
   cli.Number("--drop-bytes", "wants a probability, 0..1", 0.0, 1.0,
-             &options.faults.drop_bytes);
+             &options.faults.drop_bytes)
+      .Help("P", "each byte sent is lost with probability P");
   cli.Number("--garbage", "wants a probability, 0..1", 0.0, 1.0,
-             &options.faults.garbage);
+             &options.faults.garbage)
+      .Help("P", "a garbage byte is sent before a record with probability P");
   cli.Option("--unplug", "", [&](const std::string& value) {
     dag::glove::ParsePeriodicFault("--unplug", value,
                                    &options.faults.unplug_every,
                                    &options.faults.unplug_for);
     return true;
-  });
+  }).Help("EVERY:FOR", "the glove is unplugged from the unit for FOR s every EVERY s");
   cli.Option("--disconnect", "", [&](const std::string& value) {
     dag::glove::ParsePeriodicFault("--disconnect", value,
                                    &options.faults.disconnect_every,
                                    &options.faults.disconnect_for);
     return true;
-  });
+  }).Help("EVERY:FOR", "the serial line is gone for FOR s every EVERY s");
   if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
   if (seed >= 0) {
     options.wearer.seed = static_cast<uint32_t>(seed);
@@ -100,9 +100,9 @@ int main(int argc, char** argv) {
             ? params.DefaultCalibration(hand->DefaultParams(), sensors)
             : dag::glove::ReadCalibration(truth_path);
     if (truth.sensors != sensors) {
-      std::cerr << "glove-sim: " << truth_path << " is the calibration of a "
-                << truth.sensors << "-sensor glove, not " << sensors << "\n";
-      return 2;
+      return cli.Fail(truth_path + " is the calibration of a " +
+                      std::to_string(truth.sensors) + "-sensor glove, not " +
+                      std::to_string(sensors));
     }
     dag::glove::Simulator simulator(
         *hand,
@@ -121,8 +121,7 @@ int main(int argc, char** argv) {
     simulator.Run(STDIN_FILENO, std::cout, std::cerr);
     running = nullptr;
   } catch (const std::exception& e) {
-    std::cerr << "glove-sim: " << e.what() << "\n";
-    return 1;
+    return cli.Fail(e.what());
   }
-  return 0;
+  return dag::kExitOk;
 }

@@ -27,14 +27,10 @@
 #include "dag/glove/stream.h"
 #include "dag/glove/trackbars.h"
 #include "dag/glove/view.h"
+#include "dag/output_file.h"
 #include "dag/registry.h"
 
 namespace {
-
-constexpr char kUsage[] =
-    "usage: glove-view --port PATH --calibration CALIB.json [--snapshot OUT.png]\n"
-    "                  [--samples N] [--save CALIB.json] [--baud 115200]\n"
-    "                  [--adjust SENSOR:GAIN:OFFSET ...]\n";
 
 double Seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -58,13 +54,22 @@ int main(int argc, char** argv) {
   std::string port, calibration_path, snapshot, save;
   dag::glove::GloveStream::Options stream_options;
   int samples = 100;
-  dag::glove::CommandLine cli("glove-view", kUsage);
-  cli.Text("--port", &port);
-  cli.Text("--calibration", &calibration_path);
-  cli.Text("--snapshot", &snapshot);
-  cli.Text("--save", &save);
-  cli.Whole("--samples", "wants 1 or more", 1, 1000000, &samples);
-  cli.Choice("--baud", dag::glove::kBaudRates, &stream_options.glove.baud);
+  dag::glove::CommandLine cli(
+      "glove-view",
+      "glove-view --port PATH --calibration CALIB.json [--snapshot OUT.png]\n"
+      "                  [--samples N] [--save CALIB.json] [--baud 115200]\n"
+      "                  [--adjust SENSOR:GAIN:OFFSET ...]",
+      "The hand model driven live by a CyberGlove, in a window with trackbars that\n"
+      "adjust a sensor's calibration ('s' saves, 'q' or Esc quits), or drawn without\n"
+      "a window (--snapshot) with the time per sample (spec/glove.md).");
+  cli.Text("--port", &port).Help("PATH", "the glove's serial port (or glove-sim's --link)");
+  cli.Text("--calibration", &calibration_path).Help("CALIB.json", "the glove's calibration");
+  cli.Text("--snapshot", &snapshot).Help("OUT.png", "no window: draw --samples samples, write the last picture");
+  cli.Text("--save", &save).Help("CALIB.json", "where 's' (or a snapshot with --adjust) writes the calibration");
+  cli.Whole("--samples", "wants 1 or more", 1, 1000000, &samples)
+      .Help("N", "samples drawn by --snapshot (default 100)");
+  cli.Choice("--baud", dag::glove::kBaudRates, &stream_options.glove.baud)
+      .Help("", "the serial line's speed (default 115200)");
   // Each setting is checked here (a usage error) and applied once the
   // calibration is read.
   std::vector<std::string> adjustments;
@@ -76,7 +81,7 @@ int main(int argc, char** argv) {
     }
     adjustments.push_back(value);
     return true;
-  });
+  }).Help("SENSOR:GAIN:OFFSET", "sets the bars first: gain % of the loaded one, offset in counts (repeatable)");
   if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
   if (port.empty()) return cli.Usage("--port is required");
   if (calibration_path.empty()) return cli.Usage("--calibration is required");
@@ -85,24 +90,35 @@ int main(int argc, char** argv) {
   if (save.empty() && snapshot.empty()) save = calibration_path;
   if (snapshot.empty() && std::getenv("DISPLAY") == nullptr &&
       std::getenv("WAYLAND_DISPLAY") == nullptr) {
-    std::cerr << "glove-view: no display for a window (DISPLAY is not set); use "
-                 "--snapshot OUT.png\n";
-    return 2;
+    return cli.Refuse("no display for a window (DISPLAY is not set); use --snapshot OUT.png");
   }
+  if (!snapshot.empty() && (dag::Extension(snapshot).empty() ||
+                            !cv::haveImageWriter("x" + dag::Extension(snapshot)))) {
+    return cli.Usage("--snapshot " + snapshot +
+                     ": no image format has this extension (.png, .jpg, .bmp, .tif, ...)");
+  }
+  const std::string same = dag::SameOutputs({{"--snapshot", snapshot}, {"--save", save}});
+  if (!same.empty()) return cli.Usage(same);
 
   try {
+    // The outputs and the port are checked before the glove is started.
+    std::unique_ptr<dag::OutputFile> snapshot_file;
+    if (!snapshot.empty()) snapshot_file = std::make_unique<dag::OutputFile>(snapshot);
+    if (!save.empty()) dag::CheckOutputFile(save);
     const std::unique_ptr<dag::Model> hand = dag::LoadModel("hand");
     const dag::glove::Calibration loaded = dag::glove::ReadCalibration(calibration_path);
+    if (const std::string problem = dag::glove::SerialPortProblem(port); !problem.empty()) {
+      return cli.Fail("--port " + port + ": " + problem);
+    }
     auto report = [](const std::string& event) {
       std::cerr << "glove-view: " << event << std::endl;
     };
     dag::glove::GloveStream stream(port, stream_options, report, nullptr);
     stream.Start();
     if (stream.sensors() != loaded.sensors) {
-      std::cerr << "glove-view: " << calibration_path << " is for a " << loaded.sensors
-                << "-sensor glove; the glove on " << port << " has " << stream.sensors()
-                << "\n";
-      return 2;
+      return cli.Fail(calibration_path + " is for a " + std::to_string(loaded.sensors) +
+                      "-sensor glove; the glove on " + port + " has " +
+                      std::to_string(stream.sensors()));
     }
     dag::glove::ViewOptions view_options;
     view_options.title = "glove-view: " + port;
@@ -133,10 +149,13 @@ int main(int argc, char** argv) {
       }
       const double elapsed = Seconds() - start;
       stream.Stop();
-      if (!cv::imwrite(snapshot, view.Draw())) {
-        std::cerr << "glove-view: cannot write " << snapshot << "\n";
-        return 1;
+      std::vector<uchar> picture;
+      if (!cv::imencode(dag::Extension(snapshot), view.Draw(), picture)) {
+        return cli.Fail("cannot encode the picture as " + dag::Extension(snapshot));
       }
+      snapshot_file->Write(
+          std::string_view(reinterpret_cast<const char*>(picture.data()), picture.size()));
+      snapshot_file->Commit();
       std::printf("glove-view: %zu samples in %.2f s (%.1f per second from the glove)\n",
                   total.size(), elapsed, total.size() / std::max(elapsed, 1e-9));
       const std::string evaluate_what =
@@ -196,8 +215,7 @@ int main(int argc, char** argv) {
       }
     }
   } catch (const std::exception& e) {
-    std::cerr << "glove-view: " << e.what() << "\n";
-    return 1;
+    return cli.Fail(e.what());
   }
-  return 0;
+  return dag::kExitOk;
 }

@@ -75,10 +75,12 @@ std::string Trim(const std::string& s) {
   return s.substr(begin, end - begin + 1);
 }
 
-std::string FormatG(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", x);
-  return buf;
+// The shortest text that reads back as x, without a trailing ".0" (dagc's
+// settings._exact).
+std::string Exact(double x) {
+  std::string s = FormatDouble(x);
+  if (s.size() > 2 && s.compare(s.size() - 2, 2, ".0") == 0) s.resize(s.size() - 2);
+  return s;
 }
 
 double ParseValue(const std::string& setting, const std::string& text) {
@@ -175,9 +177,11 @@ std::vector<double> ParamsFromSettings(
     for (int i : targets) {
       const ParamInfo& p = model.param(i);
       if (p.has_lower() && !(p.lower <= value && value <= p.upper)) {
-        throw UsageError("--set " + setting + ": " + FormatG(value) +
-                           " is outside the bounds [" + FormatG(p.lower) + ", " +
-                           FormatG(p.upper) + "] of '" + p.name + "'");
+        // The value as the user wrote it, the bounds to every digit (as
+        // dagc's): a value just past a bound must not read as the bound.
+        throw UsageError("--set " + setting + ": " + text +
+                           " is outside the bounds [" + Exact(p.lower) + ", " +
+                           Exact(p.upper) + "] of '" + p.name + "'");
       }
       q[i] = value;
     }
@@ -330,41 +334,29 @@ std::string JsonString(const std::string& s) {
 namespace {
 
 // json.dumps(indent=1) layout: one element per line, one space per level.
+// Python's json.dumps(obj) without indent: one line, ", " and ": " between
+// items (the JSON of `dagc eval`, compact: spec/cli.md).
 class JsonWriter {
  public:
   void Key(const std::string& key, bool first) {
-    out_ += first ? "\n" : ",\n";
-    out_ += std::string(depth_, ' ') + JsonString(key) + ": ";
+    if (!first) out_ += ", ";
+    out_ += JsonString(key) + ": ";
   }
   template <typename Each>
   void List(size_t size, Each&& each) {
-    if (size == 0) {
-      out_ += "[]";
-      return;
-    }
     out_ += "[";
-    ++depth_;
     for (size_t i = 0; i < size; ++i) {
-      out_ += i == 0 ? "\n" : ",\n";
-      out_ += std::string(depth_, ' ');
+      if (i > 0) out_ += ", ";
       each(i);
     }
-    --depth_;
-    out_ += "\n" + std::string(depth_, ' ') + "]";
+    out_ += "]";
   }
   void Raw(const std::string& text) { out_ += text; }
-  void Open() {
-    out_ += "{";
-    ++depth_;
-  }
-  std::string Close() {
-    --depth_;
-    return out_ + "\n}\n";
-  }
+  void Open() { out_ += "{"; }
+  std::string Close() { return out_ + "}\n"; }
 
  private:
   std::string out_;
-  int depth_ = 0;
 };
 
 }  // namespace

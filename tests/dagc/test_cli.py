@@ -134,7 +134,7 @@ def test_dagc_check_loads_only_the_front_end(tmp_path):
     assert rc == "0", r.stderr
     loaded = loaded.split()
     assert not [m for m in loaded if m.startswith(("dagc.backend", "jinja2", "numpy"))], loaded
-    assert {f"dagc.{m}" for m in FRONT_END} >= set(loaded) - {"dagc", "dagc.cli"}, loaded
+    assert {f"dagc.{m}" for m in FRONT_END} >= set(loaded) - {"dagc", "dagc.cli", "dagc.outputs"}, loaded
 
 
 def test_front_end_modules_import_no_back_end():
@@ -170,7 +170,8 @@ def test_python_m_dagc_checks_with_the_front_end_alone():
     (["eval", "--bogus", "m.dag"], "unrecognized arguments: --bogus"),
     ([], "required: COMMAND"),
     (["eval"], "required: model ('dagc eval --help' shows the usage)"),
-    (["eval", "m.dag", "--set"], "argument --set: expected one argument"),
+    (["eval", "m.dag", "--set"], "--set needs a value ('dagc eval --help' shows"),
+    (["eval", "m.dag", "--bogus"], "unrecognized arguments: --bogus ('dagc eval --help'"),
     (["nonsense", "m.dag"], "invalid choice: 'nonsense'"),
     (["compile", "m.dag", "-o", "out", "--stream-bytes", "many"], "invalid int value"),
 ])

@@ -186,23 +186,23 @@ def run_program(*args):
 
 
 @pytest.mark.parametrize("program,args,words", [
-    (DAG_EVAL, ["--bogus"], "dag-eval: unexpected argument '--bogus'"),
-    (DAG_EVAL, ["--model"], "dag-eval: --model needs a value"),
-    (DAG_EVAL, [], "dag-eval: --model is required"),
-    (DAG_EVAL, ["--model", "fcae"], "dag-eval: --model fcae: no model 'fcae' is compiled "
+    (DAG_EVAL, ["--bogus"], "dag-eval: error: unknown option '--bogus' (dag-eval --help shows the usage)"),
+    (DAG_EVAL, ["--model"], "dag-eval: error: --model needs a value (dag-eval --help"),
+    (DAG_EVAL, [], "dag-eval: error: --model is required"),
+    (DAG_EVAL, ["--model", "fcae"], "dag-eval: error: --model fcae: no model 'fcae' is compiled "
                                     "in; did you mean 'face'?"),
     (DAG_EVAL, ["--model", "zzzzzzzz"], "no model 'zzzzzzzz' is compiled in (compiled in: "),
     (DAG_RENDER, ["--model", "face", "--output", "OUT.jpgx"],
      "OUT.jpgx: no image format has this extension (.png, .jpg"),
     (DAG_RENDER, ["--model", "face", "--output", "OUT"], "no image format has this extension"),
     (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--yaw", "0x10"],
-     "dag-render: --yaw wants degrees"),
+     "dag-render: error: --yaw wants degrees"),
     (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--pitch", "nan"],
-     "dag-render: --pitch wants degrees"),
+     "dag-render: error: --pitch wants degrees"),
     (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--set", "jaw=inf"],
-     "dag-render: --set jaw=inf: 'inf' is not a finite number"),
+     "dag-render: error: --set jaw=inf: 'inf' is not a finite number"),
     (DAG_RENDER, ["--model", "face", "--output", "OUT.png", "--lod"],
-     "dag-render: --lod needs a value"),
+     "dag-render: error: --lod needs a value"),
 ])
 def test_usage_mistakes_of_the_cxx_programs_are_one_line_exit_2(tmp_path, program, args,
                                                                  words):

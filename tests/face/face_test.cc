@@ -4,9 +4,11 @@
 #include "test_paths.h"  // DAG_*: paths of the tests' files
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <memory>
@@ -339,20 +341,20 @@ int CountLines(const std::string& path) {
   return n;
 }
 
-TEST(FaceTrackerProgram, MissingInputIsOneLineAndStatusTwo) {
+TEST(FaceTrackerProgram, MissingInputIsOneLineAndStatusOne) {
   const std::string out = testing::TempDir() + "/missing_track.jsonl";
   std::remove(out.c_str());
   std::string err;
   EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input /nonexistent/video.avi --output " + out +
                            " --no-display",
                        &err),
-            2);
+            1);
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
-  EXPECT_NE(err.find("error"), std::string::npos) << err;
+  EXPECT_NE(err.find("face-tracker: error: "), std::string::npos) << err;
   EXPECT_FALSE(Exists(out));
 }
 
-TEST(FaceTrackerProgram, UnreadableInputIsOneLineAndStatusTwo) {
+TEST(FaceTrackerProgram, UnreadableInputIsOneLineAndStatusOne) {
   const std::string bad = testing::TempDir() + "/not_a_video.avi";
   {
     std::ofstream f(bad);
@@ -365,7 +367,7 @@ TEST(FaceTrackerProgram, UnreadableInputIsOneLineAndStatusTwo) {
   EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + bad + " --output " + out + " --overlay " +
                            overlay + " --no-display",
                        &err),
-            2);
+            1);
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   EXPECT_FALSE(Exists(out));
   EXPECT_FALSE(Exists(overlay));
@@ -412,6 +414,127 @@ TEST(FaceSynthProgram, WritesVideoAndTruth) {
             0)
       << err;
   EXPECT_EQ(CountLines(out), 12);
+}
+
+// A small video of face-synth's, made once (the output tests below track it).
+const std::string& SmallVideo() {
+  static const std::string video = [] {
+    const std::string path = testing::TempDir() + "/small_synth.avi";
+    const std::string truth = testing::TempDir() + "/small_synth.jsonl";
+    std::system((std::string(DAG_FACE_SYNTH) + " -o " + path + " --truth " + truth +
+                 " --frames 6 --size 160x120 2>/dev/null")
+                    .c_str());
+    return path;
+  }();
+  return video;
+}
+
+bool IsCharacterDevice(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode);
+}
+
+// Outputs are checked before the work: one line at once, nothing tracked,
+// nothing written (they used to fail after the whole video, or never).
+TEST(FaceTrackerProgram, BadOutputsFailAtOnce) {
+  ASSERT_TRUE(Exists(SmallVideo()));
+  const std::string dir = testing::TempDir() + "/bad_outputs";
+  std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+  const std::string track = dir + "/track.jsonl";
+  const std::string run = std::string(DAG_FACE_TRACKER) + " --input " + SmallVideo() +
+                          " --no-display --output " + track;
+  const std::vector<std::pair<std::string, int>> cases = {
+      {" --plot " + dir + "/p.xyz", 2},
+      {" --plot " + dir + "/p", 2},
+      {" --plot /nonexistent/p.png", 1},
+      {" --times /nonexistent/t.json", 1},
+      {" --overlay /nonexistent/o.avi", 1},
+      {" --overlay " + dir + "/o.mp4", 2},
+      {" --plot " + track.substr(0, track.size() - 6) + ".png --times " + track, 2},
+  };
+  for (const auto& [options, status] : cases) {
+    std::string err;
+    EXPECT_EQ(RunCommand(run + options, &err), status) << options << ": " << err;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << options << ": " << err;
+    EXPECT_EQ(err.rfind("face-tracker: error: ", 0), 0u) << err;
+    EXPECT_FALSE(Exists(track)) << options;
+  }
+  std::string err;
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input", &err), 2);
+  EXPECT_EQ(err, "face-tracker: error: --input needs a value (face-tracker --help shows the usage)\n");
+}
+
+TEST(FaceTrackerProgram, DevNullStaysADeviceAndASymlinkIsFollowed) {
+  ASSERT_TRUE(Exists(SmallVideo()));
+  const std::string dir = testing::TempDir() + "/device_outputs";
+  std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+  ASSERT_EQ(symlink("/dev/null", (dir + "/overlay.avi").c_str()), 0);
+  ASSERT_EQ(symlink("real.jsonl", (dir + "/track.jsonl").c_str()), 0);
+  std::string err;
+  ASSERT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + SmallVideo() +
+                           " --no-display -o " + dir + "/track.jsonl --overlay " + dir +
+                           "/overlay.avi --times /dev/null",
+                       &err),
+            0)
+      << err;
+  EXPECT_TRUE(IsCharacterDevice("/dev/null"));
+  EXPECT_EQ(CountLines(dir + "/real.jsonl"), 6);
+  struct stat st;
+  ASSERT_EQ(lstat((dir + "/track.jsonl").c_str(), &st), 0);
+  EXPECT_TRUE(S_ISLNK(st.st_mode));
+  ASSERT_EQ(RunCommand("ls -A " + dir + " > " + dir + ".ls", &err), 0);
+  std::ifstream ls(dir + ".ls");
+  const std::string listing((std::istreambuf_iterator<char>(ls)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(listing, "overlay.avi\nreal.jsonl\ntrack.jsonl\n");
+}
+
+// A video cut short (its header still counts every frame) ends with a line
+// that says so; what was read is tracked.
+TEST(FaceTrackerProgram, ATruncatedVideoSaysSo) {
+  ASSERT_TRUE(Exists(SmallVideo()));
+  const std::string cut = testing::TempDir() + "/truncated.avi";
+  struct stat st;
+  ASSERT_EQ(stat(SmallVideo().c_str(), &st), 0);
+  std::string err;
+  ASSERT_EQ(RunCommand("head -c " + std::to_string(st.st_size / 2) + " " + SmallVideo() + " > " + cut, &err), 0);
+  const std::string out = testing::TempDir() + "/truncated.jsonl";
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + cut + " --no-display -o " + out, &err), 0)
+      << err;
+  EXPECT_NE(err.find("face-tracker: warning: " + cut + " ends after frame "), std::string::npos) << err;
+  EXPECT_NE(err.find(" of the 6 its header gives"), std::string::npos) << err;
+  EXPECT_GT(CountLines(out), 0);
+  EXPECT_LT(CountLines(out), 6);
+}
+
+TEST(FaceSynthProgram, OneFileForTwoOutputsIsRefusedBeforeAnyWork) {
+  const std::string dir = testing::TempDir() + "/synth_same";
+  std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+  std::string err;
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_SYNTH) + " --output " + dir + "/same.avi --truth " + dir +
+                           "/same.avi --frames 3",
+                       &err),
+            2);
+  EXPECT_EQ(err, "face-synth: error: --output and --truth are one file, " + dir +
+                     "/same.avi (face-synth --help shows the usage)\n");
+  EXPECT_FALSE(Exists(dir + "/same.avi"));
+  // A cut at or past the end would do nothing.
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_SYNTH) + " -o " + dir + "/v.avi --truth " + dir +
+                           "/t.jsonl --frames 3 --cut 3",
+                       &err),
+            2);
+  EXPECT_FALSE(Exists(dir + "/v.avi"));
+  // The truth to a full device: an error, and no video left either.
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_SYNTH) + " -o " + dir + "/v.avi --truth /dev/full --frames 3 "
+                           "--size 64x48",
+                       &err),
+            1);
+  EXPECT_NE(err.find("face-synth: error: cannot write /dev/full: No space left on device"), std::string::npos)
+      << err;
+  EXPECT_TRUE(IsCharacterDevice("/dev/full"));
+  ASSERT_EQ(RunCommand("ls -A " + dir + " > " + dir + ".ls", &err), 0);
+  std::ifstream ls(dir + ".ls");
+  const std::string listing((std::istreambuf_iterator<char>(ls)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(listing, "");
 }
 
 }  // namespace

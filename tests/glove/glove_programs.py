@@ -26,14 +26,14 @@ def arguments(doc, *names):
 
 def expect_error(cmd, status, program, what, says="", stdin="", env=None, timeout=120):
     """Runs cmd; true when it exits with `status` and its error is one line that starts
-    "PROGRAM: " and contains `says` (after it, only the usage: "usage: ..." and its
-    continuation lines). Prints ok or FAIL with the first line."""
+    "PROGRAM: error: " and contains `says` (spec/cli.md: nothing after it). Prints ok or
+    FAIL with the first line."""
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, input=stdin,
                        env=env)
     lines = r.stderr.strip("\n").splitlines() or [""]
     first, rest = lines[0], lines[1:]
-    one_line = not rest or rest[0].startswith("usage: ")
-    ok = (r.returncode == status and first.startswith(program + ": ") and says in first
+    one_line = not rest
+    ok = (r.returncode == status and first.startswith(program + ": error: ") and says in first
           and one_line)
     print(f"{'ok' if ok else 'FAIL'}: {what}: exit {r.returncode} (want {status}): {first}"
           + ("" if one_line else f" (then {rest[0]!r})"), flush=True)

@@ -14,6 +14,7 @@ add_executable(dag_runtime_tests
   visibility_test.cc
   ceres_test.cc
   evaluation_order_test.cc
+  output_file_test.cc
 )
 target_link_libraries(dag_runtime_tests PRIVATE
   dag_runtime GTest::gtest GTest::gtest_main dag_warnings)

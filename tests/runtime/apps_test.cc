@@ -1,7 +1,11 @@
 // dag-eval and dag-render as programs: exit codes, messages, outputs.
 #include <gtest/gtest.h>
-#include "test_paths.h"  // DAG_*: paths of the tests' files
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <fstream>
 
 #include <array>
 #include <cstdio>
@@ -9,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "test_paths.h"  // DAG_*: paths of the tests' files
 #include "test_util.h"
 
 namespace {
@@ -38,9 +43,11 @@ TEST(DagEvalTest, PrintsTheJsonAndExitsZero) {
   const CommandResult run = RunCommand(std::string(DAG_EVAL_BINARY) +
                                        " --model " + kCube + " --set width=2");
   EXPECT_EQ(run.status, 0) << run.output;
-  EXPECT_EQ(run.output.rfind("{\n \"model\": \"cube_simple\"", 0), 0u)
+  // Compact JSON, one line, as dagc eval prints it.
+  EXPECT_EQ(run.output.rfind("{\"model\": \"cube_simple\", \"params\": [", 0), 0u)
       << run.output;
-  EXPECT_NE(run.output.find("\n  2.0,\n"), std::string::npos);
+  EXPECT_NE(run.output.find("\"q\": [2.0, "), std::string::npos);
+  EXPECT_EQ(std::count(run.output.begin(), run.output.end(), '\n'), 1);
 }
 
 TEST(DagEvalTest, ErrorsAreMessagesWithExitOneOrTwoForUsage) {
@@ -130,6 +137,59 @@ TEST(DagRenderTest, BadArgumentsAreErrors) {
                  " --output /nonexistent/dir/x.png");
   EXPECT_EQ(run.status, 1);
   EXPECT_NE(run.output.find("cannot write"), std::string::npos) << run.output;
+}
+
+bool IsCharacterDevice(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode);
+}
+
+// The outputs of both programs as every program writes them (spec/cli.md,
+// "Output files"): a device in place, a full one an error, -o as --output.
+TEST(AppsOutputTest, DevicesAreWrittenInPlaceAndAFullOneIsAnError) {
+  const std::string eval = std::string(DAG_EVAL_BINARY) + " --model " + kCube;
+  CommandResult run = RunCommand(eval + " -o /dev/null");
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_TRUE(IsCharacterDevice("/dev/null"));
+  run = RunCommand(eval + " -o /dev/full");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(run.output, "dag-eval: error: cannot write /dev/full: No space left on device\n");
+  EXPECT_TRUE(IsCharacterDevice("/dev/full"));
+
+  // dag-render's format is the name's extension: a link named .png to the device.
+  const std::string dir = ::testing::TempDir() + "/apps_output_devices";
+  std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+  ASSERT_EQ(symlink("/dev/full", (dir + "/full.png").c_str()), 0);
+  ASSERT_EQ(symlink("/dev/null", (dir + "/null.png").c_str()), 0);
+  const std::string render = std::string(DAG_RENDER_BINARY) + " --model " + kCube + " --size 32x32";
+  run = RunCommand(render + " -o " + dir + "/full.png");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_NE(run.output.find("No space left on device"), std::string::npos) << run.output;
+  EXPECT_TRUE(IsCharacterDevice("/dev/full"));  // it used to be deleted
+  run = RunCommand(render + " --output " + dir + "/null.png");
+  EXPECT_EQ(run.status, 0) << run.output;
+  EXPECT_TRUE(IsCharacterDevice("/dev/null"));
+  // dag-eval's -o writes a file, whole; nothing else is left in the folder.
+  run = RunCommand(eval + " -o " + dir + "/cube.json");
+  EXPECT_EQ(run.status, 0) << run.output;
+  std::ifstream json(dir + "/cube.json");
+  std::string first;
+  std::getline(json, first);
+  EXPECT_EQ(first.rfind("{\"model\": \"cube_simple\"", 0), 0u);
+  run = RunCommand("ls -A " + dir);
+  EXPECT_EQ(run.output, "cube.json\nfull.png\nnull.png\n");
+}
+
+TEST(AppsOutputTest, HelpDescribesEveryOptionAndVersionIsOneLine) {
+  for (const std::string program : {DAG_EVAL_BINARY, DAG_RENDER_BINARY}) {
+    CommandResult run = RunCommand(program + " --help");
+    EXPECT_EQ(run.status, 0);
+    EXPECT_NE(run.output.find("\noptions:\n"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("  -o, --output "), std::string::npos) << run.output;
+    run = RunCommand(program + " --version");
+    EXPECT_EQ(run.status, 0);
+    EXPECT_EQ(std::count(run.output.begin(), run.output.end(), '\n'), 1) << run.output;
+  }
 }
 
 }  // namespace

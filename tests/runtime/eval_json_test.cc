@@ -1,6 +1,8 @@
 // dagc eval's JSON from C++: number formatting, --set parsing, the layout.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -116,13 +118,13 @@ TEST(LodFromOptionTest, FindsOrSaysWhatThereIs) {
 TEST(EvalJsonTest, LaysOutLikeDagcEval) {
   const auto model = dag::LoadIr(dag_test::DataPath("cube_simple.json"));
   const std::string json = dag::EvalJson(*model, {2.5, 0.5, 1.75});
-  EXPECT_EQ(json.substr(0, 50),
-            "{\n \"model\": \"cube_simple\",\n \"params\": [\n  \"width\",");
-  EXPECT_NE(
-      json.find(
-          " \"positions\": [\n  [\n   -1.25,\n   -0.25,\n   -0.875\n  ],"),
-      std::string::npos);
-  EXPECT_EQ(json.substr(json.size() - 4), "]\n}\n");
+  // Compact, as Python's json.dumps(obj): one line.
+  EXPECT_EQ(json.rfind("{\"model\": \"cube_simple\", \"params\": [\"width\", \"height\", ", 0),
+            0u);
+  EXPECT_NE(json.find("\"positions\": [[-1.25, -0.25, -0.875], ["),
+            std::string::npos);
+  EXPECT_EQ(json.substr(json.size() - 4), "]]}\n");
+  EXPECT_EQ(std::count(json.begin(), json.end(), '\n'), 1);
 }
 
 TEST(EvalJsonTest, LodSelectsItsNodes) {

@@ -5,11 +5,13 @@
 #ifndef DAG_CORE_H_
 #define DAG_CORE_H_
 
+#include "dag/command_line.h"
 #include "dag/eval_json.h"
 #include "dag/generated_model.h"
 #include "dag/interpreted_model.h"
 #include "dag/model.h"
 #include "dag/number.h"
+#include "dag/output_file.h"
 #include "dag/registry.h"
 
 #endif  // DAG_CORE_H_

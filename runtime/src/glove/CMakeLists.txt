@@ -17,8 +17,8 @@ add_library(dag_glove STATIC
   simulator.cc
   calibrate.cc
   view.cc
-  command_line.cc
   trackbars.cc
+  command_line.cc
 )
 target_include_directories(dag_glove
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/../../include>)

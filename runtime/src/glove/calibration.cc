@@ -1,10 +1,14 @@
 #include "dag/glove/calibration.h"
 
+#include "dag/output_file.h"
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "dag/output_file.h"
 
 namespace dag {
 namespace glove {
@@ -231,19 +235,9 @@ Calibration ReadCalibration(const std::string& path) {
 }
 
 void WriteCalibration(const Calibration& calibration, const std::string& path) {
-  const std::string text = CalibrationJson(calibration);
-  // Written whole or not at all: to a temporary beside it, then renamed.
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary);
-    if (!out) throw std::runtime_error("cannot write " + path);
-    out << text;
-    if (!out) throw std::runtime_error("cannot write " + path);
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    std::remove(temporary.c_str());
-    throw std::runtime_error("cannot write " + path);
-  }
+  // Written as every program's outputs are (dag/output_file.h): whole or
+  // not at all.
+  WriteOutputFile(path, CalibrationJson(calibration));
 }
 
 HandParams::HandParams(const Model& model) {

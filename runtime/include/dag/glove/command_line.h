@@ -1,69 +1,23 @@
-// The command line of a glove program: options that each take one value
-// ("--port PATH"), --help and -h, and the program's messages for mistakes --
-// one line "PROGRAM: what is wrong", then the usage, exit status 2.
+// The glove programs read their command lines as every program of the project
+// does (dag/command_line.h), and check a serial port before they wait on it.
 #ifndef DAG_GLOVE_COMMAND_LINE_H_
 #define DAG_GLOVE_COMMAND_LINE_H_
 
-#include <functional>
-#include <map>
-#include <optional>
 #include <string>
-#include <vector>
 
-#include "dag/number.h"
+#include "dag/command_line.h"
 
 namespace dag {
 namespace glove {
 
-class CommandLine {
- public:
-  // `usage`: the usage text, whole lines ("usage: PROGRAM ...\n").
-  CommandLine(std::string program, std::string usage);
+using CommandLine = dag::CommandLine;
 
-  // `--name VALUE`: take(VALUE) returns false when the value is not one the
-  // option takes, and the mistake is "NAME COMPLAINT"; take may also throw
-  // std::invalid_argument, whose message is the mistake.
-  void Option(const std::string& name, const std::string& complaint,
-              std::function<bool(const std::string&)> take);
-  // Any text.
-  void Text(const std::string& name, std::string* value);
-  // One of `choices`, written exactly so; the mistake is "NAME is A, B or C".
-  void Choice(const std::string& name, const std::vector<int>& choices,
-              int* value);
-  // A finite decimal number (dag/number.h) in [lo, hi].
-  void Number(const std::string& name, const std::string& complaint, double lo,
-              double hi, double* value);
-  // A whole number in [lo, hi] (dag::ParseWholeNumber).
-  template <typename Int>
-  void Whole(const std::string& name, const std::string& complaint,
-             long long lo, long long hi, Int* value) {
-    Option(name, complaint, [lo, hi, value](const std::string& text) {
-      long long n = 0;
-      if (!ParseWholeNumber(text, lo, hi, &n)) return false;
-      *value = static_cast<Int>(n);
-      return true;
-    });
-  }
-
-  // Reads argv in order. Returns the exit status when the program is to stop
-  // now: 0 after --help or -h (the usage on stderr), 2 after a mistake (an
-  // option that is not one of these, an option without its value, a value the
-  // option does not take: Usage). Otherwise nothing: every option given has
-  // been taken.
-  std::optional<int> Parse(int argc, const char* const* argv) const;
-
-  // "PROGRAM: message" (when not empty) and the usage on stderr; returns 2.
-  int Usage(const std::string& message) const;
-
- private:
-  struct Taker {
-    std::string complaint;
-    std::function<bool(const std::string&)> take;
-  };
-  std::string program_;
-  std::string usage_;
-  std::map<std::string, Taker> options_;
-};
+// "" when `path` can be a glove's serial port (a terminal device that can be
+// opened for reading and writing), else what is wrong with it, in a few words
+// after "--port PATH: " -- "no such file", "a regular file, not a serial
+// port", "not a terminal (Inappropriate ioctl for device)". Programs check it
+// at once, before they retry a port that comes and goes.
+std::string SerialPortProblem(const std::string& path);
 
 }  // namespace glove
 }  // namespace dag
