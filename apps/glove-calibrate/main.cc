@@ -5,6 +5,8 @@
 //                   [--samples N] [--settle SECONDS]
 // Before each pose it prints "POSE <name>: <instruction>" and waits for a line
 // on stdin; then it records the pose's samples.
+#include <glog/logging.h>
+
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -66,6 +68,10 @@ int main(int argc, char** argv) {
   cli.Number("--settle", "wants seconds, 0..60", 0.0, 60.0, &settle)
       .Help("SECONDS", "time to settle into a pose before its samples count (default 0.5)");
   if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
+  // Ceres's own log lines ("Terminating: Residual and Jacobian evaluation
+  // failed.") are not this program's messages: it reports the solve itself.
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_minloglevel = google::GLOG_FATAL;
   if (port.empty()) return cli.Usage("--port is required");
   if (output.empty()) return cli.Usage("--output is required");
   const std::string same = dag::SameOutputs({{"--output", output}, {"--record", record}});

@@ -79,11 +79,65 @@ def main():
     for program, name in ((cal, "glove-calibrate"), (view, "glove-view")):
         checks.append(expect_error([program, "--port", link, "--baud", " 9600"], 2, name,
                                    "--baud ' 9600'", "--baud"))
+    # A --port that is no serial port, or none: one line at once (an ordinary file or
+    # /dev/null aborted with an uncaught exception, exit 134; a missing one meant 30 s of
+    # silence, then "Bad file descriptor").
+    plain = os.path.join(args.work, "plain_file")
+    with open(plain, "w") as f:
+        f.write("not a port\n")
+    for program, name, rest in ((cal, "glove-calibrate", ["-o", out]),
+                                (view, "glove-view", ["--calibration", args.truth,
+                                                      "--snapshot",
+                                                      os.path.join(args.work, "v.png")])):
+        for port, says in ((plain, "a regular file, not a serial port"),
+                           ("/dev/null", "not a serial port"),
+                           (os.path.join(args.work, "no_port"), "no such file")):
+            checks.append(expect_error([program, "--port", port] + rest, 1, name,
+                                       f"--port {port}", f"--port {port}: {says}",
+                                       timeout=10))
+    # Outputs are checked before the protocol starts.
+    checks.append(expect_error([cal, "--port", plain, "--output", "/nonexistent/c.json"], 1,
+                               "glove-calibrate", "--output in a missing directory",
+                               "cannot write /nonexistent/c.json: no directory", timeout=10))
+    checks.append(expect_error([view, "--port", plain, "--calibration", args.truth,
+                                "--snapshot", os.path.join(args.work, "v.xyz")], 2,
+                               "glove-view", "--snapshot v.xyz", "no image format",
+                               timeout=10))
+    checks.append(expect_error([cal, "--port"], 2, "glove-calibrate", "--port without a value",
+                               "--port needs a value (glove-calibrate --help"))
+    # --help describes every option, on standard output; --version is one line.
+    for program, name in ((sim, "glove-sim"), (cal, "glove-calibrate"), (view, "glove-view")):
+        r = subprocess.run([program, "--help"], capture_output=True, text=True)
+        options = [l for l in r.stdout.splitlines() if l.startswith("  -")]
+        described = all(len(l.split(None, 2 if " " in l.strip().split(", ")[-1] else 1)) > 2
+                        or l.strip() for l in options)
+        undescribed = [l for l in options if len(l) <= 28 or not l[28:].strip()]
+        ok = r.returncode == 0 and r.stdout.startswith(f"usage: {name} ") and options and \
+            described and not undescribed and r.stderr == ""
+        print(f"{'ok' if ok else 'FAIL'}: {name} --help: {len(options)} options, "
+              f"undescribed: {undescribed}", flush=True)
+        checks.append(ok)
+        r = subprocess.run([program, "--version"], capture_output=True, text=True)
+        ok = r.returncode == 0 and re.fullmatch(rf"{name} \d+\.\d+\.\d+\n", r.stdout)
+        print(f"{'ok' if ok else 'FAIL'}: {name} --version: {r.stdout!r}", flush=True)
+        checks.append(bool(ok))
     # The input ends before the last pose: nothing written.
     with GloveSim(args.bin, link, args.truth, seed=1):
         checks.append(expect_error([cal, "--port", link, "--output", out, "--samples", "10"],
                                    1, "glove-calibrate", "the input ends after two poses",
                                    "nothing written", stdin="\n\n"))
+        # A solve that fails (an initial gain of 1e308: Ceres FAILURE, RMS -nan) writes
+        # nothing and exits 1; it used to write the calibration and exit 0.
+        huge = os.path.join(args.work, "huge_gain.json")
+        with open(args.truth) as f:
+            calib = json.load(f)
+        calib["gain"] = [1e308] * len(calib["gain"])
+        with open(huge, "w") as f:
+            json.dump(calib, f)
+        checks.append(expect_error([cal, "--port", link, "-o", out, "--samples", "10",
+                                    "--settle", "0", "--initial", huge], 1,
+                                   "glove-calibrate", "a solve that fails",
+                                   "the solve failed (not finite)", stdin="\n" * 100))
     checks.append(nothing_written(out))
     # Unplugged for 0.25 s of every 0.5 (the unit's clock at 20x): the first pose's 100
     # samples span several unplugs; then the input ends.
