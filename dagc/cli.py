@@ -101,11 +101,61 @@ def cmd_eval(args) -> int:
             check_lod([l.name for l in m.lods], args.lod)
         except SettingError as e:
             raise UsageError(str(e)) from None
+    if args.batch is not None:
+        return _eval_batch(m, args, out)
     q = parse_sets(m, args.set or [])
     # Compact: one line (the face's Jacobian is 630 KB of one number a line indented).
     write_output(out, json.dumps(eval_json(m, q, args.lod, os.path.normpath(args.model)),
                                  allow_nan=False) + "\n")
     return 0
+
+
+def _batch_settings(line: str) -> list[str]:
+    """One line of `dagc eval --batch`: a JSON object of name -> number, as settings."""
+    class Number(str):  # a JSON number's text, as the user wrote it
+        pass
+
+    try:
+        obj = json.loads(line, parse_float=Number, parse_int=Number,
+                         parse_constant=Number)
+    except ValueError as e:
+        raise UsageError(f"not a JSON object ({e.msg})") from None
+    if not isinstance(obj, dict):
+        raise UsageError("not a JSON object of parameter names and numbers")
+    sets = []
+    for name, value in obj.items():
+        if not isinstance(value, Number):
+            raise UsageError(f"'{name}': {json.dumps(value)} is not a number")
+        sets.append(f"{name}={value}")
+    return sets
+
+
+def _eval_batch(m: ir.Model, args, out) -> int:
+    """`dagc eval --batch FILE`: one evaluation per line of FILE (a JSON object of
+    parameters, applied after the --set ones), one JSON line out per line in, in order;
+    a line that cannot be evaluated is `{"line": N, "error": MESSAGE}` in its place
+    (and on standard error), and the exit status is then 1."""
+    base = list(args.set or [])
+    parse_sets(m, base)  # a bad --set is a usage error before any line
+    source = os.path.normpath(args.model)
+    failed = 0
+    inp = sys.stdin if args.batch == "-" else open(args.batch, encoding="utf-8")
+    with inp, output_file(out) as f:
+        for n, line in enumerate(inp, 1):
+            if not line.strip():
+                continue
+            try:
+                q = parse_sets(m, base + _batch_settings(line))
+                text = json.dumps(eval_json(m, q, args.lod, source), allow_nan=False)
+            except (UsageError, DagError) as e:
+                message = str(e) if isinstance(e, UsageError) else e.render(SOURCES)
+                message = message.replace("\n", "; ").removeprefix("--set ")
+                print(f"dagc: error: {args.batch}:{n}: {message}", file=sys.stderr)
+                text = json.dumps({"line": n, "error": message})
+                failed += 1
+            f.write(text + "\n")
+            f.flush()
+    return 1 if failed else 0
 
 
 def cmd_ir(args) -> int:
@@ -257,6 +307,10 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--lod", metavar="NAME", help="only this level of detail's nodes")
     c.add_argument("-o", "--output", metavar="FILE",
                    help="where the JSON goes (default -, standard output)")
+    c.add_argument("--batch", metavar="FILE",
+                   help="one evaluation per line of FILE (- for standard input): a JSON "
+                        "object of parameter names and values, applied after --set; one "
+                        "JSON line out per line in")
     c.set_defaults(fn=cmd_eval)
 
     c = sub.add_parser("ir", help="write the model's DAG as JSON for the runtime's interpreter")

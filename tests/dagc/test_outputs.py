@@ -170,3 +170,33 @@ def test_every_option_is_described():
             words = line.split("  ")
             assert len([w for w in words if w.strip()]) >= 2 or \
                 lines[i + 1].startswith(" " * 10), (command, line)
+
+
+def test_eval_batch_is_one_line_out_per_line_in_and_reports_each(tmp_path):
+    lines = ['{"width": 2}', '{"width": 1e9}', "", '{"height": 0.5, "depth": 3}',
+             '{"wdth": 1}', "[1]"]
+    batch = tmp_path / "batch.jsonl"
+    batch.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.jsonl"
+    r = run_dagc("eval", CUBE, "--set", "depth=2", "--batch", str(batch), "-o", str(out))
+    assert r.returncode == 1  # some lines failed
+    got = [json.loads(l) for l in out.read_text().splitlines()]
+    assert len(got) == 5  # the blank line has none
+    # Each evaluation as `dagc eval` alone gives it, the --set applied first.
+    for result, sets in ((got[0], ["depth=2", "width=2"]),
+                         (got[2], ["depth=2", "height=0.5", "depth=3"])):
+        alone = run_dagc("eval", CUBE, *[a for s in sets for a in ("--set", s)])
+        assert result == json.loads(alone.stdout)
+    assert got[1] == {"line": 2, "error": "width=1e9: 1e9 is outside the bounds "
+                                          "[0.01, 100] of 'width'"}
+    assert got[3]["line"] == 5 and "did you mean 'width'?" in got[3]["error"]
+    assert got[4]["line"] == 6 and "not a JSON object" in got[4]["error"]
+    assert r.stderr.splitlines() == [f"dagc: error: {batch}:{e['line']}: {e['error']}"
+                                     for e in (got[1], got[3], got[4])]
+
+
+def test_eval_batch_reads_standard_input():
+    r = subprocess.run([DAGC, "eval", CUBE, "--batch", "-"], input='{"width": 3}\n' * 3,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert [json.loads(l)["q"][0] for l in r.stdout.splitlines()] == [3.0] * 3
