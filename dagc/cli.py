@@ -168,6 +168,12 @@ def cmd_ir(args) -> int:
 
 def cmd_compile(args) -> int:
     t0 = time.perf_counter()
+    # The output directory is compile's output and is made; the depfile (often inside
+    # it: dagc_add_model's DIR/model.d) is checked as every output is.
+    try:
+        os.makedirs(args.output, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"cannot write {args.output}: {e.strerror}") from None
     depfile = check_output(args.depfile)
     m = _load(args.model)
     from . import backend

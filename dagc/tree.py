@@ -16,6 +16,7 @@ import os
 from . import deps
 from .backend import generate
 from .frontend import load_model, model_name
+from .outputs import write_output
 
 # Files in generated/ that are not generated code.
 KEEP = {"README.md", ".gitattributes"}
@@ -84,8 +85,7 @@ def update(models_dir: str, generated_dir: str) -> list:
         if actual.get(rel) != text:
             path = os.path.join(generated_dir, rel)
             os.makedirs(os.path.dirname(path), exist_ok=True)
-            with open(path, "w", encoding="utf-8", newline="\n") as f:
-                f.write(text)
+            write_output(path, text)  # whole or not at all, as every output
             changed.append(path)
     for rel in actual:
         if rel not in expected:
@@ -130,7 +130,6 @@ def update_derived(root: str) -> list:
     for rel, text in expected_derived(root).items():
         if actual.get(rel) != text:
             path = os.path.join(root, rel)
-            with open(path, "w", encoding="utf-8", newline="\n") as f:
-                f.write(text)
+            write_output(path, text)
             changed.append(path)
     return changed
