@@ -23,15 +23,20 @@ int main(int argc, char** argv) {
   cli.Text("--model", &model_name)
       .Help("NAME|FILE.json",
             "a model compiled in (--list), or an IR file of `dagc ir`");
-  cli.Option("--set", "", [&](const std::string& value) {
-       settings.push_back(value);
-       return true;
-     }).Help("NAME=VALUE", "a parameter's value (repeatable; spec/cli.md#--set)");
-  cli.Text("--lod", &lod_name).Help("NAME", "the nodes of this level of detail");
+  cli.Option("--set", "",
+             [&](const std::string& value) {
+               settings.push_back(value);
+               return true;
+             })
+      .Help("NAME=VALUE",
+            "a parameter's value (repeatable; spec/cli.md#--set)");
+  cli.Text("--lod", &lod_name)
+      .Help("NAME", "the nodes of this level of detail");
   cli.Text("--output", &output)
       .Alias("-o")
       .Help("FILE", "where the JSON goes (default -, standard output)");
-  cli.Flag("--list", &list).Help("", "print the names of the compiled-in models");
+  cli.Flag("--list", &list)
+      .Help("", "print the names of the compiled-in models");
   if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
   if (list) {
     for (const std::string& name : dag::ModelRegistry::Global().Names()) {

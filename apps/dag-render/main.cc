@@ -48,12 +48,16 @@ int main(int argc, char** argv) {
       "A model at its parameters drawn by the runtime's software renderer, "
       "the camera\nfitted to the model (spec/cli.md).");
   cli.Text("--model", &o.model)
-      .Help("NAME|FILE.json",
-            "a model compiled in (dag-eval --list), or an IR file of `dagc ir`");
-  cli.Option("--set", "", [&](const std::string& value) {
-       o.settings.push_back(value);
-       return true;
-     }).Help("NAME=VALUE", "a parameter's value (repeatable; spec/cli.md#--set)");
+      .Help(
+          "NAME|FILE.json",
+          "a model compiled in (dag-eval --list), or an IR file of `dagc ir`");
+  cli.Option("--set", "",
+             [&](const std::string& value) {
+               o.settings.push_back(value);
+               return true;
+             })
+      .Help("NAME=VALUE",
+            "a parameter's value (repeatable; spec/cli.md#--set)");
   cli.Text("--output", &o.output)
       .Alias("-o")
       .Help("OUT.png",
@@ -65,13 +69,17 @@ int main(int argc, char** argv) {
              })
       .Help("WxH", "the picture's size in pixels (default 640x480)");
   cli.Number("--yaw", "wants degrees", -kAny, kAny, &o.yaw)
-      .Help("DEG", "turns the camera about the vertical axis (positive: towards +x)");
+      .Help("DEG",
+            "turns the camera about the vertical axis (positive: towards +x)");
   cli.Number("--pitch", "wants degrees", -kAny, kAny, &o.pitch)
       .Help("DEG", "raises the camera (positive: from above)");
-  cli.Flag("--wireframe", &o.wireframe).Help("", "the triangles' edges over the shading");
+  cli.Flag("--wireframe", &o.wireframe)
+      .Help("", "the triangles' edges over the shading");
   cli.Flag("--nodes", &o.nodes).Help("", "every normal node as a dot");
-  cli.Flag("--landmarks", &o.landmarks).Help("", "each landmark as a red dot with its name");
-  cli.Text("--lod", &o.lod).Help("NAME", "this level of detail's nodes as markers");
+  cli.Flag("--landmarks", &o.landmarks)
+      .Help("", "each landmark as a red dot with its name");
+  cli.Text("--lod", &o.lod)
+      .Help("NAME", "this level of detail's nodes as markers");
   if (const std::optional<int> stop = cli.Parse(argc, argv)) return *stop;
   if (o.model.empty()) return cli.Usage("--model is required");
   if (o.output.empty()) return cli.Usage("--output is required");

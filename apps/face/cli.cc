@@ -9,7 +9,8 @@ bool ParseRange(const std::string& text, std::pair<int, int>* range) {
   long long a = 0, b = 0;
   if (colon == std::string::npos ||
       !dag::ParseWholeNumber(text.substr(0, colon), 0, 1 << 30, &a) ||
-      !dag::ParseWholeNumber(text.substr(colon + 1), 0, 1 << 30, &b) || a >= b) {
+      !dag::ParseWholeNumber(text.substr(colon + 1), 0, 1 << 30, &b) ||
+      a >= b) {
     return false;
   }
   *range = {static_cast<int>(a), static_cast<int>(b)};

@@ -88,7 +88,8 @@ CommandLine::Entry& CommandLine::Choice(const std::string& name,
     return false;
   });
   std::string metavar;
-  for (int c : choices) metavar += (metavar.empty() ? "" : "|") + std::to_string(c);
+  for (int c : choices)
+    metavar += (metavar.empty() ? "" : "|") + std::to_string(c);
   e.metavar_ = metavar;
   return e;
 }
@@ -168,7 +169,8 @@ int CommandLine::Fail(const std::string& message) const {
 std::string CommandLine::HelpText() const {
   std::string out = "usage: " + usage_;
   if (out.back() != '\n') out += "\n";
-  if (!about_.empty()) out += "\n" + about_ + (about_.back() == '\n' ? "" : "\n");
+  if (!about_.empty())
+    out += "\n" + about_ + (about_.back() == '\n' ? "" : "\n");
   out += "\noptions:\n";
   auto line = [&out](std::string names, const std::string& text) {
     names = "  " + names;
@@ -195,7 +197,8 @@ bool ParseSize(const std::string& text, int lo, int hi, int* width,
                int* height) {
   const size_t x = text.find('x');
   long long w = 0, h = 0;
-  if (x == std::string::npos || !ParseWholeNumber(text.substr(0, x), lo, hi, &w) ||
+  if (x == std::string::npos ||
+      !ParseWholeNumber(text.substr(0, x), lo, hi, &w) ||
       !ParseWholeNumber(text.substr(x + 1), lo, hi, &h)) {
     return false;
   }
@@ -211,12 +214,15 @@ namespace {
 std::string Identity(const std::string& path) {
   struct stat st;
   if (stat(path.c_str(), &st) == 0) {
-    return "inode " + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+    return "inode " + std::to_string(st.st_dev) + ":" +
+           std::to_string(st.st_ino);
   }
   const size_t slash = path.find_last_of('/');
-  const std::string dir =
-      slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-  const std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+  const std::string dir = slash == std::string::npos ? "."
+                          : slash == 0               ? "/"
+                                                     : path.substr(0, slash);
+  const std::string name =
+      slash == std::string::npos ? path : path.substr(slash + 1);
   char real[PATH_MAX];
   if (realpath(dir.c_str(), real) == nullptr) return "path " + path;
   return "path " + std::string(real) + "/" + name;
@@ -232,7 +238,8 @@ std::string SameOutputs(
     for (size_t j = i + 1; j < option_and_path.size(); ++j) {
       const auto& [b, pb] = option_and_path[j];
       if (pb.empty()) continue;
-      const bool same = pa == "-" || pb == "-" ? pa == pb : Identity(pa) == Identity(pb);
+      const bool same =
+          pa == "-" || pb == "-" ? pa == pb : Identity(pa) == Identity(pb);
       // A device (/dev/null) takes any number of writers.
       struct stat st;
       const bool device = stat(pa.c_str(), &st) == 0 && S_ISCHR(st.st_mode);

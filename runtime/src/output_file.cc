@@ -88,7 +88,8 @@ std::string Extension(const std::string& path) {
   const size_t dot = name.find_last_of('.');
   if (dot == std::string::npos || dot == 0) return "";
   std::string ext = name.substr(dot);
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char& c : ext)
+    c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return ext;
 }
 
@@ -111,7 +112,8 @@ OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
       const ssize_t n = readlink(target_.c_str(), link, sizeof link - 1);
       if (n < 0) Fail("cannot write", errno);
       link[n] = '\0';
-      target_ = link[0] == '/' ? std::string(link) : Directory(target_) + "/" + link;
+      target_ =
+          link[0] == '/' ? std::string(link) : Directory(target_) + "/" + link;
       continue;
     }
     if (S_ISDIR(st.st_mode)) Fail("cannot write", EISDIR);
@@ -168,11 +170,12 @@ const std::string& OutputFile::WriterPath() {
     if (link_.empty()) {
       const char* tmp = std::getenv("TMPDIR");
       static std::atomic<int> serial{0};
-      const std::string link = std::string(tmp != nullptr && *tmp ? tmp : "/tmp") +
-                               "/.dag-output." + std::to_string(getpid()) + "." +
-                               std::to_string(serial++) + ext;
+      const std::string link =
+          std::string(tmp != nullptr && *tmp ? tmp : "/tmp") + "/.dag-output." +
+          std::to_string(getpid()) + "." + std::to_string(serial++) + ext;
       unlink(link.c_str());
-      if (symlink(target_.c_str(), link.c_str()) != 0) Fail("cannot write", errno);
+      if (symlink(target_.c_str(), link.c_str()) != 0)
+        Fail("cannot write", errno);
       link_ = link;
       slot_ = Register(link_);
     }

@@ -12,8 +12,8 @@
 
 #include <climits>
 #include <csignal>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -63,7 +63,7 @@ TEST(OutputFileTest, ARegularFileIsReplacedWholeAndKeepsItsMode) {
     dag::OutputFile out(path);
     EXPECT_FALSE(out.in_place());
     out.Write("new ");
-    EXPECT_EQ(Read(path), "old\n");  // not yet
+    EXPECT_EQ(Read(path), "old\n");    // not yet
     EXPECT_EQ(Files(dir).size(), 2u);  // the temporary beside it
     out.Write("text\n");
     out.Commit();

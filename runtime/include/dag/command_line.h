@@ -113,8 +113,8 @@ class CommandLine {
   std::string program_;
   std::string usage_;
   std::string about_;
-  std::vector<std::string> order_;       // names, as registered
-  std::map<std::string, Entry> entries_;  // by name
+  std::vector<std::string> order_;              // names, as registered
+  std::map<std::string, Entry> entries_;        // by name
   std::map<std::string, std::string> aliases_;  // alias -> name
 };
 
