@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   if (!same.empty()) return cli.Usage(same);
   try {
     dag::OutputFile video(output), truth(truth_path);  // checked before the work
-    const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
+    const std::unique_ptr<dag::Model> model = dag::ModelFromOption(model_name);
     dag::face::FaceSynth synth(*model, o);
     cv::VideoWriter writer(video.WriterPath(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
                            o.fps, cv::Size(o.width, o.height));

@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
     if (!overlay.empty()) overlay_file = std::make_unique<dag::OutputFile>(overlay);
     if (!plot.empty()) plot_file = std::make_unique<dag::OutputFile>(plot);
     if (!times_path.empty()) times_file = std::make_unique<dag::OutputFile>(times_path);
-    const std::unique_ptr<dag::Model> model = dag::LoadModel(model_name);
+    const std::unique_ptr<dag::Model> model = dag::ModelFromOption(model_name);
     cv::VideoCapture video;
     // OpenCV and FFmpeg write their own complaints about a bad file to stderr;
     // face-tracker says it once, in its own words.

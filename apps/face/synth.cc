@@ -57,7 +57,7 @@ cv::Mat PaintTexture(const Model& model, const std::vector<double>& neutral,
   auto landmark = [&](const char* name) {
     const int l = model.FindLandmark(name);
     if (l < 0) {
-      throw std::invalid_argument(std::string("face-synth: the model has no landmark ") +
+      throw std::invalid_argument(std::string("the model has no landmark ") +
                                   name);
     }
     const int n = model.landmarks()[l].node;
@@ -173,7 +173,7 @@ FaceSynth::FaceSynth(const Model& model, SynthOptions options)
       options_(std::move(options)),
       camera_(VideoCamera(options_.width, options_.height, options_.fov_deg)),
       noise_rng_(options_.noise_seed) {
-  if (options_.frames < 1) throw std::invalid_argument("face-synth: no frames");
+  if (options_.frames < 1) throw std::invalid_argument("no frames");
   const std::vector<double> neutral = model_.EvaluateAt(model_.DefaultParams(), false).positions;
   for (int n = 0; n < model_.num_nodes(); ++n) {
     uvs_.emplace_back((neutral[3 * n] - kTexX0) / (kTexX1 - kTexX0),

@@ -537,5 +537,24 @@ TEST(FaceSynthProgram, OneFileForTwoOutputsIsRefusedBeforeAnyWork) {
   EXPECT_EQ(listing, "");
 }
 
+// One prefix, never doubled ("face-synth: error: face-synth: ..."); a model
+// name no model has is a usage error with the nearest name, as in dag-eval.
+TEST(FaceSynthProgram, ModelMistakesAreOneLineWithOnePrefix) {
+  const std::string dir = testing::TempDir() + "/synth_models";
+  std::system(("rm -rf " + dir + " && mkdir -p " + dir).c_str());
+  const std::string run =
+      std::string(DAG_FACE_SYNTH) + " -o " + dir + "/v.avi --truth " + dir + "/t.jsonl --frames 2 --model ";
+  std::string err;
+  EXPECT_EQ(RunCommand(run + "fcae", &err), 2);
+  EXPECT_EQ(err.rfind("face-synth: error: --model fcae: no model 'fcae' is compiled in; did you mean 'face'?", 0), 0u)
+      << err;
+  EXPECT_EQ(RunCommand(run + "hand", &err), 1);
+  EXPECT_EQ(err, "face-synth: error: the model has no landmark right_eye_outer\n");
+  EXPECT_EQ(RunCommand(std::string(DAG_FACE_TRACKER) + " --input " + dir + "/none.avi --model fcae", &err), 1);
+  EXPECT_EQ(RunCommand("ls -A " + dir + " > " + dir + ".ls", &err), 0);
+  std::ifstream ls(dir + ".ls");
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(ls)), std::istreambuf_iterator<char>()), "");
+}
+
 }  // namespace
 }  // namespace dag::face
