@@ -71,11 +71,18 @@ def test_a_symlink_is_followed_and_stays(tmp_path, command, ext, extra):
 def test_a_fifo_is_written_in_place_for_its_reader(tmp_path, command, ext, extra):
     fifo = tmp_path / ("fifo" + ext)
     os.mkfifo(fifo)
+    # Held open for reading and writing while dagc runs, so that the reader never waits
+    # for a writer that does not come (a FIFO replaced by a file): it sees the end of
+    # the data once dagc and this end are closed.
+    keep = os.open(fifo, os.O_RDWR)
+    read_end = open(fifo)  # opened here, read by the thread
     got = []
-    reader = threading.Thread(target=lambda: got.append(open(fifo).read()))
+    reader = threading.Thread(target=lambda: got.append(read_end.read()))
     reader.start()
     r = run_dagc(command, CUBE, "-o", str(fifo), *extra)
+    os.close(keep)
     reader.join()
+    read_end.close()
     assert r.returncode == 0, r.stderr
     assert "cube_ghost" in got[0]
     assert stat.S_ISFIFO(os.stat(fifo).st_mode)

@@ -5,6 +5,7 @@
 #include "dag/output_file.h"
 
 #include <dirent.h>
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -110,10 +111,23 @@ TEST(OutputFileTest, AFullDeviceIsAnErrorAndStaysADevice) {
 TEST(OutputFileTest, AFifoIsWrittenInPlaceForItsReader) {
   const std::string dir = TestDir(), fifo = dir + "/fifo.json";
   ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  // Held open for reading and writing meanwhile, so that the reader never
+  // waits for a writer that does not come (a FIFO replaced by a file): it sees
+  // the end of the data once the output and this end are closed.
+  const int keep = open(fifo.c_str(), O_RDWR);
+  ASSERT_GE(keep, 0);
+  const int read_end = open(fifo.c_str(), O_RDONLY);  // read by the thread
+  ASSERT_GE(read_end, 0);
   std::string got;
-  std::thread reader([&] { got = Read(fifo); });
+  std::thread reader([&] {
+    char buffer[256];
+    ssize_t n;
+    while ((n = read(read_end, buffer, sizeof buffer)) > 0) got.append(buffer, n);
+  });
   dag::WriteOutputFile(fifo, "{\"a\": 1}\n");
+  close(keep);
   reader.join();
+  close(read_end);
   EXPECT_EQ(got, "{\"a\": 1}\n");
   struct stat st;
   ASSERT_EQ(lstat(fifo.c_str(), &st), 0);
