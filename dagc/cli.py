@@ -14,7 +14,7 @@ import warnings
 from collections import Counter
 
 from . import ir
-from .diagnostics import DagError, SOURCES
+from .diagnostics import DagError, SOURCES, take_warnings
 from .outputs import OutputError, check as check_output, output_file, output_path, \
     write_output
 
@@ -368,6 +368,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def print_warnings() -> None:
+    """The front end's warnings, on stderr: they never change the exit status."""
+    for w in take_warnings():
+        print(w.render(SOURCES), file=sys.stderr)
+
+
 def main(argv=None) -> int:
     # The process-wide switches, set here for the command and nowhere in the library:
     # - what goes wrong is reported as a diagnostic; a library's warning (numpy's "invalid
@@ -387,9 +393,12 @@ def main(argv=None) -> int:
     if extra:  # a command's unknown option is that command's usage error
         parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     try:
-        return args.fn(args)
+        code = args.fn(args)
+        print_warnings()
+        return code
     except DagError as e:
         sys.stdout.flush()
+        print_warnings()
         print(e.render(SOURCES), file=sys.stderr)
         n = len(e.diagnostics)
         if n > 1:

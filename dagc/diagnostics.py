@@ -48,13 +48,14 @@ class Diagnostic:
     loc: Location
     message: str
     notes: list[Note] = field(default_factory=list)
+    severity: str = "error"         # or "warning": reported, never failing the command
 
     def render(self, sources: "SourceCache") -> str:
         out = []
         for imp in reversed(self.loc.chain):
             f, l, c = imp
             out.append(f"{f}:{l}:{c}: note: in the file imported from here")
-        out.append(f"{self.loc}: error: {self.message}")
+        out.append(f"{self.loc}: {self.severity}: {self.message}")
         out.extend(sources.excerpt(self.loc))
         for n in self.notes:
             out.append(f"{n.loc}: note: {n.message}")
@@ -95,6 +96,23 @@ def read_text(path: str, at: Location) -> str:
 
 def error(loc: Location, message: str, *notes: Note) -> DagError:
     return DagError(Diagnostic(loc, message, list(notes)))
+
+
+# Warnings found so far: the front end adds them (warn), the CLI prints and clears them
+# (take_warnings). A warning never stops the compile.
+WARNINGS: list[Diagnostic] = []
+
+
+def warn(loc: Location, message: str) -> None:
+    d = Diagnostic(loc, message, severity="warning")
+    if not any(w.loc == loc and w.message == message for w in WARNINGS):
+        WARNINGS.append(d)
+
+
+def take_warnings() -> list[Diagnostic]:
+    out = list(WARNINGS)
+    WARNINGS.clear()
+    return out
 
 
 class SourceCache:

@@ -329,12 +329,12 @@ class Expressions:
                 if isinstance(v, FnV):
                     return self.call_fn(v, e, ctx)
                 raise error(e.func_loc, f"'{f}' is {a_type(v)}, not a function")
+        sym = self.scopes.symbols.get(f)
+        if sym is not None and sym.kind == "fn":   # a user's function hides a built-in
+            return self.call_fn(sym.value, e, ctx)
         builtin = REGISTRY.get(f)
         if builtin is not None:
             return builtin.call(self, e, ctx)
-        sym = self.scopes.symbols.get(f)
-        if sym is not None and sym.kind == "fn":
-            return self.call_fn(sym.value, e, ctx)
         if sym is not None:
             raise error(e.func_loc, f"'{f}' is a {sym.kind}, not a function")
         if f in self.scopes.poisoned:

@@ -17,7 +17,7 @@ from typing import Callable, Optional
 
 from .algebra import vref
 from .builtins import ALL_FUNCS
-from .diagnostics import Location, Note, error
+from .diagnostics import Location, Note, error, warn
 from .values import FnV, FrameV
 
 # Built-in constants: names that mean a number wherever no local name hides them.
@@ -120,9 +120,11 @@ class Scopes:
         return sym
 
     def check_new_name(self, name: str, loc: Location):
-        """Names a definition cannot take: the built-in constants."""
+        """A definition that takes a built-in constant's name hides it where the definition
+        is visible (models written before 2026-12-15 define `let pi = ...;`): a warning."""
         if name in CONSTANTS:
-            raise error(loc, f"'{name}' is a built-in constant and cannot be redefined")
+            warn(loc, f"'{name}' hides the built-in constant '{name}' where this "
+                      "definition is visible")
 
     def declare(self, name: str, sym: Symbol, keyword: str = None):
         self.check_new_name(name, sym.loc)

@@ -25,7 +25,7 @@ from typing import Optional
 from . import ast, data, ir
 from .algebra import Algebra, fmt_number
 from .builtins import ALL_FUNCS, LOADERS
-from .diagnostics import DagError, Diagnostic, Location, Note, error
+from .diagnostics import DagError, Diagnostic, Location, Note, error, warn
 from .expressions import Expressions
 from .irbuild import IRBuilder
 from .nodes import NodeGraph, NodeVar, Slot
@@ -142,9 +142,12 @@ class Elaborator:
             self.scopes.declare(stmt.name, Symbol("fn", stmt.name_loc, self.make_fn(stmt, ctx)))
 
     def make_fn(self, st: ast.FnDecl, ctx) -> FnV:
-        if st.name in ALL_FUNCS or st.name in LOADERS:
+        if st.name in LOADERS:
             raise error(st.name_loc, f"'{st.name}' is a built-in function and cannot be "
                                         "redefined")
+        if st.name in ALL_FUNCS:
+            warn(st.name_loc, f"'{st.name}' hides the built-in function '{st.name}' "
+                              "where this definition is visible")
         seen = set()
         for p, loc in st.params:
             self.scopes.check_new_name(p, loc)
