@@ -2,6 +2,7 @@
 functions, constants and conditional expressions, rotating a frame about its own axis, and
 what a `let` of a frame costs. Positions are checked against chains of rotation matrices
 worked out here with numpy, Jacobians against central finite differences."""
+import json
 import math
 
 import numpy as np
@@ -253,13 +254,11 @@ ERRORS = [
      ["takes 1 argument (x), but 2 were given"]),
     ("model m;\nfn f(size) = size;\nnode n = fixed(f(sise: 1), 0, 0);\n", 3, 18,
      ["no argument 'sise'", "did you mean 'size'"]),
-    ("model m;\nfn norm(v) = v;\n", 2, 4, ["built-in function"]),
     ("model m;\nfn f(x, x) = x;\n", 2, 9, ["two parameters named 'x'"]),
     ("model m;\nfn angle(k) = k;\nnode n = fixed(angle, 0, 0);\n", 3, 16,
      ["'angle' is a function", "angle(k)"]),
     ("model m;\nfn angle(k) = k;\nnode n = fixed(angel(1), 0, 0);\n", 3, 16,
      ["unknown function 'angel'", "did you mean 'angle'"]),
-    ("model m;\nlet pi = 3;\n", 2, 5, ["built-in constant"]),
     ("model m;\nparam s : global = 0;\nlet a = if s > 0 { 1 } else { 2 };\n"
      "node n = fixed(a, 0, 0);\n", 3, 12, ["compile time", "parameter 's'"]),
     ("model m;\nframe f[2][3];\nf[0] = frame(origin: (0, 0, 0));\n", 3, 1,
@@ -279,6 +278,23 @@ ERRORS = [
     ("model m;\nframe f = frame(origin: (0, 0, 0));\nframe g = f.rotate_q(1);\n", 3, 11,
      ["no method 'rotate_q'", "did you mean 'rotate_"]),
 ]
+
+
+@pytest.mark.parametrize("src,line,col,name,what,x", [
+    ("model m;\nfn norm(v) = v.x;\nnode n = fixed(norm((3, 4, 0)), 0, 0);\n", 2, 4, "norm",
+     "function", [3.0]),
+    ("model m;\nlet pi = 3;\nnode n = fixed(pi, 0, 0);\n", 2, 5, "pi", "constant", [3.0]),
+    ("model m;\nnode n[2];\nfor pi in 0..2 { n[pi] = fixed(pi, 0, 0); }\n", 3, 11, "pi",
+     "constant", [0.0, 1.0]),
+])
+def test_a_name_hides_a_built_in_with_a_warning(tmp_path, src, line, col, name, what, x):
+    """Issue 24: models written before a built-in existed keep compiling; the user's
+    definition is the one used."""
+    path = write(tmp_path, src)
+    r = run_dagc("eval", path)
+    assert r.returncode == 0, r.stderr
+    assert f":{line}:{col}: warning: '{name}' hides the built-in {what} '{name}'" in r.stderr
+    assert [p[0] for p in json.loads(r.stdout)["positions"]] == x
 
 
 @pytest.mark.parametrize("src,line,col,words", ERRORS)
