@@ -26,6 +26,15 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+
+
+def bench_venv():
+    """The benchmark's own venv (SymForce, CasADi, matplotlib; never .venv): in the user's
+    cache, so that every clone of the checkout shares one install (tests/bench/run keeps
+    it in step with tools/bench-requirements.txt); DAGC_BENCH_VENV chooses another."""
+    cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                             ".cache")
+    return os.environ.get("DAGC_BENCH_VENV") or os.path.join(cache, "dagc", "bench-venv")
 CPP = os.path.join(HERE, "cpp")
 DAGC = os.path.join(ROOT, ".venv", "bin", "dagc")
 PYTHON_PROJECT = os.path.join(ROOT, ".venv", "bin", "python")
@@ -752,8 +761,7 @@ def main(argv=None):
     p.add_argument("--order-models", default=None,
                    help="the order study runs on these models only (comma list; --smoke: "
                         "grid_1000)")
-    p.add_argument("--venv-python", default=os.path.join(ROOT, "build", "bench", "venv",
-                                                         "bin", "python"))
+    p.add_argument("--venv-python", default=os.path.join(bench_venv(), "bin", "python"))
     a = p.parse_args(argv)
     if a.smoke:
         a.sizes = a.sizes or "1000"

@@ -8,6 +8,7 @@ here when it is missing)."""
 import json
 import os
 import subprocess
+import sys
 
 import pytest
 
@@ -121,12 +122,16 @@ def test_dagc_agrees_with_the_interpreted_dag_on_the_hand(smoke):
         assert r["status"] == "ok", r
 
 
-BENCH_VENV_PYTHON = os.path.join(ROOT, "build", "bench", "venv", "bin", "python")
+sys.path.insert(0, HERE)
+from bench import bench_venv as bench_venv_dir  # noqa: E402
+
+BENCH_VENV_PYTHON = os.path.join(bench_venv_dir(), "bin", "python")
 
 
 @pytest.fixture(scope="module")
 def bench_venv():
-    """build/bench/venv with SymForce: installed by `tests/bench/run --install` (pinned
+    """The bench's venv (bench.bench_venv(): shared by every clone) with SymForce:
+    installed by `tests/bench/run --install` (pinned
     in tools/bench-requirements.txt; about 45 s and 0.8 GB) when it is not there yet."""
     def has_symforce():
         return os.path.exists(BENCH_VENV_PYTHON) and subprocess.run(
