@@ -302,6 +302,12 @@ int DiscOverlap(const cv::Rect& box, cv::Point centre, int radius) {
   return (box & disc).area();
 }
 
+// How far a box lies from a point along x and along y (0 where it spans it).
+cv::Point GapToBox(const cv::Rect& box, cv::Point p) {
+  return {std::max({box.x - p.x, p.x - (box.x + box.width), 0}),
+          std::max({box.y - p.y, p.y - (box.y + box.height), 0})};
+}
+
 }  // namespace
 
 std::vector<cv::Rect> PlaceLabels(const std::vector<cv::Point>& anchors,
@@ -346,9 +352,8 @@ std::vector<cv::Rect> PlaceLabels(const std::vector<cv::Point>& anchors,
         for (const cv::Point& m : anchors) {
           cost += 1e6 * DiscOverlap(box, m, marker_radius);
         }
-        const int gx = std::max({box.x - a.x, a.x - (box.x + box.width), 0});
-        const int gy = std::max({box.y - a.y, a.y - (box.y + box.height), 0});
-        cost += std::hypot(gx, 2 * gy);  // beside the anchor rather than over it
+        const cv::Point gap = GapToBox(box, a);
+        cost += std::hypot(gap.x, 2 * gap.y);  // beside the anchor rather than over it
         const bool right = box.x + box.width / 2 >= a.x;
         if (right != right_first) cost += 8.0;
         if (best_cost < 0.0 || cost < best_cost) {
@@ -380,9 +385,8 @@ void DrawLabels(cv::Mat* image, const std::vector<cv::Point>& anchors,
     const cv::Rect& b = boxes[i];
     const cv::Point a = anchors[i];
     // A leader line when the box is not right beside its anchor.
-    const int dx = std::max({b.x - a.x, a.x - (b.x + b.width), 0});
-    const int dy = std::max({b.y - a.y, a.y - (b.y + b.height), 0});
-    if (dx > marker_radius + 4 || dy > 0) {
+    const cv::Point gap = GapToBox(b, a);
+    if (gap.x > marker_radius + 4 || gap.y > 0) {
       const cv::Point end(std::clamp(a.x, b.x, b.x + b.width),
                           std::clamp(a.y, b.y, b.y + b.height));
       cv::line(*image, a, end, cv::Scalar(150, 150, 150), 1, cv::LINE_AA);
